@@ -1,0 +1,1 @@
+//! Assemblers and disassemblers for contexts and TinyRISC programs (see docs/isa.md).

@@ -1,0 +1,1 @@
+//! The cycle-level machine: TinyRISC, RC array, context memory, frame buffer, DMA, Z-buffer.
