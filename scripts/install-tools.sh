@@ -1,0 +1,37 @@
+#!/usr/bin/env bash
+# Install the EDA tools the hdl export-check pipeline needs (Debian packages):
+#   yosys      -> yosys
+#   iverilog   -> iverilog, vvp
+#   verilator  -> verilator
+# Idempotent: only installs what is missing; runs `apt-get update` at most once.
+# Works as root (no sudo needed) or as a user with sudo.
+set -euo pipefail
+
+declare -A PKG_FOR=([yosys]=yosys [iverilog]=iverilog [vvp]=iverilog [verilator]=verilator)
+
+missing=()
+for cmd in yosys iverilog vvp verilator; do
+    if ! command -v "$cmd" >/dev/null 2>&1; then
+        pkg="${PKG_FOR[$cmd]}"
+        [[ " ${missing[*]-} " == *" $pkg "* ]] || missing+=("$pkg")
+    fi
+done
+
+if ((${#missing[@]})); then
+    if [[ $(id -u) -eq 0 ]]; then
+        SUDO=()
+    elif command -v sudo >/dev/null 2>&1; then
+        SUDO=(sudo)
+    else
+        echo "install-tools.sh: need root or sudo to install: ${missing[*]}" >&2
+        exit 1
+    fi
+    echo "install-tools.sh: installing ${missing[*]}" >&2
+    export DEBIAN_FRONTEND=noninteractive
+    "${SUDO[@]}" apt-get update
+    "${SUDO[@]}" apt-get install -y --no-install-recommends "${missing[@]}"
+fi
+
+echo "yosys:     $(yosys -V 2>&1 | head -n1)"
+echo "iverilog:  $(iverilog -V 2>&1 | head -n1)"
+echo "verilator: $(verilator --version 2>&1 | head -n1)"
