@@ -51,7 +51,9 @@ pub enum ErrorKind {
     Io(#[from] std::io::Error),
     #[error("not a PLY file: the first line must be `ply`")]
     NotPly,
-    #[error("unknown PLY format `{0}` (expected ascii, binary_little_endian or binary_big_endian)")]
+    #[error(
+        "unknown PLY format `{0}` (expected ascii, binary_little_endian or binary_big_endian)"
+    )]
     UnknownFormat(String),
     #[error("unsupported PLY version `{0}` (only 1.0 is defined)")]
     UnsupportedVersion(String),

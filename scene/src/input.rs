@@ -164,10 +164,7 @@ impl<R: Read> Input<R> {
         out.clear();
         let start = self.here();
         let mut any = false;
-        loop {
-            let Some(b) = self.peek()? else {
-                break;
-            };
+        while let Some(b) = self.peek()? {
             any = true;
             self.bump();
             if b == b'\n' {
@@ -209,14 +206,6 @@ impl<R: Read> Input<R> {
             }
         }
         Ok(None)
-    }
-
-    /// Consumes a `\n` if it is the next byte.
-    pub fn eat_newline(&mut self) -> Result<(), SceneError> {
-        if self.peek()? == Some(b'\n') {
-            self.bump();
-        }
-        Ok(())
     }
 
     /// Reads a run of non-whitespace bytes into `out` (at most `max`; longer

@@ -61,9 +61,9 @@ impl Aabb {
         if !math::is_finite(p) {
             return;
         }
-        for i in 0..3 {
-            self.min[i] = self.min[i].min(p[i]);
-            self.max[i] = self.max[i].max(p[i]);
+        for (i, &c) in p.iter().enumerate() {
+            self.min[i] = self.min[i].min(c);
+            self.max[i] = self.max[i].max(c);
         }
     }
 
@@ -170,7 +170,9 @@ impl Viewport {
         let width = width.clamp(1, MAX_IMAGE_SIDE);
         let height = match height {
             Some(hp) => hp.clamp(1, MAX_IMAGE_SIDE),
-            None => ((width as f64) * h / w).round().clamp(1.0, MAX_IMAGE_SIDE as f64) as u32,
+            None => ((width as f64) * h / w)
+                .round()
+                .clamp(1.0, MAX_IMAGE_SIDE as f64) as u32,
         };
         // Widen one side so world units per pixel are equal on both axes.
         let upp = (w / width as f64).max(h / height as f64);
@@ -361,8 +363,8 @@ impl Mesh {
             normal: [FALLBACK_NORMAL; 3],
             color: [DEFAULT_COLOR; 3],
         };
-        for k in 0..3 {
-            let v = f[k] as usize;
+        for (k, &v) in f.iter().enumerate() {
+            let v = v as usize;
             t.pos[k] = *self.positions.get(v)?;
             t.normal[k] = self.normals.get(v).copied().unwrap_or(FALLBACK_NORMAL);
             t.color[k] = self.colors.get(v).copied().unwrap_or(DEFAULT_COLOR);

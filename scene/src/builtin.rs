@@ -1,0 +1,305 @@
+//! Built-in scenes, addressable as `builtin:NAME` wherever a scene file is
+//! accepted. They need no files, so tests, benchmarks and the hardware
+//! testbench can all agree on exact geometry.
+//!
+//! | spec | contents |
+//! |---|---|
+//! | `builtin:icosphere:N` | unit icosphere, level N (0..=8): 20·4ᴺ faces, 10·4ᴺ+2 vertices; level 2 (320 faces, 162 vertices) is the source's "ball"; `builtin:icosphere` = level 2 |
+//! | `builtin:cube` | cube [-1,1]³, 24 vertices (4 per side, flat normals), 12 triangles, one colour per side |
+//! | `builtin:triangle` | one triangle in z=0, red/green/blue corners |
+//! | `builtin:overlap` | two overlapping triangles: green at z=+0.5 (drawn first, closer in the front view) and red at z=−0.5 |
+//! | `builtin:fan` | a 12-triangle fan around the origin forming a regular 12-gon in z=0 |
+//!
+//! All faces wind counter-clockwise seen from outside (from +z for the flat
+//! scenes), so geometric normals point outward.
+
+use crate::error::{ErrorKind, Result, SceneError};
+use crate::math::{self, Vec3};
+use crate::mesh::{Mesh, DEFAULT_COLOR};
+use serde::Serialize;
+use std::collections::HashMap;
+
+/// Highest icosphere level accepted (level 8: 1,310,720 faces).
+pub const MAX_ICOSPHERE_LEVEL: u32 = 8;
+
+/// A built-in scene.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Builtin {
+    Icosphere(u32),
+    Cube,
+    Triangle,
+    Overlap,
+    Fan,
+}
+
+/// Names accepted after `builtin:` (for help texts).
+pub const BUILTIN_NAMES: &[&str] = &["icosphere:N", "cube", "triangle", "overlap", "fan"];
+
+impl Builtin {
+    /// Parses `builtin:NAME[:ARG]` (the `builtin:` prefix is optional).
+    pub fn parse(spec: &str) -> Result<Builtin> {
+        let body = spec.strip_prefix("builtin:").unwrap_or(spec);
+        let err = |msg: String| SceneError::general(spec, ErrorKind::UnknownSpec(msg));
+        let mut parts = body.split(':');
+        let name = parts.next().unwrap_or("");
+        let arg = parts.next();
+        if parts.next().is_some() {
+            return Err(err(format!("too many `:` in `{spec}`")));
+        }
+        let no_arg = |b: Builtin| match arg {
+            None => Ok(b),
+            Some(a) => Err(err(format!(
+                "`builtin:{name}` takes no argument (got `{a}`)"
+            ))),
+        };
+        match name {
+            "icosphere" => {
+                let level = match arg {
+                    None => 2,
+                    Some(a) => a.parse::<u32>().map_err(|_| {
+                        err(format!(
+                            "icosphere level `{a}` is not a non-negative integer"
+                        ))
+                    })?,
+                };
+                if level > MAX_ICOSPHERE_LEVEL {
+                    return Err(err(format!(
+                        "icosphere level {level} too large (0..={MAX_ICOSPHERE_LEVEL})"
+                    )));
+                }
+                Ok(Builtin::Icosphere(level))
+            }
+            "cube" => no_arg(Builtin::Cube),
+            "triangle" => no_arg(Builtin::Triangle),
+            "overlap" => no_arg(Builtin::Overlap),
+            "fan" => no_arg(Builtin::Fan),
+            _ => Err(err(format!(
+                "unknown built-in scene `{name}`; known: {}",
+                BUILTIN_NAMES
+                    .iter()
+                    .map(|n| format!("builtin:{n}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ))),
+        }
+    }
+
+    /// The canonical spec string, e.g. `builtin:icosphere:2`.
+    pub fn spec(&self) -> String {
+        match self {
+            Builtin::Icosphere(n) => format!("builtin:icosphere:{n}"),
+            Builtin::Cube => "builtin:cube".into(),
+            Builtin::Triangle => "builtin:triangle".into(),
+            Builtin::Overlap => "builtin:overlap".into(),
+            Builtin::Fan => "builtin:fan".into(),
+        }
+    }
+
+    /// Builds the mesh.
+    pub fn mesh(&self) -> Mesh {
+        match *self {
+            Builtin::Icosphere(n) => icosphere(n),
+            Builtin::Cube => cube(),
+            Builtin::Triangle => flat(
+                vec![[-1.0, -1.0, 0.0], [1.0, -1.0, 0.0], [0.0, 1.0, 0.0]],
+                vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+                vec![[0, 1, 2]],
+            ),
+            Builtin::Overlap => {
+                let (g, r) = ([0.1, 0.9, 0.1], [0.9, 0.1, 0.1]);
+                flat(
+                    vec![
+                        [-0.6, -0.8, 0.5],
+                        [1.0, -0.8, 0.5],
+                        [0.2, 1.0, 0.5],
+                        [-1.0, -1.0, -0.5],
+                        [0.6, -1.0, -0.5],
+                        [-0.2, 0.8, -0.5],
+                    ],
+                    vec![g, g, g, r, r, r],
+                    vec![[0, 1, 2], [3, 4, 5]],
+                )
+            }
+            Builtin::Fan => {
+                let n = 12u32;
+                let mut pos = vec![[0.0, 0.0, 0.0]];
+                let mut col = vec![[1.0, 1.0, 1.0]];
+                for i in 0..n {
+                    let a = std::f64::consts::TAU * i as f64 / n as f64;
+                    pos.push([a.cos(), a.sin(), 0.0]);
+                    col.push(hue(i as f64 / n as f64));
+                }
+                let faces = (0..n).map(|i| [0, 1 + i, 1 + (i + 1) % n]).collect();
+                flat(pos, col, faces)
+            }
+        }
+    }
+}
+
+fn flat(positions: Vec<Vec3>, colors: Vec<Vec3>, faces: Vec<[u32; 3]>) -> Mesh {
+    let n = positions.len();
+    Mesh {
+        positions,
+        normals: vec![[0.0, 0.0, 1.0]; n],
+        colors,
+        faces,
+        viewport: None,
+        normals_computed: false,
+        colors_defaulted: false,
+    }
+}
+
+/// Fully saturated colour for hue `h` in 0..1.
+fn hue(h: f64) -> Vec3 {
+    let h6 = h.rem_euclid(1.0) * 6.0;
+    let x = 1.0 - (h6 % 2.0 - 1.0).abs();
+    match h6 as u32 {
+        0 => [1.0, x, 0.0],
+        1 => [x, 1.0, 0.0],
+        2 => [0.0, 1.0, x],
+        3 => [0.0, x, 1.0],
+        4 => [x, 0.0, 1.0],
+        _ => [1.0, 0.0, x],
+    }
+}
+
+/// Unit icosphere: an icosahedron whose faces are split into 4 `level`
+/// times, new vertices pushed onto the sphere. Normals equal positions.
+pub fn icosphere(level: u32) -> Mesh {
+    let level = level.min(MAX_ICOSPHERE_LEVEL);
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let mut pos: Vec<Vec3> = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ]
+    .iter()
+    .map(|&p| math::normalize_or_fallback(p))
+    .collect();
+    let mut faces: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..level {
+        let mut cache: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut mid = |a: u32, b: u32, pos: &mut Vec<Vec3>| -> u32 {
+            let key = (a.min(b), a.max(b));
+            *cache.entry(key).or_insert_with(|| {
+                let m = math::lerp(pos[a as usize], pos[b as usize], 0.5);
+                pos.push(math::normalize_or_fallback(m));
+                (pos.len() - 1) as u32
+            })
+        };
+        let mut next = Vec::with_capacity(faces.len() * 4);
+        for &[a, b, c] in &faces {
+            let ab = mid(a, b, &mut pos);
+            let bc = mid(b, c, &mut pos);
+            let ca = mid(c, a, &mut pos);
+            next.extend_from_slice(&[[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
+        }
+        faces = next;
+    }
+    let n = pos.len();
+    Mesh {
+        normals: pos.clone(),
+        positions: pos,
+        colors: vec![DEFAULT_COLOR; n],
+        faces,
+        viewport: None,
+        normals_computed: false,
+        colors_defaulted: true,
+    }
+}
+
+/// Cube [-1,1]³ with flat-shaded sides (4 vertices per side).
+pub fn cube() -> Mesh {
+    // (normal, u, v) with u × v = normal, so quads wind outward.
+    let sides: [(Vec3, Vec3, Vec3, Vec3); 6] = [
+        (
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.9, 0.2, 0.2],
+        ),
+        (
+            [-1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.0, 1.0, 0.0],
+            [0.2, 0.9, 0.9],
+        ),
+        (
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0],
+            [0.2, 0.9, 0.2],
+        ),
+        (
+            [0.0, -1.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.9, 0.2, 0.9],
+        ),
+        (
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.2, 0.2, 0.9],
+        ),
+        (
+            [0.0, 0.0, -1.0],
+            [0.0, 1.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [0.9, 0.9, 0.2],
+        ),
+    ];
+    let mut m = Mesh {
+        positions: Vec::new(),
+        normals: Vec::new(),
+        colors: Vec::new(),
+        faces: Vec::new(),
+        viewport: None,
+        normals_computed: false,
+        colors_defaulted: false,
+    };
+    for (n, u, v, c) in sides {
+        let base = m.positions.len() as u32;
+        for (su, sv) in [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)] {
+            m.positions.push(math::add(
+                n,
+                math::add(math::scale(u, su), math::scale(v, sv)),
+            ));
+            m.normals.push(n);
+            m.colors.push(c);
+        }
+        m.faces.push([base, base + 1, base + 2]);
+        m.faces.push([base, base + 2, base + 3]);
+    }
+    m
+}

@@ -1,0 +1,601 @@
+//! Cameras: world space → screen space.
+//!
+//! **World space** is right-handed: +x right, +y up, +z towards the viewer
+//! of the front view. **Screen space** is in pixels with the origin at the
+//! top-left corner of the image, +x right and +y *down*; pixel (i, j) is the
+//! unit square [i, i+1)×[j, j+1) and its centre is (i+0.5, j+0.5).
+//! **Depth** is normalised to [0, 1] with LARGER = CLOSER: 1 at the near
+//! limit, 0 at the far limit (the Z-buffer's clear value).
+//!
+//! Views (the viewer's position; `right × up = toward`):
+//!
+//! | view | viewer at | screen right | screen up | depth grows with |
+//! |---|---|---|---|---|
+//! | `Front` (front elevation) | +z | +x | +y | +z |
+//! | `Side` (side elevation) | +x | −z | +y | +x |
+//! | `Plan` (plan, from above) | +y | +x | −z | +y |
+//!
+//! Projections:
+//! - **Orthographic**: screen (a, b) = (p·right, p·up), depth from c = p·toward.
+//! - **Oblique**: receding lines (along −toward) are drawn at `angle` to the
+//!   screen's x axis, shortened by `L1`: a' = a − L1·c·cos(angle),
+//!   b' = b − L1·c·sin(angle). `L1 = 1/tan α` for projectors at angle α to the
+//!   picture plane: cavalier (tan α = 1) has L1 = 1, cabinet (tan α = 2)
+//!   L1 = ½; L1 = 0 is orthographic. Depth is still from c.
+//! - **Perspective**: pinhole at `eye`; with ze the distance in front of the
+//!   eye, x = cx + f·a/ze, y = cy − f·b/ze and depth
+//!   = (1/ze − 1/far)/(1/near − 1/far), which is affine in screen space so
+//!   linear interpolation across a triangle is exact.
+//!
+//! Parallel projections are fitted by projecting the 8 corners of the scene's
+//! bounding box: the projected box fills the image less a margin on each
+//! side, pixels square, depth limits 5 % beyond the box. Perspective is fitted
+//! so the bounding sphere fills the smaller image side (less the margin).
+
+use crate::error::{ErrorKind, Result, SceneError};
+use crate::math::{self, Vec3};
+use crate::mesh::{check_image_size, Aabb, Viewport};
+use serde::Serialize;
+
+/// Which side the viewer looks from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum View {
+    Front,
+    Side,
+    Plan,
+}
+
+impl View {
+    /// (right, up, toward-viewer) unit vectors.
+    pub fn basis(self) -> (Vec3, Vec3, Vec3) {
+        match self {
+            View::Front => ([1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]),
+            View::Side => ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]),
+            View::Plan => ([1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]),
+        }
+    }
+
+    /// `front`, `side` or `plan`.
+    pub fn parse(s: &str) -> Option<View> {
+        match s {
+            "front" => Some(View::Front),
+            "side" => Some(View::Side),
+            "plan" | "top" => Some(View::Plan),
+            _ => None,
+        }
+    }
+}
+
+/// A projection model; turned into a [`Camera`] by fitting it to a scene.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Projection {
+    Orthographic {
+        view: View,
+    },
+    Oblique {
+        view: View,
+        /// Foreshortening of receding lines, `1/tan α`.
+        l1: f64,
+        /// Angle of receding lines on screen, degrees from +x (counter-clockwise).
+        angle_deg: f64,
+    },
+    Perspective {
+        view: View,
+        /// Vertical field of view in degrees, in (0, 180).
+        fov_y_deg: f64,
+    },
+}
+
+impl Projection {
+    pub fn orthographic(view: View) -> Self {
+        Projection::Orthographic { view }
+    }
+    /// Cavalier: tan α = 1 (L1 = 1), receding lines at 45°.
+    pub fn cavalier(view: View) -> Self {
+        Projection::Oblique {
+            view,
+            l1: 1.0,
+            angle_deg: 45.0,
+        }
+    }
+    /// Cabinet: tan α = 2 (L1 = ½), receding lines at 45°.
+    pub fn cabinet(view: View) -> Self {
+        Projection::Oblique {
+            view,
+            l1: 0.5,
+            angle_deg: 45.0,
+        }
+    }
+    /// Oblique with projectors at `alpha_deg` to the picture plane
+    /// (L1 = 1/tan α; α = 90° is orthographic).
+    pub fn oblique_alpha(view: View, alpha_deg: f64, angle_deg: f64) -> Self {
+        Projection::Oblique {
+            view,
+            l1: 1.0 / alpha_deg.to_radians().tan(),
+            angle_deg,
+        }
+    }
+    pub fn perspective(view: View, fov_y_deg: f64) -> Self {
+        Projection::Perspective { view, fov_y_deg }
+    }
+
+    pub fn view(&self) -> View {
+        match *self {
+            Projection::Orthographic { view }
+            | Projection::Oblique { view, .. }
+            | Projection::Perspective { view, .. } => view,
+        }
+    }
+
+    /// Parses a projection spec:
+    /// `front|side|plan` (orthographic), `cavalier[:VIEW]`, `cabinet[:VIEW]`,
+    /// `oblique:L1:ANGLE[:VIEW]`, `perspective[:FOV[:VIEW]]` (FOV default 40).
+    pub fn parse(s: &str) -> Result<Projection> {
+        let err = |m: String| SceneError::general(s, ErrorKind::InvalidParameter(m));
+        let parts: Vec<&str> = s.split(':').collect();
+        let view_at = |i: usize| -> Result<View> {
+            match parts.get(i) {
+                None => Ok(View::Front),
+                Some(v) => View::parse(v)
+                    .ok_or_else(|| err(format!("unknown view `{v}` (front, side, plan)"))),
+            }
+        };
+        let num = |i: usize, what: &str| -> Result<f64> {
+            let t = parts.get(i).ok_or_else(|| err(format!("missing {what}")))?;
+            t.parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| err(format!("{what} `{t}` is not a finite number")))
+        };
+        let (p, used) = match parts[0] {
+            v @ ("front" | "side" | "plan" | "top") => (
+                Projection::orthographic(View::parse(v).unwrap_or(View::Front)),
+                1,
+            ),
+            "cavalier" => (Projection::cavalier(view_at(1)?), 2),
+            "cabinet" => (Projection::cabinet(view_at(1)?), 2),
+            "oblique" => (
+                Projection::Oblique {
+                    l1: num(1, "L1")?,
+                    angle_deg: num(2, "angle")?,
+                    view: view_at(3)?,
+                },
+                4,
+            ),
+            "perspective" => {
+                let fov = if parts.len() > 1 { num(1, "field of view")? } else { 40.0 };
+                (Projection::perspective(view_at(2)?, fov), 3)
+            }
+            other => {
+                return Err(err(format!(
+                    "unknown projection `{other}` (front, side, plan, cavalier, cabinet, oblique:L1:ANGLE, perspective[:FOV])"
+                )))
+            }
+        };
+        if parts.len() > used {
+            return Err(err(format!("too many `:` fields in `{s}`")));
+        }
+        p.validate().map_err(err)?;
+        Ok(p)
+    }
+
+    fn validate(&self) -> std::result::Result<(), String> {
+        match *self {
+            Projection::Orthographic { .. } => Ok(()),
+            Projection::Oblique { l1, angle_deg, .. } => {
+                if !(l1.is_finite() && l1 >= 0.0 && angle_deg.is_finite()) {
+                    Err(format!(
+                        "oblique needs finite L1 ≥ 0 and angle (got {l1}, {angle_deg})"
+                    ))
+                } else {
+                    Ok(())
+                }
+            }
+            Projection::Perspective { fov_y_deg, .. } => {
+                if fov_y_deg > 0.0 && fov_y_deg < 180.0 {
+                    Ok(())
+                } else {
+                    Err(format!("field of view {fov_y_deg} not in (0, 180) degrees"))
+                }
+            }
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+enum Kind {
+    Parallel {
+        /// (L1·cos, L1·sin) of the oblique angle; zero for orthographic.
+        shear: [f64; 2],
+        sx: f64,
+        sy: f64,
+        ox: f64,
+        oy: f64,
+        c_far: f64,
+        c_near: f64,
+        viewer: Vec3,
+    },
+    Perspective {
+        eye: Vec3,
+        focal: f64,
+        cx: f64,
+        cy: f64,
+        near: f64,
+        far: f64,
+    },
+}
+
+/// A fitted camera: maps world points to (x, y, depth) in screen space.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Camera {
+    width: u32,
+    height: u32,
+    right: Vec3,
+    up: Vec3,
+    toward: Vec3,
+    kind: Kind,
+}
+
+fn bad(msg: String) -> SceneError {
+    SceneError::general("camera", ErrorKind::InvalidParameter(msg))
+}
+
+fn check_margin(m: f64) -> Result<f64> {
+    if m.is_finite() && (0.0..10.0).contains(&m) {
+        Ok(m)
+    } else {
+        Err(bad(format!("margin {m} not in [0, 10)")))
+    }
+}
+
+impl Camera {
+    /// Fits `projection` to `bounds` (an empty box is treated as the unit
+    /// cube) in a `width`×`height` image, leaving `margin` (fraction of the
+    /// fitted extent, e.g. 0.05) free on each side.
+    pub fn fit(
+        projection: &Projection,
+        bounds: &Aabb,
+        width: u32,
+        height: u32,
+        margin: f64,
+    ) -> Result<Camera> {
+        check_image_size(width, height).map_err(bad)?;
+        projection.validate().map_err(bad)?;
+        let margin = check_margin(margin)?;
+        let b = bounds.or_unit();
+        let (right, up, toward) = projection.view().basis();
+        let (w, h) = (width as f64, height as f64);
+        match *projection {
+            Projection::Orthographic { .. } | Projection::Oblique { .. } => {
+                let shear = shear_of(projection);
+                let (mut amin, mut amax, mut bmin, mut bmax) =
+                    (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+                let (mut cmin, mut cmax) = (f64::MAX, f64::MIN);
+                for p in b.corners() {
+                    let (a, bb, c) = (math::dot(p, right), math::dot(p, up), math::dot(p, toward));
+                    let (a, bb) = (a - shear[0] * c, bb - shear[1] * c);
+                    amin = amin.min(a);
+                    amax = amax.max(a);
+                    bmin = bmin.min(bb);
+                    bmax = bmax.max(bb);
+                    cmin = cmin.min(c);
+                    cmax = cmax.max(c);
+                }
+                let (mut ea, mut eb) = (amax - amin, bmax - bmin);
+                if ea.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+                    && eb.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater)
+                {
+                    ea = 1.0;
+                    eb = 1.0;
+                }
+                let mut s = f64::INFINITY;
+                if ea > 0.0 {
+                    s = s.min(w / ea);
+                }
+                if eb > 0.0 {
+                    s = s.min(h / eb);
+                }
+                let s = s / (1.0 + 2.0 * margin);
+                let (acen, bcen) = (0.5 * (amin + amax), 0.5 * (bmin + bmax));
+                let ec = cmax - cmin;
+                let pad = if ec > 0.0 {
+                    0.05 * ec
+                } else {
+                    0.05 * ea.max(eb).max(1e-300)
+                };
+                let cam = Camera {
+                    width,
+                    height,
+                    right,
+                    up,
+                    toward,
+                    kind: Kind::Parallel {
+                        shear,
+                        sx: s,
+                        sy: s,
+                        ox: 0.5 * w - s * acen,
+                        oy: 0.5 * h + s * bcen,
+                        c_far: cmin - pad,
+                        c_near: cmax + pad,
+                        viewer: viewer_dir(shear, right, up, toward),
+                    },
+                };
+                cam.check()
+            }
+            Projection::Perspective { fov_y_deg, .. } => {
+                let half = 0.5 * fov_y_deg.to_radians();
+                let theta = (half.tan() * (w.min(h) / h)).atan();
+                let r = b.radius();
+                let r = if r > 0.0 { r } else { 1.0 };
+                let d = r / theta.sin() * (1.0 + margin);
+                let center = b.center();
+                let eye = math::add(center, math::scale(toward, d));
+                let near = (d - 1.01 * r).max(d * 1e-3);
+                let far = d + 1.01 * r;
+                let cam = Camera {
+                    width,
+                    height,
+                    right,
+                    up,
+                    toward,
+                    kind: Kind::Perspective {
+                        eye,
+                        focal: 0.5 * h / half.tan(),
+                        cx: 0.5 * w,
+                        cy: 0.5 * h,
+                        near,
+                        far,
+                    },
+                };
+                cam.check()
+            }
+        }
+    }
+
+    /// A parallel camera showing exactly the `.tri` viewport window (in the
+    /// view's screen-plane coordinates; for the front view that is world
+    /// x/y) at the viewport's pixel size, with depth limits from `bounds`.
+    /// Perspective projections ignore the window and are fitted at the
+    /// viewport's size.
+    pub fn with_viewport(
+        projection: &Projection,
+        viewport: &Viewport,
+        bounds: &Aabb,
+    ) -> Result<Camera> {
+        viewport.validate().map_err(bad)?;
+        let mut cam = Camera::fit(projection, bounds, viewport.width, viewport.height, 0.0)?;
+        if let Kind::Parallel { sx, sy, ox, oy, .. } = &mut cam.kind {
+            let (w, h) = (viewport.width as f64, viewport.height as f64);
+            *sx = w / (viewport.xmax - viewport.xmin);
+            *sy = h / (viewport.ymax - viewport.ymin);
+            *ox = -*sx * viewport.xmin;
+            *oy = *sy * viewport.ymax;
+        }
+        cam.check()
+    }
+
+    /// The policy used for rendering scenes: with a `Coordenadas` viewport
+    /// and an orthographic front view, show that window (scaled to `size`
+    /// if given); otherwise fit to `bounds` at `size`, else the viewport's
+    /// size, else 1024×1024.
+    pub fn for_scene(
+        projection: &Projection,
+        bounds: &Aabb,
+        viewport: Option<&Viewport>,
+        size: Option<(u32, u32)>,
+        margin: f64,
+    ) -> Result<Camera> {
+        match viewport {
+            Some(vp) if matches!(projection, Projection::Orthographic { view: View::Front }) => {
+                let mut vp = *vp;
+                if let Some((w, h)) = size {
+                    vp.width = w;
+                    vp.height = h;
+                }
+                Camera::with_viewport(projection, &vp, bounds)
+            }
+            _ => {
+                let (w, h) = size
+                    .or(viewport.map(|v| (v.width, v.height)))
+                    .unwrap_or((1024, 1024));
+                Camera::fit(projection, bounds, w, h, margin)
+            }
+        }
+    }
+
+    /// A perspective camera at `eye` looking at `target`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn look_at(
+        eye: Vec3,
+        target: Vec3,
+        up: Vec3,
+        fov_y_deg: f64,
+        width: u32,
+        height: u32,
+        near: f64,
+        far: f64,
+    ) -> Result<Camera> {
+        check_image_size(width, height).map_err(bad)?;
+        Projection::perspective(View::Front, fov_y_deg)
+            .validate()
+            .map_err(bad)?;
+        if !(near > 0.0 && far > near && far.is_finite()) {
+            return Err(bad(format!("need 0 < near < far (got {near}, {far})")));
+        }
+        let toward = math::try_normalize(math::sub(eye, target))
+            .ok_or_else(|| bad("eye and target coincide".into()))?;
+        let right = math::try_normalize(math::cross(up, toward))
+            .ok_or_else(|| bad("up is parallel to the view direction".into()))?;
+        let up = math::cross(toward, right);
+        let h = height as f64;
+        Camera {
+            width,
+            height,
+            right,
+            up,
+            toward,
+            kind: Kind::Perspective {
+                eye,
+                focal: 0.5 * h / (0.5 * fov_y_deg.to_radians()).tan(),
+                cx: 0.5 * width as f64,
+                cy: 0.5 * h,
+                near,
+                far,
+            },
+        }
+        .check()
+    }
+
+    fn check(self) -> Result<Camera> {
+        let ok = match self.kind {
+            Kind::Parallel {
+                sx,
+                sy,
+                ox,
+                oy,
+                c_far,
+                c_near,
+                ..
+            } => {
+                [sx, sy, ox, oy, c_far, c_near]
+                    .iter()
+                    .all(|v| v.is_finite())
+                    && sx > 0.0
+                    && sy > 0.0
+                    && c_near > c_far
+            }
+            Kind::Perspective {
+                eye,
+                focal,
+                near,
+                far,
+                ..
+            } => {
+                math::is_finite(eye)
+                    && focal.is_finite()
+                    && focal > 0.0
+                    && near > 0.0
+                    && far > near
+                    && far.is_finite()
+            }
+        };
+        if ok {
+            Ok(self)
+        } else {
+            Err(bad(
+                "the scene's extent cannot be represented (overflow)".into()
+            ))
+        }
+    }
+
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+
+    /// (right, up, toward-viewer) of the view.
+    pub fn basis(&self) -> (Vec3, Vec3, Vec3) {
+        (self.right, self.up, self.toward)
+    }
+
+    pub fn is_perspective(&self) -> bool {
+        matches!(self.kind, Kind::Perspective { .. })
+    }
+
+    /// For perspective cameras, the near-plane distance: geometry closer than
+    /// this is clipped away before projection.
+    pub fn near_plane(&self) -> Option<f64> {
+        match self.kind {
+            Kind::Perspective { near, .. } => Some(near),
+            Kind::Parallel { .. } => None,
+        }
+    }
+
+    /// Distance of `p` in front of the eye (perspective) or its coordinate
+    /// along toward-viewer (parallel).
+    pub fn view_depth(&self, p: Vec3) -> f64 {
+        match self.kind {
+            Kind::Perspective { eye, .. } => -math::dot(math::sub(p, eye), self.toward),
+            Kind::Parallel { .. } => math::dot(p, self.toward),
+        }
+    }
+
+    /// Screen (x, y, depth) of `p`; `None` if `p` is not in front of a
+    /// perspective eye (clip first).
+    pub fn project(&self, p: Vec3) -> Option<Vec3> {
+        match self.kind {
+            Kind::Parallel {
+                shear,
+                sx,
+                sy,
+                ox,
+                oy,
+                c_far,
+                c_near,
+                ..
+            } => {
+                let (a, b, c) = (
+                    math::dot(p, self.right),
+                    math::dot(p, self.up),
+                    math::dot(p, self.toward),
+                );
+                let (a, b) = (a - shear[0] * c, b - shear[1] * c);
+                Some([ox + sx * a, oy - sy * b, (c - c_far) / (c_near - c_far)])
+            }
+            Kind::Perspective {
+                eye,
+                focal,
+                cx,
+                cy,
+                near,
+                far,
+            } => {
+                let v = math::sub(p, eye);
+                let ze = -math::dot(v, self.toward);
+                if ze.is_nan() || ze <= 0.0 {
+                    return None;
+                }
+                let (a, b) = (math::dot(v, self.right), math::dot(v, self.up));
+                let depth = (1.0 / ze - 1.0 / far) / (1.0 / near - 1.0 / far);
+                Some([cx + focal * a / ze, cy - focal * b / ze, depth])
+            }
+        }
+    }
+
+    /// Unit vector from `p` towards the viewer (the `v` of the lighting
+    /// model): constant for parallel projections (along the projectors),
+    /// towards the eye for perspective.
+    pub fn to_viewer(&self, p: Vec3) -> Vec3 {
+        match self.kind {
+            Kind::Parallel { viewer, .. } => viewer,
+            Kind::Perspective { eye, .. } => {
+                math::try_normalize(math::sub(eye, p)).unwrap_or(self.toward)
+            }
+        }
+    }
+}
+
+fn shear_of(p: &Projection) -> [f64; 2] {
+    match *p {
+        Projection::Oblique { l1, angle_deg, .. } => {
+            let a = angle_deg.to_radians();
+            [l1 * a.cos(), l1 * a.sin()]
+        }
+        _ => [0.0, 0.0],
+    }
+}
+
+/// Direction of the projectors towards the viewer: moving a point by it
+/// leaves its screen position unchanged.
+fn viewer_dir(shear: [f64; 2], right: Vec3, up: Vec3, toward: Vec3) -> Vec3 {
+    let d = math::add(
+        toward,
+        math::add(math::scale(right, shear[0]), math::scale(up, shear[1])),
+    );
+    math::normalize_or_fallback(d)
+}
