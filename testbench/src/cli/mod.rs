@@ -1,0 +1,170 @@
+//! Shared plumbing of the `morpho` subcommands: the error type and its exit codes, the
+//! `commands!` macro that builds the top-level parser, and small helpers for files.
+
+pub mod asm;
+pub mod disasm;
+
+use std::io::Write as _;
+use std::path::Path;
+use std::process::ExitCode;
+
+/// Why a subcommand failed; the variant decides the exit code.
+#[derive(Debug)]
+pub enum CliError {
+    /// Bad input (assembly errors, unreadable or malformed files): exit 1. One message per
+    /// line, each printed as `error: …`.
+    Input(Vec<String>),
+    /// A command line clap accepted but that makes no sense: exit 2 (clap's own code).
+    Usage(String),
+    /// A bug, or an external tool that failed: exit 3.
+    #[allow(dead_code)] // used by later subcommands (export-verilog, wave-diff, …)
+    Internal(String),
+}
+
+impl CliError {
+    pub fn input(msg: impl Into<String>) -> Self {
+        CliError::Input(vec![msg.into()])
+    }
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            CliError::Input(_) => 1,
+            CliError::Usage(_) => 2,
+            CliError::Internal(_) => 3,
+        }
+    }
+}
+
+impl From<model::asm::AsmError> for CliError {
+    fn from(e: model::asm::AsmError) -> Self {
+        CliError::Input(e.diagnostics.iter().map(|d| d.to_string()).collect())
+    }
+}
+
+pub const EXIT_CODES_HELP: &str = "\
+Exit status:
+  0  success
+  1  bad input: assembly errors (printed as `error: FILE:LINE:COL: message`), unreadable or
+     malformed files
+  2  bad usage (unknown option, missing argument, …)
+  3  internal error (a bug in morpho) or a failing external tool";
+
+/// Build the `Command` enum and its dispatcher from `Variant => module` lines; each module
+/// provides `Args` (with a doc comment: the subcommand's help) and `run(Args)`.
+macro_rules! commands {
+    ($($variant:ident => $module:ident),* $(,)?) => {
+        /// MorphoSys reconfigurable processor toolkit: assemble and disassemble kernels for the
+        /// 8x8 RC array and its TinyRISC control processor.
+        #[derive(clap::Parser)]
+        #[command(name = "morpho", version, after_help = cli::EXIT_CODES_HELP)]
+        struct Cli {
+            #[command(subcommand)]
+            command: Command,
+        }
+
+        #[derive(clap::Subcommand)]
+        enum Command {
+            $( $variant(cli::$module::Args), )*
+        }
+
+        impl cli::Dispatch for Cli {
+            fn dispatch(self) -> Result<(), cli::CliError> {
+                match self.command {
+                    $( Command::$variant(args) => cli::$module::run(args), )*
+                }
+            }
+        }
+    };
+}
+pub(crate) use commands;
+
+/// A parsed command line that can run itself.
+pub trait Dispatch {
+    fn dispatch(self) -> Result<(), CliError>;
+}
+
+/// Parse, run, print errors, map to an exit code. A panic is reported as an internal error
+/// (exit 3) instead of a backtrace.
+pub fn main<C: clap::Parser + Dispatch>() -> ExitCode {
+    std::panic::set_hook(Box::new(|info| {
+        let at = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_default();
+        eprintln!("error: internal error (a bug in morpho): {msg}{at}");
+    }));
+    let cli = C::parse(); // exits 2 on usage errors, 0 for --help/--version
+    let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| cli.dispatch()));
+    let err = match result {
+        Ok(Ok(())) => return ExitCode::SUCCESS,
+        Ok(Err(e)) => e,
+        Err(_) => return ExitCode::from(3),
+    };
+    let mut stderr = std::io::stderr().lock();
+    match &err {
+        CliError::Input(lines) => {
+            for l in lines {
+                let _ = writeln!(stderr, "error: {l}");
+            }
+        }
+        CliError::Usage(m) => {
+            let _ = writeln!(stderr, "error: {m}\n\nFor more information, try '--help'.");
+        }
+        CliError::Internal(m) => {
+            let _ = writeln!(stderr, "error: {m}");
+        }
+    }
+    ExitCode::from(err.exit_code())
+}
+
+/// Read a text file, naming it in the error.
+pub fn read_text(path: &Path) -> Result<String, CliError> {
+    std::fs::read_to_string(path)
+        .map_err(|e| CliError::input(format!("{}: cannot read: {e}", path.display())))
+}
+
+/// Write `bytes` to `path` (creating missing parent directories) or to stdout.
+pub fn write_output(path: Option<&Path>, bytes: &[u8]) -> Result<(), CliError> {
+    match path {
+        Some(p) => {
+            if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+                std::fs::create_dir_all(dir).map_err(|e| {
+                    CliError::input(format!("{}: cannot create directory: {e}", dir.display()))
+                })?;
+            }
+            std::fs::write(p, bytes)
+                .map_err(|e| CliError::input(format!("{}: cannot write: {e}", p.display())))
+        }
+        None => {
+            let mut out = std::io::stdout().lock();
+            out.write_all(bytes)
+                .and_then(|_| out.flush())
+                .or_else(|e| {
+                    // A closed pipe (`morpho disasm x | head`) is not an error.
+                    if e.kind() == std::io::ErrorKind::BrokenPipe {
+                        Ok(())
+                    } else {
+                        Err(e)
+                    }
+                })
+                .map_err(|e| CliError::input(format!("stdout: cannot write: {e}")))
+        }
+    }
+}
+
+/// A word address: decimal or 0x hex.
+pub fn parse_addr(s: &str) -> Result<u32, String> {
+    let t = s.trim();
+    let r = match t.strip_prefix("0x").or_else(|| t.strip_prefix("0X")) {
+        Some(h) => u32::from_str_radix(&h.replace('_', ""), 16),
+        None => t.replace('_', "").parse::<u32>(),
+    };
+    r.map_err(|_| {
+        format!("expected a word address (decimal or 0x hex, up to 0xffffffff), found '{s}'")
+    })
+}

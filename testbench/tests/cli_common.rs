@@ -1,0 +1,57 @@
+//! Helpers shared by the CLI tests (included with `mod`); not a test crate of its own.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+pub const MORPHO: &str = env!("CARGO_BIN_EXE_morpho");
+
+/// The repository root (tests run from the crate directory).
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// A fresh scratch directory for one test.
+pub fn scratch(test: &str) -> PathBuf {
+    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{test}"));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+pub struct Run {
+    pub code: i32,
+    pub stdout: String,
+    pub stderr: String,
+}
+
+/// Run `morpho` from the repository root; never lets a panic go unnoticed.
+pub fn morpho(args: &[&str]) -> Run {
+    let out: Output = Command::new(MORPHO)
+        .args(args)
+        .current_dir(root())
+        .output()
+        .expect("run morpho");
+    let r = Run {
+        code: out.status.code().unwrap_or(-1),
+        stdout: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+    };
+    assert!(
+        !r.stderr.contains("panicked"),
+        "morpho panicked: {}",
+        r.stderr
+    );
+    assert_ne!(r.code, 3, "internal error: {}", r.stderr);
+    r
+}
+
+pub fn ok(args: &[&str]) -> Run {
+    let r = morpho(args);
+    assert_eq!(r.code, 0, "morpho {args:?} failed:\n{}", r.stderr);
+    r
+}
+
+pub fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
