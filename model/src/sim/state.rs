@@ -66,6 +66,11 @@ pub struct Status {
     pub array_busy: bool,
     pub zclr_busy: bool,
     pub rd_data: u32,
+    /// DMA external-memory port (architecture.md §4.1): address, write enable and write data
+    /// of this cycle's access; all 0 when the DMA makes no access.
+    pub mem_addr: u32,
+    pub mem_we: bool,
+    pub mem_wdata: u32,
 }
 
 /// A Z-buffer request on one port (latched for commit).

@@ -1,0 +1,809 @@
+//! The reconfigurable module: RC array, context memory, frame buffer, DMA and Z-buffer
+//! (everything inside `ReconfigurableModule` of architecture.md §1). It is driven one cycle
+//! at a time by a command-bus beat and an external-memory port, and answers with the
+//! [`Status`] of §4.1 — the same interface the RTL has, so a lockstep checker can feed one
+//! command stream to both.
+
+use super::array::{
+    set_line, Array, BadContext, CellCounters, Dec, Latch, ZArb, CELLS, LINE_CELLS,
+};
+use super::memory::MemPort;
+use super::state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest, ZWrite};
+use crate::isa::risc::{
+    BC_ADDR, BC_BANK, BC_CTX, BC_DIST, BC_FBSET, BC_LINE, BC_RC, BC_SCOPE, CTX_BLOCK, CTX_COUNT,
+    CTX_FIRST, CTX_SET, DMA_BANK, DMA_FBSET, DMA_WORDS, MOP, RC_COL, RC_ROW,
+};
+use crate::isa::{Context, ContextError, Mop};
+
+/// Sizes of the module's memories (architecture.md §2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ModuleConfig {
+    /// Contexts per context-memory set.
+    pub cm_depth: usize,
+    /// 16-bit entries per frame-buffer bank.
+    pub fb_depth: usize,
+    pub z_width: u32,
+    pub z_height: u32,
+}
+
+impl Default for ModuleConfig {
+    fn default() -> Self {
+        ModuleConfig {
+            cm_depth: 64,
+            fb_depth: 1024,
+            z_width: 64,
+            z_height: 64,
+        }
+    }
+}
+
+impl ModuleConfig {
+    /// Check the ranges of architecture.md §2.
+    pub fn validate(&self) -> Result<(), String> {
+        if !matches!(self.cm_depth, 16 | 64) {
+            return Err(format!("context-memory depth {} (16 or 64)", self.cm_depth));
+        }
+        if !(8..=2048).contains(&self.fb_depth) || !self.fb_depth.is_multiple_of(8) {
+            return Err(format!(
+                "frame-buffer depth {} (8..=2048, multiple of 8)",
+                self.fb_depth
+            ));
+        }
+        if !(1..=4096).contains(&self.z_width) || !(1..=4096).contains(&self.z_height) {
+            return Err(format!(
+                "Z-buffer {}x{} (1..=4096 each)",
+                self.z_width, self.z_height
+            ));
+        }
+        Ok(())
+    }
+}
+
+/// Why the module cannot go on.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum ModuleError {
+    /// The DMA addressed external memory outside its range.
+    Memory { cycle: u64, addr: u32, write: bool },
+    /// A cell's context register holds a word that is not a valid context.
+    InvalidContext {
+        cycle: u64,
+        row: u8,
+        col: u8,
+        word: u32,
+        reason: ContextError,
+    },
+    /// A command whose word is not a MorphoSys instruction.
+    InvalidCommand { cycle: u64, word: u32 },
+}
+
+/// DMA words moved, by kind.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct DmaCounters {
+    pub transfers: u64,
+    pub busy_cycles: u64,
+    /// Context words written to the CM.
+    pub ldctx_words: u64,
+    /// 32-bit memory words moved into the FB (two entries each).
+    pub ldfb_words: u64,
+    /// 32-bit memory words written from the FB.
+    pub stfb_words: u64,
+}
+
+/// Z-buffer counters, per port (architecture.md §4.7).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct ZCounters {
+    /// Requests formed (every requesting cell, before arbitration).
+    pub requests: [u64; 2],
+    /// Requests dropped because a lower-index cell won the port.
+    pub conflicts: [u64; 2],
+    /// Requests outside the screen.
+    pub clipped: [u64; 2],
+    /// Requests that failed the depth test.
+    pub rejects: [u64; 2],
+    /// Pixels written.
+    pub writes: [u64; 2],
+    /// `zclr` operations.
+    pub clears: u64,
+}
+
+/// Module statistics (not architectural state).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct ModuleStats {
+    pub cycles: u64,
+    /// Broadcast commands (cbcast, sbcb, dbcb).
+    pub broadcasts: u64,
+    /// Of which FB broadcasts (sbcb, dbcb).
+    pub fb_broadcasts: u64,
+    /// `wfb`/`wfbi` line writes.
+    pub fb_line_writes: u64,
+    pub cells: CellCounters,
+    pub dma: DmaCounters,
+    pub z: ZCounters,
+    /// Commands that break the issue rules of §4.1 (e.g. a DMA op while busy) and were ignored.
+    pub ignored_commands: u64,
+}
+
+/// Context memory: 2 blocks × 8 sets × depth words, with the pre-decoded form of every word
+/// (architecture.md §4.4). Index `(block·8 + set)·depth + ctx`.
+#[derive(Clone, Debug)]
+pub struct ContextMemory {
+    depth: usize,
+    raw: Vec<u32>,
+    dec: Vec<Dec>,
+}
+
+impl ContextMemory {
+    fn new(depth: usize) -> Self {
+        ContextMemory {
+            depth,
+            raw: vec![0; 16 * depth],
+            dec: vec![Dec::KEEPP; 16 * depth],
+        }
+    }
+    pub fn depth(&self) -> usize {
+        self.depth
+    }
+    #[inline]
+    pub fn index(&self, block: usize, set: usize, ctx: usize) -> usize {
+        (block * 8 + set) * self.depth + ctx % self.depth
+    }
+    pub fn word(&self, block: usize, set: usize, ctx: usize) -> u32 {
+        self.raw[self.index(block & 1, set & 7, ctx)]
+    }
+    /// All words, index `(block·8 + set)·depth + ctx`.
+    pub fn words(&self) -> &[u32] {
+        &self.raw
+    }
+    /// Write one word, decoding it once (invalid words are kept and reported when executed).
+    pub fn write(&mut self, block: usize, set: usize, ctx: usize, w: u32) {
+        let i = self.index(block & 1, set & 7, ctx);
+        self.raw[i] = w;
+        self.dec[i] = Dec::from_word_or_invalid(w);
+    }
+    fn reset(&mut self) {
+        self.raw.fill(0);
+        self.dec.fill(Dec::KEEPP);
+    }
+}
+
+/// Frame buffer: 2 sets × 2 banks × depth × 16 bit (architecture.md §4.5).
+/// Index `(set·2 + bank)·depth + entry`.
+#[derive(Clone, Debug)]
+pub struct FrameBuffer {
+    depth: usize,
+    data: Vec<u16>,
+}
+
+impl FrameBuffer {
+    fn new(depth: usize) -> Self {
+        FrameBuffer {
+            depth,
+            data: vec![0; 4 * depth],
+        }
+    }
+    pub fn depth(&self) -> usize {
+        self.depth
+    }
+    #[inline]
+    fn index(&self, set: usize, bank: usize, addr: u64) -> usize {
+        ((set & 1) * 2 + (bank & 1)) * self.depth + (addr % self.depth as u64) as usize
+    }
+    /// Entry `addr mod depth` of a bank.
+    #[inline]
+    pub fn get(&self, set: usize, bank: usize, addr: u64) -> u16 {
+        self.data[self.index(set, bank, addr)]
+    }
+    #[inline]
+    pub fn set(&mut self, set: usize, bank: usize, addr: u64, v: u16) {
+        let i = self.index(set, bank, addr);
+        self.data[i] = v;
+    }
+    /// All entries, index `(set·2 + bank)·depth + entry`.
+    pub fn entries(&self) -> &[u16] {
+        &self.data
+    }
+    pub fn bank(&self, set: usize, bank: usize) -> &[u16] {
+        let s = ((set & 1) * 2 + (bank & 1)) * self.depth;
+        &self.data[s..s + self.depth]
+    }
+}
+
+/// Z-buffer: W × H depth (16 bit) and colour (24 bit), architecture.md §4.7.
+#[derive(Clone, Debug)]
+pub struct ZBuffer {
+    width: u32,
+    height: u32,
+    depth: Vec<u16>,
+    colour: Vec<u32>,
+}
+
+impl ZBuffer {
+    fn new(width: u32, height: u32) -> Self {
+        let n = width as usize * height as usize;
+        ZBuffer {
+            width,
+            height,
+            depth: vec![0; n],
+            colour: vec![0; n],
+        }
+    }
+    pub fn width(&self) -> u32 {
+        self.width
+    }
+    pub fn height(&self) -> u32 {
+        self.height
+    }
+    pub fn len(&self) -> usize {
+        self.depth.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.depth.is_empty()
+    }
+    /// Depths, linear address `y·W + x`.
+    pub fn depths(&self) -> &[u16] {
+        &self.depth
+    }
+    /// Colours `0xRRGGBB`, linear address `y·W + x`.
+    pub fn colours(&self) -> &[u32] {
+        &self.colour
+    }
+
+    /// Commit one request on `port` (clip, depth test, write).
+    fn commit(&mut self, r: &ZRequest, port: usize, c: &mut ZCounters) -> Option<ZWrite> {
+        // Clip: x, y as signed 16-bit must lie in 0..W, 0..H.
+        let (x, y) = (r.x as i16, r.y as i16);
+        if x < 0 || y < 0 || x as u32 >= self.width || y as u32 >= self.height {
+            c.clipped[port] += 1;
+            return None;
+        }
+        let a = (y as u64 * self.width as u64 + x as u64) as usize;
+        let addr = a as u32;
+        // Larger depth = closer; a tie keeps the stored (first-drawn) pixel.
+        if r.z > self.depth[a] {
+            self.depth[a] = r.z;
+            self.colour[a] = r.colour & 0xff_ffff;
+            c.writes[port] += 1;
+            Some(ZWrite {
+                addr,
+                depth: r.z,
+                colour: r.colour & 0xff_ffff,
+            })
+        } else {
+            c.rejects[port] += 1;
+            None
+        }
+    }
+}
+
+/// The DMA controller's internal registers (architecture.md §4.6).
+#[derive(Clone, Copy, Debug, Default)]
+struct Dma {
+    st: DmaState,
+    /// Cycle index within the transfer (the `k` of §4.6).
+    k: u32,
+    base: u32,
+    block: u8,
+    set: u8,
+    ctx: u8,
+    bank: u8,
+    rfb: u32,
+    /// stfb: the even entry read in the previous cycle.
+    low: u16,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct ZClear {
+    next: u64,
+    total: u64,
+    colour: u32,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct WfbOp {
+    line: usize,
+    dir: usize,
+    set: usize,
+    bank: usize,
+    addr: u64,
+}
+
+/// The reconfigurable module.
+#[derive(Clone, Debug)]
+pub struct Module {
+    cfg: ModuleConfig,
+    array: Array,
+    cm: ContextMemory,
+    fb: FrameBuffer,
+    z: ZBuffer,
+    dma: Dma,
+    /// What the cells latch at the end of the current cycle.
+    now: Box<Latch>,
+    /// An FB broadcast issued last cycle (latched at the end of this one, §4.2).
+    stage: Box<Latch>,
+    stage_valid: bool,
+    /// Z requests latched for commit at the end of this cycle.
+    zreq: [Option<ZRequest>; 2],
+    zclr: Option<ZClear>,
+    /// zrdz/zrdc value read in the issue cycle, on `rd_data` in the second.
+    zrd: Option<u32>,
+    /// wfb/wfbi issued last cycle, committed at the end of this one.
+    wfb: Option<WfbOp>,
+    last_status: Status,
+    last_z: ZCycle,
+    cycle: u64,
+    stats: ModuleStats,
+}
+
+impl Module {
+    /// A module in the reset state. `cfg` should satisfy [`ModuleConfig::validate`].
+    pub fn new(cfg: &ModuleConfig) -> Self {
+        Module {
+            cfg: *cfg,
+            array: Array::new(),
+            cm: ContextMemory::new(cfg.cm_depth.max(1)),
+            fb: FrameBuffer::new(cfg.fb_depth.max(1)),
+            z: ZBuffer::new(cfg.z_width.max(1), cfg.z_height.max(1)),
+            dma: Dma::default(),
+            now: Box::default(),
+            stage: Box::default(),
+            stage_valid: false,
+            zreq: [None; 2],
+            zclr: None,
+            zrd: None,
+            wfb: None,
+            last_status: Status::default(),
+            last_z: ZCycle::default(),
+            cycle: 0,
+            stats: ModuleStats::default(),
+        }
+    }
+
+    /// Reset (architecture.md §5): everything 0 except `awake = 1`.
+    pub fn reset(&mut self) {
+        self.array = Array::new();
+        self.cm.reset();
+        self.fb.data.fill(0);
+        self.z.depth.fill(0);
+        self.z.colour.fill(0);
+        self.dma = Dma::default();
+        *self.now = Latch::default();
+        *self.stage = Latch::default();
+        self.stage_valid = false;
+        self.zreq = [None; 2];
+        self.zclr = None;
+        self.zrd = None;
+        self.wfb = None;
+        self.last_status = Status::default();
+        self.last_z = ZCycle::default();
+        self.cycle = 0;
+        self.stats = ModuleStats::default();
+    }
+
+    pub fn config(&self) -> &ModuleConfig {
+        &self.cfg
+    }
+
+    /// Cycles run since reset.
+    pub fn cycle_count(&self) -> u64 {
+        self.cycle
+    }
+
+    /// The status outputs at the start of the current cycle, before its command: everything
+    /// the TinyRISC's stall rules look at. `rd_data` holds a pending zrdz/zrdc value; the
+    /// rcrisc/rcawk value only exists once the command is seen ([`Module::cycle`]).
+    pub fn status(&self) -> Status {
+        let d = &self.dma.st;
+        Status {
+            dma_busy: d.busy,
+            dma_set: d.fb_set,
+            dma_is_fb: d.busy && d.kind != DmaKind::Ldctx,
+            array_busy: self.stage_valid
+                || self.array.loaded
+                || self.zreq[0].is_some()
+                || self.zreq[1].is_some(),
+            zclr_busy: self.zclr.is_some(),
+            rd_data: self.zrd.unwrap_or(0),
+            ..Status::default()
+        }
+    }
+
+    /// Run one clock cycle with command `cmd` and memory port `mem`; returns this cycle's
+    /// status outputs. Reads use the state at the start of the cycle, all writes land at its
+    /// end (architecture.md §4).
+    pub fn cycle<M: MemPort + ?Sized>(
+        &mut self,
+        cmd: &Command,
+        mem: &mut M,
+    ) -> Result<Status, ModuleError> {
+        let cycle = self.cycle;
+        let mut st = self.status();
+        self.zrd = None;
+        let mop = if cmd.valid {
+            match Mop::from_code(MOP.get(cmd.instr)) {
+                Some(m) if cmd.instr >> 31 == 1 => Some(m),
+                _ => {
+                    return Err(ModuleError::InvalidCommand {
+                        cycle,
+                        word: cmd.instr,
+                    })
+                }
+            }
+        } else {
+            None
+        };
+        let w = cmd.instr;
+
+        // --- Reads of the start-of-cycle state by this cycle's command (§4.1, §4.2, §4.7).
+        let mut now_valid = false;
+        if self.stage_valid {
+            std::mem::swap(&mut self.now, &mut self.stage);
+            self.stage_valid = false;
+            now_valid = true;
+        }
+        match mop {
+            Some(Mop::Rcrisc) => {
+                let i = 8 * RC_ROW.get(w) as usize + RC_COL.get(w) as usize;
+                st.rd_data = self.array.out[i];
+            }
+            Some(Mop::Rcawk) => st.rd_data = self.array.awake_count(),
+            Some(Mop::Cbcast) => {
+                self.fill_broadcast(w, false, false);
+                now_valid = true;
+            }
+            Some(Mop::Sbcb) => {
+                let bank = BC_BANK.get(w) as usize;
+                self.fill_broadcast(w, bank == 0, bank == 1);
+                self.stage_valid = true;
+            }
+            Some(Mop::Dbcb) => {
+                self.fill_broadcast(w, true, true);
+                self.stage_valid = true;
+            }
+            Some(Mop::Zrdz) | Some(Mop::Zrdc) => {
+                let a = cmd.rt as usize;
+                let v = if mop == Some(Mop::Zrdz) {
+                    self.z.depth.get(a).map(|&d| d as u32)
+                } else {
+                    self.z.colour.get(a).copied()
+                };
+                self.zrd = Some(v.unwrap_or(0));
+            }
+            _ => {}
+        }
+        // wfb/wfbi second cycle: the line's OUT[15:0] at the start of this cycle.
+        let wfb = self.wfb.take().map(|op| {
+            let mut v = [0u16; 8];
+            for (p, x) in v.iter_mut().enumerate() {
+                *x = self.array.out[LINE_CELLS[op.dir][op.line][p] as usize] as u16;
+            }
+            (op, v)
+        });
+
+        // --- Cells execute their context registers (§4.3).
+        let mut zarb = ZArb::default();
+        if let Err(BadContext { cell, word }) = self.array.execute(&mut self.stats.cells, &mut zarb)
+        {
+            let reason = Context::decode(word)
+                .err()
+                .unwrap_or(ContextError::BadOp(word >> 27));
+            return Err(ModuleError::InvalidContext {
+                cycle,
+                row: (cell / 8) as u8,
+                col: (cell % 8) as u8,
+                word,
+                reason,
+            });
+        }
+
+        // --- Z-buffer: commit last cycle's requests, port 0 first (§4.7); then the clear.
+        let mut zc = ZCycle {
+            req: self.zreq,
+            writes: [None; 2],
+        };
+        for port in 0..2 {
+            if let Some(r) = self.zreq[port] {
+                zc.writes[port] = self.z.commit(&r, port, &mut self.stats.z);
+            }
+        }
+        if mop == Some(Mop::Zclr) && self.zclr.is_none() {
+            let n = self.z.depth.len() as u64;
+            self.zclr = Some(ZClear {
+                next: 0,
+                total: n.div_ceil(2).max(1),
+                colour: cmd.rs & 0xff_ffff,
+            });
+            self.stats.z.clears += 1;
+        } else if mop == Some(Mop::Zclr) {
+            self.stats.ignored_commands += 1;
+        }
+        if let Some(zc) = self.zclr.as_mut() {
+            for e in [2 * zc.next, 2 * zc.next + 1] {
+                if let Some(d) = self.z.depth.get_mut(e as usize) {
+                    *d = 0;
+                    self.z.colour[e as usize] = zc.colour;
+                }
+            }
+            zc.next += 1;
+            if zc.next >= zc.total {
+                self.zclr = None;
+            }
+        }
+
+        // --- DMA: this cycle's transfer step, then a new transfer (busy from next cycle).
+        if self.dma.st.busy {
+            self.dma_step(&mut st, mem)?;
+        }
+        match mop {
+            Some(m @ (Mop::Ldctx | Mop::Ldfb | Mop::Stfb)) => {
+                if st.dma_busy {
+                    self.stats.ignored_commands += 1;
+                } else {
+                    self.dma_start(m, cmd);
+                }
+            }
+            Some(Mop::Wfbi) | Some(Mop::Wfb) => {
+                let addr = if mop == Some(Mop::Wfbi) {
+                    BC_ADDR.get(w) as u64
+                } else {
+                    // wfb: the address comes from register `ra` on cmd_rt.
+                    cmd.rt as u64
+                };
+                self.wfb = Some(WfbOp {
+                    line: BC_LINE.get(w) as usize,
+                    dir: BC_RC.get(w) as usize,
+                    set: BC_FBSET.get(w) as usize,
+                    bank: BC_BANK.get(w) as usize,
+                    addr,
+                });
+            }
+            _ => {}
+        }
+
+        // --- FB write of a wfb/wfbi in its second cycle (§4.5).
+        if let Some((op, v)) = wfb {
+            for (p, x) in v.iter().enumerate() {
+                self.fb.set(op.set, op.bank, op.addr + p as u64, *x);
+            }
+            self.stats.fb_line_writes += 1;
+        }
+
+        // --- End of cycle: context registers, Z requests.
+        self.array.latch(now_valid.then_some(&*self.now));
+        for port in 0..2 {
+            let n = zarb.count[port] as u64;
+            self.stats.z.requests[port] += n;
+            self.stats.z.conflicts[port] += n.saturating_sub(1);
+            self.zreq[port] = zarb.win[port].map(|(_, r)| r);
+        }
+        self.last_z = zc;
+        self.last_status = st;
+        self.cycle += 1;
+        self.stats.cycles += 1;
+        Ok(st)
+    }
+
+    /// Read the CM (and FB) for a broadcast into the latch it goes to (§4.2).
+    #[allow(clippy::needless_range_loop)]
+    fn fill_broadcast(&mut self, w: u32, bank0: bool, bank1: bool) {
+        let fb = bank0 || bank1;
+        let dir = BC_RC.get(w) as usize;
+        let ctx = BC_CTX.get(w) as usize;
+        let lines = if BC_SCOPE.get(w) == 1 {
+            let l = BC_LINE.get(w) as usize;
+            l..l + 1
+        } else {
+            0..8
+        };
+        self.stats.broadcasts += 1;
+        self.stats.fb_broadcasts += fb as u64;
+        let l = if fb { &mut *self.stage } else { &mut *self.now };
+        l.dir = dir == 1;
+        l.hit = [false; 8];
+        l.raw = [0; 8];
+        l.dec = [Dec::KEEPP; 8];
+        if l.fb_any {
+            l.fba = [0; CELLS];
+            l.fbb = [0; CELLS];
+        }
+        l.fb_any = fb;
+        let set = BC_FBSET.get(w) as usize;
+        let addr = BC_ADDR.get(w) as u64;
+        let dist = BC_DIST.get(w);
+        for line in lines {
+            let i = self.cm.index(dir, line, ctx);
+            set_line(l, line, self.cm.raw[i], self.cm.dec[i]);
+            if fb {
+                for p in 0..8 {
+                    let cell = LINE_CELLS[dir][line][p] as usize;
+                    // dist 0: one datum; 1: one per line; 2: one per cell (§4.2 "FB data").
+                    let off = match dist {
+                        1 => line as u64,
+                        2 => p as u64,
+                        _ => 0,
+                    };
+                    if bank0 {
+                        l.fba[cell] = self.fb.get(set, 0, addr + off);
+                    }
+                    if bank1 {
+                        l.fbb[cell] = self.fb.get(set, 1, addr + off);
+                    }
+                }
+            }
+        }
+    }
+
+    fn dma_start(&mut self, m: Mop, cmd: &Command) {
+        let w = cmd.instr;
+        let (kind, total) = match m {
+            Mop::Ldctx => (DmaKind::Ldctx, CTX_COUNT.get(w)),
+            Mop::Ldfb => (DmaKind::Ldfb, 2 * DMA_WORDS.get(w)),
+            _ => (DmaKind::Stfb, 2 * DMA_WORDS.get(w) + 1),
+        };
+        // A count of 0 makes no transfer.
+        if (kind != DmaKind::Stfb && total == 0) || (kind == DmaKind::Stfb && total == 1) {
+            return;
+        }
+        let is_fb = kind != DmaKind::Ldctx;
+        self.dma = Dma {
+            st: DmaState {
+                busy: true,
+                kind,
+                fb_set: if is_fb { DMA_FBSET.get(w) as u8 } else { 0 },
+                remaining: total,
+            },
+            k: 0,
+            base: cmd.rs,
+            block: CTX_BLOCK.get(w) as u8,
+            set: CTX_SET.get(w) as u8,
+            ctx: CTX_FIRST.get(w) as u8,
+            bank: DMA_BANK.get(w) as u8,
+            rfb: cmd.rt,
+            low: 0,
+        };
+        self.stats.dma.transfers += 1;
+    }
+
+    /// One DMA cycle `t+1+k` (architecture.md §4.6).
+    fn dma_step<M: MemPort + ?Sized>(
+        &mut self,
+        st: &mut Status,
+        mem: &mut M,
+    ) -> Result<(), ModuleError> {
+        let cycle = self.cycle;
+        let d = &mut self.dma;
+        let k = d.k;
+        let read = |mem: &mut M, addr: u32, st: &mut Status| {
+            st.mem_addr = addr;
+            mem.read(addr).ok_or(ModuleError::Memory {
+                cycle,
+                addr,
+                write: false,
+            })
+        };
+        match d.st.kind {
+            DmaKind::Ldctx => {
+                let v = read(mem, d.base.wrapping_add(k), st)?;
+                let sk = d.set as usize + k as usize;
+                self.cm
+                    .write(d.block as usize, sk % 8, d.ctx as usize + sk / 8, v);
+                self.stats.dma.ldctx_words += 1;
+            }
+            DmaKind::Ldfb => {
+                let v = read(mem, d.base.wrapping_add(k / 2), st)?;
+                let e = if k.is_multiple_of(2) {
+                    v as u16
+                } else {
+                    (v >> 16) as u16
+                };
+                self.fb.set(
+                    d.st.fb_set as usize,
+                    d.bank as usize,
+                    d.rfb as u64 + k as u64,
+                    e,
+                );
+                self.stats.dma.ldfb_words += (k % 2) as u64;
+            }
+            DmaKind::Stfb => {
+                // Entries are read in cycles t+1 .. t+2w; word m is written at the end of
+                // t+2+2m; the last busy cycle t+1+2w only retires (read-latency cycle).
+                if d.st.remaining > 1 {
+                    let e = self.fb.get(
+                        d.st.fb_set as usize,
+                        d.bank as usize,
+                        d.rfb as u64 + k as u64,
+                    );
+                    if k.is_multiple_of(2) {
+                        d.low = e;
+                    } else {
+                        let addr = d.base.wrapping_add(k / 2);
+                        let v = (e as u32) << 16 | d.low as u32;
+                        st.mem_addr = addr;
+                        st.mem_we = true;
+                        st.mem_wdata = v;
+                        if !mem.write(addr, v) {
+                            return Err(ModuleError::Memory {
+                                cycle,
+                                addr,
+                                write: true,
+                            });
+                        }
+                        self.stats.dma.stfb_words += 1;
+                    }
+                }
+            }
+        }
+        self.stats.dma.busy_cycles += 1;
+        d.k += 1;
+        d.st.remaining -= 1;
+        if d.st.remaining == 0 {
+            // Idle: all DMA state reads 0 (kind = 0, fb_set = 0).
+            *d = Dma::default();
+        }
+        Ok(())
+    }
+
+    // ----- Observability (architecture.md §5) -----
+
+    /// Cell `i` (row-major `8·row + col`).
+    pub fn cell(&self, i: usize) -> CellState {
+        self.array.cell(i)
+    }
+
+    /// All cells, row-major.
+    pub fn cells(&self) -> [CellState; 64] {
+        std::array::from_fn(|i| self.array.cell(i))
+    }
+
+    pub fn array(&self) -> &Array {
+        &self.array
+    }
+    pub fn cm(&self) -> &ContextMemory {
+        &self.cm
+    }
+    pub fn fb(&self) -> &FrameBuffer {
+        &self.fb
+    }
+    pub fn zbuf(&self) -> &ZBuffer {
+        &self.z
+    }
+    pub fn dma(&self) -> DmaState {
+        self.dma.st
+    }
+    /// Z requests latched for commit in the current cycle.
+    pub fn z_pending(&self) -> [Option<ZRequest>; 2] {
+        self.zreq
+    }
+    /// Status outputs of the last cycle run.
+    pub fn last_status(&self) -> Status {
+        self.last_status
+    }
+    /// What the Z-buffer did in the last cycle run.
+    pub fn last_zcycle(&self) -> ZCycle {
+        self.last_z
+    }
+    pub fn stats(&self) -> &ModuleStats {
+        &self.stats
+    }
+
+    // ----- Test and harness pokes (not instructions) -----
+
+    /// Overwrite a cell's registers, OUT, flags, awake and tag (not its context register).
+    pub fn poke_cell(&mut self, i: usize, s: &CellState) {
+        self.array.poke(i & 63, s);
+    }
+    /// Write a context-memory word as the DMA would.
+    pub fn poke_cm(&mut self, block: usize, set: usize, ctx: usize, word: u32) {
+        self.cm.write(block, set, ctx, word);
+    }
+    /// Write a frame-buffer entry.
+    pub fn poke_fb(&mut self, set: usize, bank: usize, addr: usize, v: u16) {
+        self.fb.set(set, bank, addr as u64, v);
+    }
+    /// Write a Z-buffer entry (linear address; ignored when out of range).
+    pub fn poke_z(&mut self, addr: usize, depth: u16, colour: u32) {
+        if addr < self.z.depth.len() {
+            self.z.depth[addr] = depth;
+            self.z.colour[addr] = colour & 0xff_ffff;
+        }
+    }
+}
