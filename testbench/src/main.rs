@@ -9,6 +9,8 @@ mod cli;
 cli::commands! {
     Asm => asm,
     Disasm => disasm,
+    Run => run,
+    Bench => bench,
 }
 
 fn main() -> std::process::ExitCode {

@@ -2,7 +2,9 @@
 //! `commands!` macro that builds the top-level parser, and small helpers for files.
 
 pub mod asm;
+pub mod bench;
 pub mod disasm;
+pub mod run;
 
 use std::io::Write as _;
 use std::path::Path;

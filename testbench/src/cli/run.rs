@@ -1,0 +1,107 @@
+//! `morpho run`: run a memory image to `halt` (or to the cycle limit) and print a summary.
+
+use super::{write_output, CliError};
+use model::image::MemoryImage;
+use model::sim::{run_image, Config, Outcome};
+use std::path::PathBuf;
+
+/// The engine that runs the image.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Engine {
+    /// The behavioural model (fast; the executable spec).
+    Model,
+}
+
+/// Run a memory image (hex or binary, as written by `morpho asm`) on an engine.
+///
+/// Prints the cycle count, the final TinyRISC registers and counters: contexts executed,
+/// DMA words, Z-buffer writes and rejects, idle and sleeping cell-cycles. A program that does
+/// not halt within --max-cycles stops there with a message and exit status 1.
+#[derive(clap::Args, Debug)]
+#[command(after_help = "Examples:
+  morpho run build/sample.hex
+  morpho run build/k.hex --max-cycles 1000000 --vcd waves/run.vcd --json")]
+pub struct Args {
+    /// Memory image file (hex text or binary)
+    #[arg(value_name = "IMAGE")]
+    image: PathBuf,
+
+    /// Engine to run on
+    #[arg(long, value_enum, default_value_t = Engine::Model)]
+    engine: Engine,
+
+    /// Stop after this many cycles if the program has not halted
+    #[arg(long, value_name = "N", default_value_t = 100_000_000)]
+    max_cycles: u64,
+
+    /// Stream a VCD waveform of the architectural signals (docs/architecture.md §6)
+    #[arg(long, value_name = "FILE")]
+    vcd: Option<PathBuf>,
+
+    /// Print the report as JSON instead of text
+    #[arg(long)]
+    json: bool,
+
+    /// Z-buffer size WxH
+    #[arg(long, value_name = "WxH", default_value = "64x64", value_parser = parse_size)]
+    zbuffer: (u32, u32),
+
+    /// External memory size in 32-bit words
+    #[arg(long, value_name = "WORDS", default_value_t = 1 << 20)]
+    mem_words: usize,
+}
+
+/// `WxH` with both in 1..=4096.
+pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WxH (e.g. 64x64), found '{s}'"))?;
+    let num = |t: &str| {
+        t.trim()
+            .parse::<u32>()
+            .ok()
+            .filter(|v| (1..=4096).contains(v))
+            .ok_or_else(|| format!("'{t}' is not a size in 1..=4096 (in '{s}')"))
+    };
+    Ok((num(w)?, num(h)?))
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    let path = args.image.display().to_string();
+    let image =
+        MemoryImage::load(&args.image).map_err(|e| CliError::input(format!("{path}: {e}")))?;
+    let cfg = Config {
+        z_width: args.zbuffer.0,
+        z_height: args.zbuffer.1,
+        mem_words: args.mem_words,
+        max_cycles: args.max_cycles,
+        ..Config::default()
+    };
+    cfg.validate().map_err(|e| CliError::Usage(e.to_string()))?;
+    if let Some(dir) = args.vcd.as_deref().and_then(|p| p.parent()) {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                CliError::input(format!("{}: cannot create directory: {e}", dir.display()))
+            })?;
+        }
+    }
+    let report = match args.engine {
+        Engine::Model => run_image(&image, &cfg, args.vcd.as_deref())
+            .map_err(|e| CliError::input(format!("{path}: {e}")))?,
+    };
+    let text = if args.json {
+        serde_json::to_string_pretty(&report)
+            .map_err(|e| CliError::Internal(format!("JSON: {e}")))?
+            + "\n"
+    } else {
+        format!("{report}\n")
+    };
+    write_output(None, text.as_bytes())?;
+    if report.outcome == Outcome::CycleLimit {
+        return Err(CliError::input(format!(
+            "{path}: no halt within {} cycles (raise --max-cycles if the program is meant to run longer)",
+            args.max_cycles
+        )));
+    }
+    Ok(())
+}
