@@ -11,6 +11,8 @@ cli::commands! {
     Disasm => disasm,
     Run => run,
     Bench => bench,
+    Convert => convert,
+    Info => info,
 }
 
 fn main() -> std::process::ExitCode {

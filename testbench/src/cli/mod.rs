@@ -3,7 +3,9 @@
 
 pub mod asm;
 pub mod bench;
+pub mod convert;
 pub mod disasm;
+pub mod info;
 pub mod run;
 
 use std::io::Write as _;

@@ -1,0 +1,85 @@
+//! `morpho run`, `bench`, `convert` and `info` through the binary.
+
+mod cli_common;
+use cli_common::*;
+
+fn sample_image(d: &std::path::Path) -> std::path::PathBuf {
+    let hex = d.join("sample.hex");
+    ok(&[
+        "asm",
+        "kernels/asm/sample.s",
+        "--contexts",
+        "kernels/asm/sample.ctx",
+        "-o",
+        s(&hex),
+        "-q",
+    ]);
+    hex
+}
+
+#[test]
+fn run_model_halts_and_reports() {
+    let d = scratch("run-model");
+    let hex = sample_image(&d);
+    let vcd = d.join("w/run.vcd");
+    let r = ok(&["run", s(&hex), "--vcd", s(&vcd)]);
+    assert!(r.stdout.starts_with("halted after "), "{}", r.stdout);
+    assert!(r.stdout.contains("DMA: "), "{}", r.stdout);
+    let text = std::fs::read_to_string(&vcd).unwrap();
+    assert!(text.contains("$scope module morpho $end"), "VCD scope");
+    let j = ok(&["run", s(&hex), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&j.stdout).unwrap();
+    assert_eq!(v["outcome"], "halted");
+    assert!(v["cycles"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn run_cycle_limit_is_an_error() {
+    let d = scratch("run-limit");
+    let src = d.join("spin.s");
+    std::fs::write(&src, "loop: j loop\n").unwrap();
+    let hex = d.join("spin.hex");
+    ok(&["asm", s(&src), "-o", s(&hex), "-q"]);
+    let r = morpho(&["run", s(&hex), "--max-cycles", "1000"]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stdout.contains("cycle limit reached: 1000 cycles"), "{}", r.stdout);
+    assert!(r.stderr.contains("no halt within 1000 cycles"), "{}", r.stderr);
+}
+
+#[test]
+fn run_rejects_bad_images_and_sizes() {
+    let d = scratch("run-bad");
+    let bad = d.join("bad.hex");
+    std::fs::write(&bad, "@0\nzz\n").unwrap();
+    let r = morpho(&["run", s(&bad)]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("bad.hex"), "{}", r.stderr);
+    let hex = sample_image(&d);
+    let r = morpho(&["run", s(&hex), "--zbuffer", "0x64"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+}
+
+#[test]
+fn bench_model_reports_throughput() {
+    let r = ok(&["bench", "model", "--cycles", "20000", "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    assert_eq!(v["cycles"].as_u64(), Some(20000));
+    assert!(v["cycles_per_second"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn convert_and_info_round_trip() {
+    let d = scratch("convert");
+    let tri = d.join("ball.tri");
+    let r = ok(&["convert", "builtin:icosphere:2", s(&tri)]);
+    assert!(r.stdout.contains("320 triangles"), "{}", r.stdout);
+    let ply = d.join("ball.ply");
+    ok(&["convert", "--ascii-ply", s(&tri), s(&ply)]);
+    let j = ok(&["info", s(&ply), "--json"]);
+    let v: serde_json::Value = serde_json::from_str(&j.stdout).unwrap();
+    assert_eq!(v["triangles"].as_u64(), Some(320));
+    assert_eq!(v["format"], "ply ascii");
+    let r = morpho(&["info", "builtin:nosuch"]);
+    assert_eq!(r.code, 1);
+    assert!(r.stderr.contains("builtin:nosuch"), "{}", r.stderr);
+}
