@@ -13,6 +13,8 @@ cli::commands! {
     Bench => bench,
     Convert => convert,
     Info => info,
+    Render => render,
+    Stats => stats,
 }
 
 fn main() -> std::process::ExitCode {

@@ -6,7 +6,9 @@ pub mod bench;
 pub mod convert;
 pub mod disasm;
 pub mod info;
+pub mod render;
 pub mod run;
+pub mod stats;
 
 use std::io::Write as _;
 use std::path::Path;

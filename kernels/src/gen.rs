@@ -1,0 +1,638 @@
+//! The kernel's sources, generated as text and assembled by the project's assembler
+//! (`model::asm`): a context file (row block: the pixel loop with its row stagger; column
+//! block: batch init and the row step) and a TinyRISC program (docs/kernels.md §4–§5).
+//!
+//! Generating the text from Rust keeps the FB slot map, the register allocation and the
+//! schedule in one place; `morpho render --dump-kernel DIR` (and [`KernelSource`]) writes
+//! the exact text that was assembled.
+
+use crate::format::F;
+use crate::setup::{slot, CHANNELS};
+use model::asm::{build_kernel, AsmError, KernelOptions, Source};
+use model::image::MemoryImage;
+use std::fmt::Write as _;
+
+/// Pixel-loop period: 8 rows × 4 Z-buffer slots (one pair of cells, one pixel per port).
+pub const PERIOD: usize = 32;
+/// The pixel loop's per-cell ops after its ZSTOR slots (see [`pixel_ops`]).
+pub const PIXEL_OPS: usize = 11;
+/// Row-block contexts after the pixel loop: the per-row fix-ups that end a row step
+/// (see [`fixup_contexts`]).
+pub const FIXUP: usize = PERIOD;
+/// Words per batch in external memory: two banks of 1024 16-bit entries.
+pub const BATCH_WORDS: u32 = 1024;
+/// DMA chunk (words): a row step issues up to two, each busy for 2 × CHUNK cycles.
+pub const CHUNK: u32 = 128;
+/// Chunks per batch.
+pub const CHUNKS: u32 = BATCH_WORDS / CHUNK;
+/// Header words before the first batch: batch count, Z clear word, 2 reserved.
+pub const HEADER_WORDS: u32 = 4;
+
+/// When finished cells get their next row (docs/kernels.md §5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Refill {
+    /// The source's scheme: every cell finishes its span (PBRAN L1), then all advance to
+    /// their next row together (PTARG L1).
+    Sync,
+    /// Refill as soon as the awake count drops below `A − A/2^k` (A = cells active after
+    /// the last refill): the active cells park (PBRAN L3), the finished ones wake (PTARG
+    /// L1) for their row step, the parked ones resume (PTARG L3).
+    ///
+    /// **Not correct yet**: the row step's `wfbi` stores the OUT of all 8 cells of a line,
+    /// parked ones included, so their edge-walker state in the FB is overwritten. It needs
+    /// stateless edges (bound = b0 + q·j + ⌊(rr·j + K)/D⌋ by DIVST each row); kept for
+    /// measurement, rejected by [`crate::render::render`].
+    Async(u32),
+}
+
+/// Kernel parameters that change the generated code.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct KernelParams {
+    /// Word address of the header (batches follow it).
+    pub data_base: u32,
+    /// Span-loop unrolling: iterations between `rcawk` checks (1 or 2).
+    pub unroll: u32,
+    pub refill: Refill,
+}
+
+impl Default for KernelParams {
+    fn default() -> Self {
+        KernelParams {
+            data_base: 0,
+            unroll: 2,
+            refill: Refill::Sync,
+        }
+    }
+}
+
+/// The generated texts and the assembled image.
+#[derive(Clone, Debug)]
+pub struct KernelSource {
+    pub program: String,
+    pub contexts: String,
+    pub image: MemoryImage,
+    /// One past the last word of the image (program + contexts).
+    pub end: u32,
+    /// Distinct contexts used per block (row, column).
+    pub contexts_used: (usize, usize),
+    /// Word address of the data header.
+    pub data_base: u32,
+    /// Program labels by address (for pc profiles).
+    pub labels: Vec<(u32, String)>,
+}
+
+/// The pixel loop's ops of one cell, in order, after the cell's ZSTOR slot: advance x and
+/// the scaled coordinate kk, sleep past the span's end, recompute z, R, G, B from kk.
+/// Only `ADDAB r6` writes OUT/flags before the PBRAN; the value ops reload OUT per channel.
+pub fn pixel_ops() -> [String; PIXEL_OPS] {
+    let mut v: Vec<String> = vec![
+        "INCMT r0 r0 nout".into(),
+        "ADDAB r6 r6 r7".into(),
+        "PBRANGT L1".into(),
+    ];
+    for c in 0..CHANNELS {
+        v.push(format!("BYPAS out r{} <<{F}", 12 + c));
+        v.push(format!("MACAB r{} r{} r6 >>{F} nout", 2 + c, 8 + c));
+    }
+    v.try_into().expect("11 ops")
+}
+
+/// Row `r`'s context at pixel-loop cycle `t` (0..32), and whether it is a wrapped op (one
+/// that belongs after cycle 31 of its own iteration): row r sends in cycles 4r..4r+3 (the
+/// stagger: one row owns both ports for 4 cycles, so no two requests ever meet on a port)
+/// and runs its 11 ops right after, wrapping into the next iteration for rows 5..7.
+pub fn pixel_context(r: usize, t: usize) -> (Option<String>, bool) {
+    let start = 4 * r;
+    if (start..start + 4).contains(&t) {
+        let p = t - start;
+        return (Some(format!("ZSTOR r0 #0x{:02x}", 3u32 << (2 * p))), false);
+    }
+    let i = (t + PERIOD - start - 4) % PERIOD;
+    if i < PIXEL_OPS {
+        let wrapped = start + 4 + i >= PERIOD;
+        (Some(pixel_ops()[i].clone()), wrapped)
+    } else {
+        (None, false)
+    }
+}
+
+/// The two per-row contexts that end a row step. A cell that starts a span enters the
+/// pixel loop at cycle 0, but rows 5..7 run the *end* of their previous iteration there
+/// (their ops wrap past cycle 31). Row 5 wraps into `MACAB r4` (needs OUT = G base·2^F),
+/// row 6 into `MACAB r2` (needs OUT = z base·2^F), row 7 into its whole advance (needs to
+/// start one pixel early: x − 1, kk − step). Rows 0..4 do not wrap.
+pub fn fixup_contexts() -> [[Option<String>; 8]; 2] {
+    let mut a: [Option<String>; 8] = Default::default();
+    let mut b: [Option<String>; 8] = Default::default();
+    a[5] = Some(format!("BYPAS out r14 <<{F}"));
+    a[6] = Some(format!("BYPAS out r12 <<{F}"));
+    a[7] = Some("DECMT r0 r0 nout".into());
+    b[7] = Some("SUBAB r6 r6 r7 nout".into());
+    [a, b]
+}
+
+/// Column-block contexts (SIMD: the same op in all 8 column sets), by name.
+struct ColTable {
+    names: Vec<&'static str>,
+    texts: Vec<String>,
+}
+
+impl ColTable {
+    fn new() -> Self {
+        ColTable {
+            names: Vec::new(),
+            texts: Vec::new(),
+        }
+    }
+    fn add(&mut self, name: &'static str, text: impl Into<String>) {
+        self.names.push(name);
+        self.texts.push(text.into());
+    }
+    fn idx(&self, name: &str) -> usize {
+        self.names
+            .iter()
+            .position(|n| *n == name)
+            .unwrap_or_else(|| panic!("kernel generator: no context {name}"))
+    }
+}
+
+/// Which FB bus an FB context reads.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Bus {
+    A,
+    B,
+}
+
+/// The column block: batch init and the row step. Register map (docs/kernels.md §4):
+/// r0 x, r1 y, r2 z, r3..r5 R G B (the ZSTOR block), r6 kk, r7 step, r8..r11 x-mantissas,
+/// r12..r15 row bases; during the row step r2..r6 are scratch.
+fn col_table() -> ColTable {
+    let mut t = ColTable::new();
+    t.add("PT1", "PTARG L1");
+    t.add("PT2", "PTARG L2");
+    t.add("PT3", "PTARG L3");
+    t.add("PB1", "PBRAN L1");
+    t.add("PB3", "PBRAN L3");
+    // Batch init: y, step and the x-mantissas stay in registers for the whole batch.
+    t.add("I_Y", "BYPSB r1 FBB nout");
+    t.add("I_STEP", "BYPSB r7 FBB nout");
+    t.add("I_MZ", "BYPAS r8 FBA nout");
+    t.add("I_MR", "BYPAS r9 FBA nout");
+    t.add("I_MG", "BYPAS r10 FBA nout");
+    t.add("I_MB", "BYPSB r11 FBB nout");
+    // Row step: next row, finished trapezoids sleep on L2.
+    t.add("YINC", "INCMT r1 r1 nout");
+    t.add("CMPJ", "CMPAB r1 FBB");
+    t.add("PBD", "PBRANGE L2");
+    // Edges in closed form, n = y − y_pre: b = b0 + q·n + ⌊(rr·n + k)/D⌋. Only reads the
+    // FB, so cells that are not being stepped keep everything.
+    t.add("NN", "SUBAB r6 r1 FBB nout");
+    t.add("LD", "BYPSB r5 FBB nout");
+    t.add("RR", "MULAB out FBA r6");
+    t.add("KADD", "MACAB out FBA #1");
+    t.add("DIV", "DIVST out r5");
+    t.add("QNL", "MULAB r2 FBA r6 nout");
+    t.add("AQL", "ADDAB r2 r2 OUT nout");
+    t.add("B0L", "ADDAB r2 r2 FBB nout");
+    t.add("QNR", "MULAB r0 FBA r6 nout");
+    t.add("AQR", "ADDAB r0 r0 OUT nout");
+    t.add("B0R", "ADDAB r0 r0 FBB nout");
+    // Span [x0, x_last] in the window; empty spans sleep on L1 before anything is scaled.
+    t.add("XLO", "MAXAB r2 r2 FBB nout");
+    t.add("XHI", "MINAB r0 r0 FBB nout");
+    t.add("DEC0", "DECMT r0 r0 nout");
+    t.add("KK", "SUBAB r6 r2 r0");
+    t.add("PBE", "PBRANGT L1");
+    t.add("KKM", "MULAB r6 r6 r7 nout");
+    t.add("XR", "SUBAB r5 r0 FBB nout");
+    t.add("XRM", "MULAB r5 r5 r7 nout");
+    t.add("YR", "SUBAB r4 r1 FBB nout");
+    t.add("YRM", "MULAB r4 r4 r7 nout");
+    // Row bases at x_last: OUT = B0·2^F (+ lo) + m·xrk, then base = (OUT + my·jj) >> F.
+    const BHI: [&str; 4] = ["BHI0", "BHI1", "BHI2", "BHI3"];
+    const BLO: [&str; 4] = ["BLO0", "BLO1", "BLO2", "BLO3"];
+    const BX: [&str; 4] = ["BX0", "BX1", "BX2", "BX3"];
+    const BY: [&str; 4] = ["BY0", "BY1", "BY2", "BY3"];
+    const V0: [&str; 4] = ["V00", "V01", "V02", "V03"];
+    const V1: [&str; 4] = ["V10", "V11", "V12", "V13"];
+    for c in 0..CHANNELS {
+        t.add(BHI[c], format!("BYPSB out FBB <<{F}"));
+        if c > 0 {
+            t.add(BLO[c], "MACAB out FBA #1");
+        }
+        t.add(BX[c], format!("MACAB out r{} r5", 8 + c));
+        t.add(BY[c], format!("MACAB r{} FBA r4 >>{F} nout", 12 + c));
+    }
+    t.add("X0", "BYPAS r0 r2 nout");
+    for c in [1, 2, 3, 0] {
+        t.add(V0[c], format!("BYPAS out r{} <<{F}", 12 + c));
+        t.add(V1[c], format!("MACAB r{} r{} r6 >>{F} nout", 2 + c, 8 + c));
+    }
+    t
+}
+
+/// The context file.
+fn contexts_text(col: &ColTable) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "// Rendering kernel contexts (generated by kernels::gen; docs/kernels.md).\n\
+         // Row block: ctx 0..31 the pixel loop, row r sending in cycles 4r..4r+3;\n\
+         // ctx 32, 33 the per-row fix-ups that end a row step (rows 5..7 wrap).\n\
+         .block row"
+    );
+    for t in 0..PERIOD {
+        for r in 0..8 {
+            if let (Some(text), _) = pixel_context(r, t) {
+                let _ = writeln!(s, "set {t},{r} {text};");
+            }
+        }
+    }
+    for (k, row) in fixup_contexts().iter().enumerate() {
+        for (r, text) in row.iter().enumerate() {
+            if let Some(text) = text {
+                let _ = writeln!(s, "set {},{r} {text};", FIXUP + k);
+            }
+        }
+    }
+    let _ = writeln!(
+        s,
+        "\n// Column block: batch init and the row step (SIMD: all 8 column sets alike)."
+    );
+    let _ = writeln!(s, ".block col");
+    for (k, (name, text)) in col.names.iter().zip(&col.texts).enumerate() {
+        let _ = writeln!(s, "// {name}");
+        for line in 0..8 {
+            let _ = write!(s, "set {k},{line} {text}; ");
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// TinyRISC program builder.
+struct Prog<'a> {
+    s: String,
+    col: &'a ColTable,
+    label: u32,
+}
+
+impl<'a> Prog<'a> {
+    fn line(&mut self, l: impl AsRef<str>) {
+        self.s.push_str("        ");
+        self.s.push_str(l.as_ref());
+        self.s.push('\n');
+    }
+    fn label(&mut self, l: impl AsRef<str>) {
+        let _ = writeln!(self.s, "{}:", l.as_ref());
+    }
+    fn fresh(&mut self, base: &str) -> String {
+        self.label += 1;
+        format!("{base}_{}", self.label)
+    }
+    /// All columns run a column-block context.
+    fn cb(&mut self, name: &str) {
+        let k = self.col.idx(name);
+        self.line(format!("cbcast 0,0,col,{k}     // {name}"));
+    }
+    /// A column-block context that reads the FB: 8 single-column broadcasts, each giving
+    /// the column's 8 cells their own entries (dist 2) of a slot.
+    fn fb(&mut self, name: &str, slot: usize, bus: Bus, set: u32) {
+        let k = self.col.idx(name);
+        for line in 0..8 {
+            let addr = 64 * slot + 8 * line;
+            let cmt = if line == 0 {
+                format!("     // {name}")
+            } else {
+                String::new()
+            };
+            match bus {
+                Bus::A => self.line(format!("sbcb {line},1,col,{k},{set},0,{addr},2{cmt}")),
+                Bus::B => self.line(format!("sbcb {line},1,col,{k},{set},1,{addr},2{cmt}")),
+            }
+        }
+    }
+    /// Issue the next DMA chunk of the next batch into FB set `target`, if any is left.
+    /// $3 memory address, $4 chunks left, $5 FB entry; chunks 0..3 go to bank 0, 4..7 to 1.
+    fn dma_step(&mut self, target: u32) {
+        let skip = self.fresh("_dskip");
+        let b1 = self.fresh("_dbank1");
+        let common = self.fresh("_dnext");
+        self.line(format!("beq $4, $0, {skip}"));
+        self.line(format!("slti $6, $4, {}", CHUNKS / 2 + 1));
+        self.line(format!("bne $6, $0, {b1}"));
+        self.line(format!("ldfb $3,{target},0,$5,{CHUNK}"));
+        self.line(format!("j {common}"));
+        self.label(&b1);
+        self.line(format!("ldfb $3,{target},1,$5,{CHUNK}"));
+        self.label(&common);
+        self.line(format!("addi $3, $3, {CHUNK}"));
+        self.line(format!("addi $5, $5, {}", 2 * CHUNK));
+        self.line("andi $5, $5, 1023");
+        self.line("addi $4, $4, -1");
+        self.label(&skip);
+    }
+    /// Start the DMA job of the batch at $7 (chunk state $3, $4, $5), $7 moves on.
+    fn dma_job(&mut self) {
+        self.line("move $3, $7");
+        self.line(format!("addi $4, $0, {CHUNKS}"));
+        self.line("addi $5, $0, 0");
+        self.line(format!("addi $7, $7, {BATCH_WORDS}"));
+    }
+}
+
+fn program_text(col: &ColTable, p: &KernelParams) -> String {
+    let mut g = Prog {
+        s: String::new(),
+        col,
+        label: 0,
+    };
+    let _ = writeln!(
+        g.s,
+        "// Rendering kernel program (generated by kernels::gen; docs/kernels.md §5).\n\
+         // $2 batches left, $3/$4/$5 DMA chunk address/count/FB entry, $7 next batch,\n\
+         // $1 awake count, $6 scratch, $9 Z clear word, $10 header,\n\
+         // $11 cells active at the last refill, $12 refill threshold.\n\
+         .equ HDR, {}\n.entry main",
+        p.data_base
+    );
+    g.label("main");
+    g.line("li $1, __ctx_row_base");
+    g.line("ldctx $1,0,row,0,__ctx_row_words");
+    g.line("li $1, __ctx_col_base");
+    g.line("ldctx $1,0,col,0,__ctx_col_words");
+    g.line("li $10, HDR");
+    g.line("lw $2, 0($10)");
+    g.line("lw $9, 1($10)");
+    g.line(format!("addi $7, $10, {HEADER_WORDS}"));
+    g.line("beq $2, $0, finish");
+    g.dma_job();
+    // First chunk of batch 0 loads while the Z-buffer clears.
+    g.dma_step(0);
+    g.label("clear");
+    g.line("zclr $9");
+    g.line("j batch_0");
+    for s in 0..2u32 {
+        let o = 1 - s;
+        g.label(format!("batch_{s}"));
+        // The rest of this batch's data (normally already loaded during the last batch).
+        g.label(format!("fin_{s}"));
+        g.line(format!("beq $4, $0, go_{s}"));
+        g.dma_step(s);
+        g.line(format!("j fin_{s}"));
+        g.label(format!("go_{s}"));
+        g.line("addi $2, $2, -1");
+        g.line(format!("beq $2, $0, nonext_{s}"));
+        g.dma_job();
+        g.line(format!("j init_{s}"));
+        g.label(format!("nonext_{s}"));
+        g.line("addi $4, $0, 0");
+        g.label(format!("init_{s}"));
+        // Wake every cell, load the registers that live for the whole batch, then put
+        // every cell to sleep on L1: "needs its next row".
+        g.cb("PT1");
+        g.cb("PT2");
+        g.cb("PT3");
+        g.fb("I_Y", slot::KR_YPRE, Bus::B, s);
+        g.fb("I_STEP", slot::MR_STEP, Bus::B, s);
+        g.fb("I_MZ", slot::MZ_HIZ, Bus::A, s);
+        g.fb("I_MR", slot::MR_STEP, Bus::A, s);
+        g.fb("I_MG", slot::MG_MB, Bus::A, s);
+        g.fb("I_MB", slot::MG_MB, Bus::B, s);
+        g.cb("PB1");
+        g.line("addi $11, $0, 0");
+        // Refill: park the active cells (L3), wake the ones that need a row (L1), step them.
+        // $11 = cells active when the refill started.
+        g.label(format!("refill_{s}"));
+        g.cb("PB3");
+        g.cb("PT1");
+        g.cb("YINC");
+        g.fb("CMPJ", slot::QR_JEND, Bus::B, s);
+        g.cb("PBD");
+        g.line("rcawk $1");
+        g.line(format!("bne $1, $0, rowstep_{s}"));
+        g.line(format!("beq $11, $0, done_{s}"));
+        g.line(format!("j wake_{s}"));
+        g.label(format!("rowstep_{s}"));
+        g.dma_step(o);
+        g.fb("NN", slot::KR_YPRE, Bus::B, s);
+        // Left edge → r2, right edge → r0.
+        for (dslot, rrslot, kslot, qslot, b0slot, qn, aq, b0) in [
+            (
+                slot::RRL_DL,
+                slot::RRL_DL,
+                slot::KL_DR,
+                slot::QL_B0L,
+                slot::QL_B0L,
+                "QNL",
+                "AQL",
+                "B0L",
+            ),
+            (
+                slot::KL_DR,
+                slot::RRR_B0R,
+                slot::KR_YPRE,
+                slot::QR_JEND,
+                slot::RRR_B0R,
+                "QNR",
+                "AQR",
+                "B0R",
+            ),
+        ] {
+            g.fb("LD", dslot, Bus::B, s);
+            g.fb("RR", rrslot, Bus::A, s);
+            g.fb("KADD", kslot, Bus::A, s);
+            for _ in 0..16 {
+                g.cb("DIV");
+            }
+            g.fb(qn, qslot, Bus::A, s);
+            g.cb(aq);
+            g.fb(b0, b0slot, Bus::B, s);
+        }
+        g.fb("XLO", slot::MYZ_XLO, Bus::B, s);
+        g.fb("XHI", slot::MYR_XHI, Bus::B, s);
+        g.cb("DEC0");
+        g.cb("KK");
+        g.cb("PBE");
+        g.dma_step(o);
+        g.cb("KKM");
+        g.fb("XR", slot::MYG_XREF, Bus::B, s);
+        g.cb("XRM");
+        g.fb("YR", slot::MYB_YREF, Bus::B, s);
+        g.cb("YRM");
+        const BHI: [&str; 4] = ["BHI0", "BHI1", "BHI2", "BHI3"];
+        const BLO: [&str; 4] = ["BLO0", "BLO1", "BLO2", "BLO3"];
+        const BX: [&str; 4] = ["BX0", "BX1", "BX2", "BX3"];
+        const BY: [&str; 4] = ["BY0", "BY1", "BY2", "BY3"];
+        const V0: [&str; 4] = ["V00", "V01", "V02", "V03"];
+        const V1: [&str; 4] = ["V10", "V11", "V12", "V13"];
+        for c in 0..CHANNELS {
+            let hs = if c == 0 { slot::MZ_HIZ } else { slot::lohi(c) };
+            g.fb(BHI[c], hs, Bus::B, s);
+            if c > 0 {
+                g.fb(BLO[c], slot::lohi(c), Bus::A, s);
+            }
+            g.cb(BX[c]);
+            g.fb(BY[c], slot::my(c), Bus::A, s);
+        }
+        g.cb("X0");
+        // First pixel's values; z last, so OUT ends as z base·2^F (row 6's fix-up need).
+        for c in [1, 2, 3, 0] {
+            g.cb(V0[c]);
+            g.cb(V1[c]);
+        }
+        for k in 0..2 {
+            g.line(format!(
+                "cbcast 0,0,row,{}     // row fix-up {k}",
+                FIXUP + k
+            ));
+        }
+        // Resume the parked cells; the span loop runs until the refill threshold.
+        g.label(format!("wake_{s}"));
+        g.cb("PT3");
+        g.line("rcawk $11");
+        g.line(format!("beq $11, $0, refill_{s}"));
+        match p.refill {
+            Refill::Sync => g.line("addi $12, $0, 1"),
+            Refill::Async(k) => {
+                g.line(format!("srai $12, $11, {}", k.clamp(1, 6)));
+                g.line("sub $12, $11, $12");
+            }
+        }
+        g.label(format!("span_{s}"));
+        for _ in 0..p.unroll.clamp(1, 2) {
+            for t in 0..PERIOD {
+                g.line(format!("cbcast 0,0,row,{t}"));
+            }
+        }
+        g.line("rcawk $1");
+        g.line("slt $6, $1, $12");
+        g.line(format!("beq $6, $0, span_{s}"));
+        g.line("move $11, $1");
+        g.line(format!("j refill_{s}"));
+        g.label(format!("done_{s}"));
+        g.line("beq $2, $0, finish");
+        g.line(format!("j batch_{o}"));
+    }
+    g.label("finish");
+    g.line("halt");
+    g.s
+}
+
+/// Generate and assemble the kernel. The program goes at word 0, the context images right
+/// after it; `params.data_base` must lie beyond [`KernelSource::end`] (see [`build`]).
+pub fn generate(params: &KernelParams) -> Result<KernelSource, AsmError> {
+    let col = col_table();
+    let contexts = contexts_text(&col);
+    let program = program_text(&col, params);
+    // Pass 1 places the contexts far away to learn the program's length (`li` is always
+    // two words, so the length does not depend on the addresses).
+    let far = KernelOptions {
+        ctx_base: 1 << 24,
+        ..KernelOptions::default()
+    };
+    let k = build_kernel(
+        Some(Source::new("kernel.s", &program)),
+        Some(Source::new("kernel.ctx", &contexts)),
+        &far,
+    )?;
+    let prog_end = k
+        .program
+        .as_ref()
+        .map(|p| {
+            p.segments
+                .iter()
+                .map(|s| s.addr + s.words.len() as u32)
+                .max()
+                .unwrap_or(0)
+        })
+        .unwrap_or(0);
+    let opts = KernelOptions {
+        ctx_base: prog_end.next_multiple_of(8),
+        ..KernelOptions::default()
+    };
+    let k = build_kernel(
+        Some(Source::new("kernel.s", &program)),
+        Some(Source::new("kernel.ctx", &contexts)),
+        &opts,
+    )?;
+    let end = k.image.end() as u32;
+    let contexts_used = k
+        .contexts
+        .as_ref()
+        .map(|c| (c.row.len() / 8, c.col.len() / 8))
+        .unwrap_or((0, 0));
+    Ok(KernelSource {
+        program,
+        contexts,
+        image: k.image,
+        end,
+        contexts_used,
+        data_base: params.data_base,
+        labels: k
+            .program
+            .as_ref()
+            .map(|p| {
+                p.labels()
+                    .into_iter()
+                    .flat_map(|(a, ns)| ns.into_iter().map(move |n| (a, n)))
+                    .collect()
+            })
+            .unwrap_or_default(),
+    })
+}
+
+/// Generate the kernel with its data at the first multiple of 256 after the image (or at
+/// `data_base` if given and free).
+pub fn build(data_base: Option<u32>, params: &KernelParams) -> Result<KernelSource, AsmError> {
+    let probe = generate(&KernelParams {
+        data_base: 0,
+        ..*params
+    })?;
+    let base = match data_base {
+        Some(b) if b >= probe.end => b,
+        _ => probe.end.next_multiple_of(256),
+    };
+    generate(&KernelParams {
+        data_base: base,
+        ..*params
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn assembles_and_fits_the_context_memory() {
+        let k = build(None, &KernelParams::default()).expect("kernel assembles");
+        assert!(
+            k.contexts_used.0 <= 64 && k.contexts_used.1 <= 64,
+            "{:?}",
+            k.contexts_used
+        );
+        assert!(k.end < 0x1000, "kernel image ends at {:#x}", k.end);
+    }
+
+    #[test]
+    fn stagger_never_shares_a_port() {
+        // Every cycle of the period, at most one ZSTOR context per port.
+        for t in 0..PERIOD {
+            let mut ports = [0u32; 2];
+            for r in 0..8 {
+                if let (Some(text), _) = pixel_context(r, t) {
+                    if let Some(mask) = text.strip_prefix("ZSTOR r0 #0x") {
+                        let m = u32::from_str_radix(mask, 16).unwrap();
+                        for p in 0..8 {
+                            if m >> p & 1 == 1 {
+                                ports[p & 1] += 1;
+                            }
+                        }
+                    }
+                }
+            }
+            assert!(ports[0] <= 1 && ports[1] <= 1, "cycle {t}: {ports:?}");
+        }
+    }
+}

@@ -1,0 +1,677 @@
+//! `kernels::render`: a scene through the kernel on the model (or the reference renderer),
+//! with the measurements of `morpho render` (docs/kernels.md §7).
+
+use crate::format;
+use crate::gen;
+use crate::pack::{self, Packer, Strategy};
+use crate::setup::{setup_triangle, Half, Piece, SetupError, SetupOptions};
+use model::image::Segment;
+use model::sim::{Config, Machine, Outcome, RunReport, SimError};
+use scene::render::{Framebuffer, RenderOptions as SceneOptions, RenderStats, Renderer};
+use scene::{Camera, Lighting, Projection, RenderSettings, SceneError, Shading, TriangleSource};
+use serde::Serialize;
+use std::path::PathBuf;
+
+/// Which engine renders.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Engine {
+    /// The kernel on the behavioural model.
+    Model,
+    /// The kernel on the RTL (model TinyRISC driving the RTL module).
+    Rtl,
+    /// Both, compared cycle by cycle.
+    Both,
+    /// The scene crate's f64 renderer only.
+    Reference,
+}
+
+/// Everything that can go wrong, as values.
+#[derive(Debug, thiserror::Error)]
+pub enum KernelError {
+    #[error(transparent)]
+    Scene(#[from] SceneError),
+    #[error("setup: {0}")]
+    Setup(#[from] SetupError),
+    #[error("kernel does not assemble (a bug in kernels::gen): {0}")]
+    Asm(String),
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    #[error("the kernel did not halt within {0} cycles (raise --max-cycles)")]
+    CycleLimit(u64),
+    #[error("{0}")]
+    Unsupported(String),
+    #[error("{0}")]
+    NotAvailable(String),
+}
+
+/// Options of [`render`].
+#[derive(Clone, Debug)]
+pub struct RenderOptions {
+    pub engine: Engine,
+    pub strategy: Strategy,
+    /// Image size (default: the scene's viewport, else 1024×1024, as the reference).
+    pub size: Option<(u32, u32)>,
+    pub projection: Projection,
+    /// Gouraud (the kernel's) or flat; Phong needs per-pixel lighting the kernel lacks.
+    pub shading: Shading,
+    pub background: [u8; 3],
+    /// VCD of the model run (architecture.md §6 names).
+    pub vcd: Option<PathBuf>,
+    pub max_cycles: u64,
+    pub setup: SetupOptions,
+    /// Span-loop unrolling: iterations between awake checks (1 or 2; 2 saves ~3 of 38
+    /// cycles per iteration and costs up to one extra iteration per row).
+    pub unroll: u32,
+    /// When finished cells get their next row.
+    pub refill: gen::Refill,
+    /// Word address of the scene data (default: after the kernel image).
+    pub data_base: Option<u32>,
+    /// Clocks for the fps / triangles-per-second figures.
+    pub clocks_mhz: Vec<f64>,
+    /// Also render with the reference and report the error against it.
+    pub compare: bool,
+    /// Attribute cycles to program regions (labels) by sampling the pc every cycle.
+    pub profile: bool,
+    /// Allow kernel variants known to be incorrect (for measurements only).
+    pub allow_experimental: bool,
+    /// Order the triangles of each window of [`SORT_WINDOW`] by shape (rows per half, area)
+    /// before packing, so that the 64 cells of a batch, which advance row by row together,
+    /// have spans of similar length. Host work per triangle, O(n log n); off = the
+    /// source's order (it rejected sorting as too costly for its host).
+    pub sort: bool,
+}
+
+/// Triangles sorted together (bounds host memory for huge meshes).
+pub const SORT_WINDOW: usize = 16384;
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            engine: Engine::Model,
+            strategy: Strategy::S2,
+            size: None,
+            projection: Projection::orthographic(scene::View::Front),
+            shading: Shading::Gouraud,
+            background: [0, 0, 0],
+            vcd: None,
+            max_cycles: 4_000_000_000,
+            setup: SetupOptions::default(),
+            unroll: 2,
+            refill: gen::Refill::Sync,
+            data_base: None,
+            clocks_mhz: vec![450.0, 100.0],
+            compare: true,
+            profile: false,
+            allow_experimental: false,
+            sort: true,
+        }
+    }
+}
+
+/// Speed at one clock.
+#[derive(Clone, Debug, Serialize)]
+pub struct Speed {
+    pub clock_mhz: f64,
+    pub fps: f64,
+    pub triangles_per_s: f64,
+    /// Same figures without the Z-buffer clear (the source's numbers exclude it).
+    pub fps_no_clear: f64,
+    pub triangles_per_s_no_clear: f64,
+}
+
+/// The error of an image against the reference.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct ImageError {
+    /// Over all pixels and channels (∞ when identical).
+    pub psnr_db: f64,
+    pub max_abs_error: u32,
+    pub pixels_differing: u64,
+    pub pixels_differing_pct: f64,
+    /// Pixels that differ, as a share of the pixels either image covers.
+    pub covered_differing_pct: f64,
+    /// Pixels covered in one image and not in the other.
+    pub coverage_mismatches: u64,
+    pub reference_fragments: u64,
+}
+
+/// What a kernel run measured.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct KernelStats {
+    pub cycles: u64,
+    /// Cycles of the Z-buffer clear (`zclr`: W·H/2), included in `cycles`.
+    pub clear_cycles: u64,
+    pub pieces: u64,
+    pub batches: u64,
+    /// Fragments sent to the Z-buffer and on screen (= the reference's fragment count).
+    pub fragments: u64,
+    pub fragments_per_cycle: f64,
+    /// ... over the cycles without the clear.
+    pub fragments_per_cycle_no_clear: f64,
+    pub cycles_per_triangle: f64,
+    pub z_requests: [u64; 2],
+    pub z_writes: [u64; 2],
+    pub z_conflicts: u64,
+    pub z_clipped: u64,
+    /// Requests per port-cycle (2 per cycle at most), without the clear.
+    pub z_port_utilisation: f64,
+    pub cell_cycles_executed: u64,
+    pub cell_cycles_predicated_off: u64,
+    pub cell_cycles_idle: u64,
+    pub cell_cycles_sleeping: u64,
+    pub overflow_events: u64,
+    pub contexts_row: usize,
+    pub contexts_col: usize,
+    pub program_words: u32,
+    pub dma_words: u64,
+    pub stalls_fb_interlock: u64,
+    pub stalls_dma: u64,
+    pub stalls_drain: u64,
+    pub speed: Vec<Speed>,
+    /// Cycles per program region (with `profile`).
+    pub profile: Vec<(String, u64)>,
+}
+
+/// The report of `morpho render` (`--json`).
+#[derive(Clone, Debug, Serialize)]
+pub struct RenderReport {
+    pub scene: String,
+    pub engine: Engine,
+    pub strategy: Strategy,
+    pub width: u32,
+    pub height: u32,
+    pub subpixel_bits: u32,
+    pub triangles: u64,
+    pub triangles_rasterized: u64,
+    pub kernel: Option<KernelStats>,
+    pub error: Option<ImageError>,
+    /// Reference render time on the host, for scale.
+    pub reference_seconds: Option<f64>,
+}
+
+/// The images and the report.
+pub struct RenderOutput {
+    pub report: RenderReport,
+    /// The engine's image (the reference's for `--engine reference`).
+    pub framebuffer: Framebuffer,
+    pub reference: Option<Framebuffer>,
+    /// The kernel's Z-buffer depths (kernel units), row-major.
+    pub depth: Option<Vec<u16>>,
+}
+
+/// Camera and lighting exactly as `scene::render_scene` chooses them.
+fn camera_and_lighting(
+    spec: &str,
+    o: &RenderOptions,
+) -> Result<(scene::SceneStream, Camera, Lighting), KernelError> {
+    let stream = scene::open_scene(spec)?;
+    let camera = Camera::for_scene(
+        &o.projection,
+        &stream.bounds,
+        stream.viewport.as_ref(),
+        o.size,
+        0.05,
+    )?;
+    let mut lighting = Lighting::default_for(&camera);
+    lighting.shading = o.shading;
+    Ok((stream, camera, lighting))
+}
+
+/// Span widths of a piece at its first and last row.
+fn piece_widths(p: &Piece) -> (i64, i64, i64) {
+    let rows = p.rows();
+    let width = |n: i64| {
+        let (l, r) = p.bounds(n);
+        (r.min(p.xhi as i64) - l.max(p.xlo as i64)).max(0)
+    };
+    (rows, width(1), width(rows.max(1)))
+}
+
+/// The sort key of a triangle: per half, its rows and its first and last span widths (a
+/// batch lasts as many row steps as its tallest piece, and each row step as long as its
+/// widest span), quantised so that near-equal shapes share a key.
+type ShapeKey = [i64; 6];
+fn shape_key(pieces: &[(Half, Piece)], strategy: Strategy) -> ShapeKey {
+    let half = |h: Half| {
+        pieces
+            .iter()
+            .filter(|p| p.0 == h)
+            .map(|p| piece_widths(&p.1))
+            .max()
+            .unwrap_or((0, 0, 0))
+    };
+    // Coarse buckets: relative steps of about 12 %.
+    let q = |v: i64| {
+        if v < 8 {
+            v
+        } else {
+            8 + (8.0 * (v as f64 / 8.0).log2()).round() as i64
+        }
+    };
+    let (a, b) = (half(Half::First), half(Half::Second));
+    let ka = [q(a.0), q(a.1), q(a.2)];
+    let kb = [q(b.0), q(b.1), q(b.2)];
+    match strategy {
+        // S2 runs all first halves, then all second halves: match both, first half first.
+        Strategy::S2 => [ka[0], ka[1], ka[2], kb[0], kb[1], kb[2]],
+        // S1 runs both halves side by side: the taller one decides.
+        Strategy::S1 => {
+            let (x, y) = if ka >= kb { (ka, kb) } else { (kb, ka) };
+            [x[0], x[1], x[2], y[0], y[1], y[2]]
+        }
+    }
+}
+
+/// Render `spec` with `opts`.
+pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelError> {
+    if opts.shading == Shading::Phong && opts.engine != Engine::Reference {
+        return Err(KernelError::Unsupported(
+            "the kernel shades per vertex (Gouraud or flat); Phong needs per-pixel lighting".into(),
+        ));
+    }
+    let (mut stream, camera, lighting) = camera_and_lighting(spec, opts)?;
+    let (w, h) = (camera.width(), camera.height());
+    let bits = format::subpixel_bits(w, h);
+    let sopts = SceneOptions {
+        subpixel_bits: bits,
+        background: opts.background,
+        ..SceneOptions::default()
+    };
+    let reference = |want: bool| -> Result<Option<(Framebuffer, RenderStats)>, KernelError> {
+        if !want {
+            return Ok(None);
+        }
+        let settings = RenderSettings {
+            projection: opts.projection,
+            size: Some((w, h)),
+            shading: opts.shading,
+            lighting: Some(lighting.clone()),
+            options: sopts,
+            ..RenderSettings::default()
+        };
+        let out = scene::render_scene(spec, &settings)?;
+        Ok(Some((out.framebuffer, out.stats)))
+    };
+    if opts.engine == Engine::Reference {
+        let (fb, stats) = reference(true)?.expect("reference");
+        return Ok(RenderOutput {
+            report: RenderReport {
+                scene: spec.to_string(),
+                engine: Engine::Reference,
+                strategy: opts.strategy,
+                width: w,
+                height: h,
+                subpixel_bits: bits,
+                triangles: stats.triangles_in,
+                triangles_rasterized: stats.triangles_rasterized,
+                kernel: None,
+                error: None,
+                reference_seconds: Some(stats.render_seconds),
+            },
+            framebuffer: fb,
+            reference: None,
+            depth: None,
+        });
+    }
+    if matches!(opts.engine, Engine::Rtl | Engine::Both) {
+        return Err(KernelError::NotAvailable(
+            "engine rtl/both: the kernel needs a W×H Z-buffer and runs millions of cycles; \
+             driving hdl::harness::RtlModule from kernels::render is not wired up yet — use \
+             --engine model (or `morpho run --engine rtl` on a dumped image)"
+                .into(),
+        ));
+    }
+
+    // Host side: project, light, snap (scene crate), set up pieces, pack batches.
+    let renderer = Renderer::new(&camera, &lighting, sopts)?;
+    let mut packer = Packer::new(opts.strategy);
+    let mut rstats = RenderStats::default();
+    let mut tris = Vec::new();
+    let mut screen = Vec::new();
+    // (shape key, pieces) of the current sort window.
+    let mut window: Vec<(ShapeKey, Vec<(Half, Piece)>)> = Vec::new();
+    let flush = |window: &mut Vec<(ShapeKey, Vec<(Half, Piece)>)>, packer: &mut Packer| {
+        if opts.sort {
+            window.sort_by_key(|w| w.0);
+        }
+        for (_, p) in window.drain(..) {
+            packer.add(&p);
+        }
+    };
+    loop {
+        tris.clear();
+        if stream.next_batch(4096, &mut tris)? == 0 {
+            break;
+        }
+        for t in &tris {
+            rstats.triangles_in += 1;
+            screen.clear();
+            renderer.prepare(t, &mut screen, &mut rstats);
+            for st in &screen {
+                rstats.triangles_rasterized += 1;
+                let pieces = setup_triangle(st, w, h, &opts.setup)?;
+                window.push((shape_key(&pieces, opts.strategy), pieces));
+                if window.len() >= SORT_WINDOW {
+                    flush(&mut window, &mut packer);
+                }
+            }
+        }
+    }
+    flush(&mut window, &mut packer);
+    let (batches, pieces) = packer.finish();
+
+    // The kernel image and the scene data.
+    let params = gen::KernelParams {
+        data_base: 0,
+        unroll: opts.unroll,
+        refill: opts.refill,
+    };
+    let kernel =
+        gen::build(opts.data_base, &params).map_err(|e| KernelError::Asm(e.to_string()))?;
+    let data = pack::data_words(&batches, format::clear_word(opts.background));
+    let mut image = kernel.image.clone();
+    let data_end = kernel.data_base as u64 + data.len() as u64;
+    image.segments.push(Segment {
+        addr: kernel.data_base,
+        words: data,
+    });
+    let mem_words = (data_end as usize).next_power_of_two().max(1 << 20);
+    if mem_words > 1 << 28 {
+        return Err(KernelError::Unsupported(format!(
+            "scene data needs {data_end} words of external memory (the model has at most 256 Mi)"
+        )));
+    }
+    if w > 4096 || h > 4096 {
+        return Err(KernelError::Unsupported(format!(
+            "{w}x{h}: the Z-buffer is at most 4096x4096"
+        )));
+    }
+    let cfg = Config {
+        z_width: w,
+        z_height: h,
+        mem_words,
+        max_cycles: opts.max_cycles,
+        ..Config::default()
+    };
+    let mut m = Machine::with_image(&cfg, &image)?;
+    if let Some(p) = &opts.vcd {
+        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+            let _ = std::fs::create_dir_all(dir);
+        }
+        m.open_vcd(p)?;
+    }
+    let mut profile = Vec::new();
+    let run = if opts.profile {
+        // Step by step, attributing each cycle to the label at or below the pc.
+        let mut labels: Vec<(u32, String)> = kernel
+            .labels
+            .iter()
+            .filter(|(_, n)| !n.starts_with('_'))
+            .cloned()
+            .collect();
+        labels.sort();
+        let mut counts = vec![0u64; labels.len()];
+        while !m.halted() && m.cycle() < opts.max_cycles {
+            let pc = m.risc().pc;
+            let i = labels.partition_point(|(a, _)| *a <= pc);
+            if i > 0 {
+                counts[i - 1] += 1;
+            }
+            m.step()?;
+        }
+        m.finish_vcd()?;
+        let mut by_name: std::collections::BTreeMap<String, u64> = Default::default();
+        for ((_, n), c) in labels.iter().zip(&counts) {
+            // Fold the per-set copies (`row_0`, `row_1`) and generated labels together.
+            let base = n
+                .trim_end_matches(|ch: char| ch.is_ascii_digit())
+                .trim_end_matches('_');
+            *by_name.entry(base.to_string()).or_default() += c;
+        }
+        profile = by_name.into_iter().filter(|(_, c)| *c > 0).collect();
+        m.report(opts.max_cycles)
+    } else {
+        m.run(opts.max_cycles)?
+    };
+    if run.outcome == Outcome::CycleLimit {
+        return Err(KernelError::CycleLimit(run.cycles));
+    }
+
+    // Read the Z-buffer back.
+    let zb = m.module().zbuf();
+    let mut fb = Framebuffer::new(w, h, opts.background)?;
+    for (i, c) in zb.colours().iter().enumerate() {
+        fb.color[3 * i..3 * i + 3].copy_from_slice(&format::unbias_colour(*c));
+    }
+    let depth = zb.depths().to_vec();
+    for (d, z) in fb.depth.iter_mut().zip(&depth) {
+        *d = if *z == 0 {
+            0.0
+        } else {
+            (*z as f64 - 1.0) / format::DEPTH_SCALE
+        };
+    }
+
+    let mut stats = kernel_stats(
+        &run,
+        &kernel,
+        pieces,
+        batches.len() as u64,
+        w,
+        h,
+        rstats.triangles_in,
+        opts,
+    );
+    stats.profile = profile;
+    let reference = reference(opts.compare)?;
+    let error = reference.as_ref().map(|(r, s)| compare(&fb, &depth, r, s));
+    Ok(RenderOutput {
+        report: RenderReport {
+            scene: spec.to_string(),
+            engine: opts.engine,
+            strategy: opts.strategy,
+            width: w,
+            height: h,
+            subpixel_bits: bits,
+            triangles: rstats.triangles_in,
+            triangles_rasterized: rstats.triangles_rasterized,
+            kernel: Some(stats),
+            error,
+            reference_seconds: reference.as_ref().map(|r| r.1.render_seconds),
+        },
+        framebuffer: fb,
+        reference: reference.map(|r| r.0),
+        depth: Some(depth),
+    })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn kernel_stats(
+    run: &RunReport,
+    kernel: &gen::KernelSource,
+    pieces: u64,
+    batches: u64,
+    w: u32,
+    h: u32,
+    triangles: u64,
+    opts: &RenderOptions,
+) -> KernelStats {
+    let m = &run.counters.module;
+    let r = &run.counters.risc;
+    let cycles = run.cycles;
+    let clear = (w as u64 * h as u64).div_ceil(2);
+    let z = &m.z;
+    let fragments = z.requests[0] + z.requests[1]
+        - z.conflicts[0]
+        - z.conflicts[1]
+        - z.clipped[0]
+        - z.clipped[1];
+    let busy = cycles.saturating_sub(clear).max(1);
+    let speed = opts
+        .clocks_mhz
+        .iter()
+        .map(|&mhz| {
+            let secs = cycles as f64 / (mhz * 1e6);
+            let secs_nc = busy as f64 / (mhz * 1e6);
+            Speed {
+                clock_mhz: mhz,
+                fps: 1.0 / secs,
+                triangles_per_s: triangles as f64 / secs,
+                fps_no_clear: 1.0 / secs_nc,
+                triangles_per_s_no_clear: triangles as f64 / secs_nc,
+            }
+        })
+        .collect();
+    KernelStats {
+        cycles,
+        clear_cycles: clear,
+        pieces,
+        batches,
+        fragments,
+        fragments_per_cycle: fragments as f64 / cycles.max(1) as f64,
+        fragments_per_cycle_no_clear: fragments as f64 / busy as f64,
+        cycles_per_triangle: busy as f64 / triangles.max(1) as f64,
+        z_requests: z.requests,
+        z_writes: z.writes,
+        z_conflicts: z.conflicts[0] + z.conflicts[1],
+        z_clipped: z.clipped[0] + z.clipped[1],
+        z_port_utilisation: (z.requests[0] + z.requests[1]) as f64 / (2 * busy) as f64,
+        cell_cycles_executed: m.cells.executed,
+        cell_cycles_predicated_off: m.cells.predicated_off,
+        cell_cycles_idle: m.cells.idle,
+        cell_cycles_sleeping: m.cells.sleeping,
+        overflow_events: m.cells.overflow16,
+        contexts_row: kernel.contexts_used.0,
+        contexts_col: kernel.contexts_used.1,
+        program_words: kernel
+            .image
+            .segments
+            .first()
+            .map(|s| s.words.len() as u32)
+            .unwrap_or(0),
+        dma_words: m.dma.ldctx_words + m.dma.ldfb_words,
+        stalls_fb_interlock: r.stalls.fb_interlock,
+        stalls_dma: r.stalls.dma_busy,
+        stalls_drain: r.stalls.array_drain,
+        speed,
+        profile: Vec::new(),
+    }
+}
+
+/// Compare an image (with its kernel depths) against the reference.
+pub fn compare(fb: &Framebuffer, depth: &[u16], r: &Framebuffer, rs: &RenderStats) -> ImageError {
+    let n = (fb.width as usize) * (fb.height as usize);
+    let (mut sq, mut maxe, mut differ, mut cover_mis, mut covered) = (0u64, 0u32, 0u64, 0u64, 0u64);
+    for i in 0..n {
+        let (a, b) = (&fb.color[3 * i..3 * i + 3], &r.color[3 * i..3 * i + 3]);
+        let mut d = false;
+        for c in 0..3 {
+            let e = (a[c] as i32 - b[c] as i32).unsigned_abs();
+            sq += (e * e) as u64;
+            maxe = maxe.max(e);
+            d |= e != 0;
+        }
+        differ += d as u64;
+        let (ka, kb) = (depth.get(i).is_some_and(|&z| z > 0), r.depth[i] > 0.0);
+        cover_mis += (ka != kb) as u64;
+        covered += (ka || kb) as u64;
+    }
+    let mse = sq as f64 / (3 * n.max(1)) as f64;
+    ImageError {
+        psnr_db: if mse == 0.0 {
+            f64::INFINITY
+        } else {
+            10.0 * (255.0f64 * 255.0 / mse).log10()
+        },
+        max_abs_error: maxe,
+        pixels_differing: differ,
+        pixels_differing_pct: 100.0 * differ as f64 / n.max(1) as f64,
+        covered_differing_pct: 100.0 * differ as f64 / covered.max(1) as f64,
+        coverage_mismatches: cover_mis,
+        reference_fragments: rs.fragments,
+    }
+}
+
+impl RenderReport {
+    /// Human-readable summary (what `morpho render` prints).
+    pub fn summary(&self) -> String {
+        use std::fmt::Write as _;
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "{}: {}x{} (1/{} px grid), {} triangles ({} on screen), engine {:?}, strategy {}",
+            self.scene,
+            self.width,
+            self.height,
+            1u32 << self.subpixel_bits,
+            self.triangles,
+            self.triangles_rasterized,
+            self.engine,
+            self.strategy.number()
+        );
+        if let Some(k) = &self.kernel {
+            let _ = writeln!(
+                s,
+                "cycles {} (Z clear {}), {} pieces in {} batches, {:.1} cycles/triangle",
+                k.cycles, k.clear_cycles, k.pieces, k.batches, k.cycles_per_triangle
+            );
+            for sp in &k.speed {
+                let _ = writeln!(
+                    s,
+                    "  at {:.0} MHz: {:.1} fps, {:.0} triangles/s (without clear: {:.1} fps, {:.0} triangles/s)",
+                    sp.clock_mhz, sp.fps, sp.triangles_per_s, sp.fps_no_clear, sp.triangles_per_s_no_clear
+                );
+            }
+            let cc = (k.cell_cycles_executed
+                + k.cell_cycles_predicated_off
+                + k.cell_cycles_idle
+                + k.cell_cycles_sleeping)
+                .max(1) as f64;
+            let _ = writeln!(
+                s,
+                "fragments {} ({:.3}/cycle, {:.3}/cycle without clear); Z ports: {}/{} requests, {:.1}% utilisation, {} conflicts, {} clipped",
+                k.fragments,
+                k.fragments_per_cycle,
+                k.fragments_per_cycle_no_clear,
+                k.z_requests[0],
+                k.z_requests[1],
+                100.0 * k.z_port_utilisation,
+                k.z_conflicts,
+                k.z_clipped
+            );
+            let _ = writeln!(
+                s,
+                "cell-cycles: executed {:.1}%, predicated-off {:.1}%, idle {:.1}%, sleeping {:.1}%; 16-bit overflows {}",
+                100.0 * k.cell_cycles_executed as f64 / cc,
+                100.0 * k.cell_cycles_predicated_off as f64 / cc,
+                100.0 * k.cell_cycles_idle as f64 / cc,
+                100.0 * k.cell_cycles_sleeping as f64 / cc,
+                k.overflow_events
+            );
+            let _ = writeln!(
+                s,
+                "contexts: {} row + {} column; program {} words; DMA {} words; stalls: FB interlock {}, DMA {}, drain {}",
+                k.contexts_row, k.contexts_col, k.program_words, k.dma_words, k.stalls_fb_interlock, k.stalls_dma, k.stalls_drain
+            );
+            if !k.profile.is_empty() {
+                let parts: Vec<String> = k
+                    .profile
+                    .iter()
+                    .map(|(n, c)| format!("{n} {:.1}%", 100.0 * *c as f64 / k.cycles.max(1) as f64))
+                    .collect();
+                let _ = writeln!(s, "profile: {}", parts.join(", "));
+            }
+        }
+        if let Some(e) = &self.error {
+            let _ = writeln!(
+                s,
+                "vs reference: PSNR {:.2} dB, max abs error {}, {} pixels differ ({:.3}% of all, {:.3}% of covered), {} coverage mismatches, reference fragments {}",
+                e.psnr_db, e.max_abs_error, e.pixels_differing, e.pixels_differing_pct, e.covered_differing_pct, e.coverage_mismatches, e.reference_fragments
+            );
+        }
+        if let Some(t) = self.reference_seconds {
+            let _ = writeln!(s, "reference render on the host: {:.3} s", t);
+        }
+        s
+    }
+}

@@ -1,0 +1,606 @@
+//! Per-triangle setup: a projected, lit, snapped [`ScreenTriangle`] becomes *pieces*, the
+//! trapezoids one cell renders (docs/kernels.md §3).
+//!
+//! A triangle is cut at its middle vertex into the half whose rows lie between v0 and v1
+//! (the "lower" half in the source's y-down terms) and the half between v1 and v2. A half
+//! is a trapezoid: two edges, a row range, nothing that changes from row to row except the
+//! two edge walkers. Each half may be cut further into pieces (by rows, or by an x window)
+//! when its extent would overflow a 12-bit multiplier operand; cuts are exact because every
+//! piece uses the same edges and the same integer bound arithmetic as the whole.
+//!
+//! The arithmetic is the reference's ([`scene::raster::scan`]) replicated exactly: same
+//! vertex sort, same middle-vertex side test, same row ranges, and per edge the same
+//! `ceil((XA·D + (Yc−YA)·DX − ½·D) / (one·D))`, carried from row to row by an integer DDA.
+//!
+//! This runs on the host for now (the setup "stage A" of docs/kernels.md): the cells receive
+//! the finished piece records. Everything a piece holds is a 16-bit integer, so moving the
+//! setup into the cells changes where these numbers are computed, not what they are.
+
+use crate::format::{self, fits16, F, K12, MAX_EXP};
+use scene::raster::FixedTriangle;
+use scene::render::ScreenTriangle;
+
+/// Attribute channels, in register order: depth, red, green, blue.
+pub const CHANNELS: usize = 4;
+
+/// One cell's work: a trapezoid piece, every field a 16-bit integer (docs/kernels.md §3).
+///
+/// Edges are *stateless*: at row `y` (n = y − y_pre ≥ 1 rows into the piece) a bound is
+/// `b = b0 + q·n + ⌊(rr·n + k)/D⌋`, one DIVST division per edge and row, so the row step
+/// only reads the frame buffer (no write-back: cells that are not stepped keep their
+/// state, which the asynchronous refill needs).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Piece {
+    /// Left edge: denominator D = ΔY (grid units), rr = ΔX mod D, q = ⌊ΔX/ΔY⌋ (pixels per
+    /// row), and the offsets k = D − 1 − E0 − rr and b0 = b(first row) − q, where E0 is the
+    /// walker's error term at the first row.
+    pub dl: i16,
+    pub rrl: i16,
+    pub kl: i16,
+    pub ql: i16,
+    pub b0l: i16,
+    /// Right edge, same fields.
+    pub dr: i16,
+    pub rrr: i16,
+    pub kr: i16,
+    pub qr: i16,
+    pub b0r: i16,
+    /// Row before the first row, and one past the last row.
+    pub y_pre: i16,
+    pub jend: i16,
+    /// x window [xlo, xhi) the spans are clipped to (⊆ [0, W)).
+    pub xlo: i16,
+    pub xhi: i16,
+    /// Reference pixel of the attribute planes.
+    pub xref: i16,
+    pub yref: i16,
+    /// 2^e: scaled coordinates are pixel offsets times `step`.
+    pub step: i16,
+    /// Mantissas of ∂/∂x and ∂/∂y per channel: ≈ gradient · 2^(F−e).
+    pub m: [i16; CHANNELS],
+    pub my: [i16; CHANNELS],
+    /// Value at the reference pixel with F extra fraction bits (plus a rounding offset):
+    /// `hi·2^F + lo`. Depth has no `lo` (one unit of depth error is invisible).
+    pub b0hi: [i16; CHANNELS],
+    pub b0lo: [i16; CHANNELS],
+}
+
+/// Slots of the per-cell table in a frame-buffer set: slot k holds `(bank 0, bank 1)`
+/// entries for the 64 cells at entries `64·k + 8·col + row`. Values a context uses as its
+/// A operand must be in bank 0 (mux A has FBA but no FBB): the multiplicands rr, k, q,
+/// my, lo, and the x-mantissas loaded with `BYPAS`.
+pub mod slot {
+    pub const RRL_DL: usize = 0;
+    pub const KL_DR: usize = 1;
+    pub const QL_B0L: usize = 2;
+    pub const RRR_B0R: usize = 3;
+    pub const KR_YPRE: usize = 4;
+    pub const QR_JEND: usize = 5;
+    /// `my[c] | …` for c = 0..4: slots 6..9.
+    pub const MYZ_XLO: usize = 6;
+    pub const MYR_XHI: usize = 7;
+    pub const MYG_XREF: usize = 8;
+    pub const MYB_YREF: usize = 9;
+    /// `lo[c] | hi[c]` for c = 1..4: slots 10..12.
+    pub const LOR_HIR: usize = 10;
+    pub const LOG_HIG: usize = 11;
+    pub const LOB_HIB: usize = 12;
+    pub const MZ_HIZ: usize = 13;
+    pub const MR_STEP: usize = 14;
+    pub const MG_MB: usize = 15;
+    /// Slots per batch: 16 × 64 entries = 1024, one full bank of the default frame buffer.
+    pub const COUNT: usize = 16;
+    /// Slot of `my[c]` (bank 0).
+    pub const fn my(c: usize) -> usize {
+        MYZ_XLO + c
+    }
+    /// Slot of `b0lo[c]` (bank 0) and `b0hi[c]` (bank 1), c = 1..4.
+    pub const fn lohi(c: usize) -> usize {
+        LOR_HIR + c - 1
+    }
+}
+
+impl Piece {
+    /// The piece's frame-buffer slots, `(bank 0, bank 1)` per slot, in [`slot`] order.
+    pub fn slots(&self) -> [[i16; 2]; slot::COUNT] {
+        let (m, my, hi, lo) = (self.m, self.my, self.b0hi, self.b0lo);
+        [
+            [self.rrl, self.dl],
+            [self.kl, self.dr],
+            [self.ql, self.b0l],
+            [self.rrr, self.b0r],
+            [self.kr, self.y_pre],
+            [self.qr, self.jend],
+            [my[0], self.xlo],
+            [my[1], self.xhi],
+            [my[2], self.xref],
+            [my[3], self.yref],
+            [lo[1], hi[1]],
+            [lo[2], hi[2]],
+            [lo[3], hi[3]],
+            [m[0], hi[0]],
+            [m[1], self.step],
+            [m[2], m[3]],
+        ]
+    }
+
+    /// A piece that covers nothing (an idle cell): it finishes at its first row step.
+    pub fn idle() -> Piece {
+        Piece {
+            step: 1,
+            dl: 1,
+            dr: 1,
+            ..Piece::default()
+        }
+    }
+
+    /// Row count.
+    pub fn rows(&self) -> i64 {
+        (self.jend as i64 - self.y_pre as i64 - 1).max(0)
+    }
+
+    /// The left and right pixel bounds at row `y_pre + n` (n ≥ 1), as the cells compute
+    /// them.
+    pub fn bounds(&self, n: i64) -> (i64, i64) {
+        let b = |b0: i16, q: i16, rr: i16, k: i16, d: i16| {
+            let (b0, q, rr, k, d) = (b0 as i64, q as i64, rr as i64, k as i64, d.max(1) as i64);
+            b0 + q * n + (rr * n + k).div_euclid(d)
+        };
+        (
+            b(self.b0l, self.ql, self.rrl, self.kl, self.dl),
+            b(self.b0r, self.qr, self.rrr, self.kr, self.dr),
+        )
+    }
+}
+
+/// Which half of its triangle a piece belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Half {
+    /// Rows between v0 and v1 (the top of the triangle on screen).
+    First,
+    /// Rows between v1 and v2.
+    Second,
+}
+
+/// Limits of one piece, before a half is cut (both are performance/precision knobs, not
+/// correctness limits: any value ≤ 2048 keeps the arithmetic exact).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SetupOptions {
+    /// Rows per piece. The y-mantissa's rounding error grows with the distance from the
+    /// reference row: ½·Δy/2^F units, 0.25/256 LSB at 512.
+    pub max_rows: u32,
+    /// Window width per piece (same argument for x).
+    pub max_width: u32,
+}
+
+impl Default for SetupOptions {
+    fn default() -> Self {
+        SetupOptions {
+            max_rows: 512,
+            max_width: 1024,
+        }
+    }
+}
+
+/// Why a triangle cannot be set up.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SetupError {
+    #[error("triangle coordinates exceed the 16-bit edge-walker range ({0})")]
+    Range(&'static str),
+}
+
+/// An edge a → b in grid units with `ya < yb`.
+#[derive(Clone, Copy, Debug)]
+struct Edge {
+    xa: i128,
+    ya: i128,
+    xb: i128,
+    yb: i128,
+}
+
+fn ceil_div(p: i128, q: i128) -> i128 {
+    -((-p).div_euclid(q))
+}
+
+impl Edge {
+    fn d(&self) -> i128 {
+        self.yb - self.ya
+    }
+    fn dx(&self) -> i128 {
+        self.xb - self.xa
+    }
+    /// (b, E) at row j: b = ⌈N/(one·D)⌉ with N the reference's numerator, E = ⌊(b·one·D − N)/one⌋.
+    fn state(&self, j: i128, bits: u32) -> (i128, i128) {
+        let one = 1i128 << bits;
+        let half = one / 2;
+        let d = self.d();
+        let yc = j * one + half;
+        let n = self.xa * d + (yc - self.ya) * self.dx() - half * d;
+        let b = ceil_div(n, one * d);
+        let e = b * one * d - n;
+        (b, e.div_euclid(one))
+    }
+    fn bound(&self, j: i128, bits: u32) -> i128 {
+        self.state(j, bits).0
+    }
+    fn q(&self) -> i128 {
+        self.dx().div_euclid(self.d())
+    }
+    fn rr(&self) -> i128 {
+        self.dx().rem_euclid(self.d())
+    }
+}
+
+/// Attribute planes in kernel units: value(i, j) at pixel centre (i+½, j+½) is
+/// `a0 + ddx·(i+½−x0) + ddy·(j+½−y0)`, exactly the reference's construction.
+#[derive(Clone, Copy, Debug)]
+pub struct Planes {
+    pub a0: [f64; CHANNELS],
+    pub ddx: [f64; CHANNELS],
+    pub ddy: [f64; CHANNELS],
+    pub x0: f64,
+    pub y0: f64,
+}
+
+impl Planes {
+    /// The planes of a screen triangle (Gouraud: depth and the three lit colours).
+    pub fn of(st: &ScreenTriangle) -> Option<Planes> {
+        let vals: [[f64; CHANNELS]; 3] = std::array::from_fn(|k| {
+            let v = &st.v[k];
+            let c = st.flat.unwrap_or(v.color);
+            [
+                format::depth_value(v.depth),
+                format::colour_value(c[0]),
+                format::colour_value(c[1]),
+                format::colour_value(c[2]),
+            ]
+        });
+        let p: [[f64; 2]; 3] = std::array::from_fn(|k| st.fixed.vertex(k));
+        let (e1x, e1y) = (p[1][0] - p[0][0], p[1][1] - p[0][1]);
+        let (e2x, e2y) = (p[2][0] - p[0][0], p[2][1] - p[0][1]);
+        let det = e1x * e2y - e2x * e1y;
+        if det == 0.0 || !det.is_finite() {
+            return None;
+        }
+        let mut pl = Planes {
+            a0: vals[0],
+            ddx: [0.0; CHANNELS],
+            ddy: [0.0; CHANNELS],
+            x0: p[0][0],
+            y0: p[0][1],
+        };
+        for c in 0..CHANNELS {
+            let (d1, d2) = (vals[1][c] - vals[0][c], vals[2][c] - vals[0][c]);
+            pl.ddx[c] = (d1 * e2y - d2 * e1y) / det;
+            pl.ddy[c] = (d2 * e1x - d1 * e2x) / det;
+        }
+        Some(pl)
+    }
+
+    pub fn at(&self, c: usize, i: i64, j: i64) -> f64 {
+        self.a0[c]
+            + self.ddx[c] * (i as f64 + 0.5 - self.x0)
+            + self.ddy[c] * (j as f64 + 0.5 - self.y0)
+    }
+}
+
+/// A half triangle before it is cut into pieces.
+#[derive(Clone, Copy, Debug)]
+struct HalfSpec {
+    half: Half,
+    left: Edge,
+    right: Edge,
+    /// Rows [ja, jb), already clipped to the screen.
+    ja: i128,
+    jb: i128,
+}
+
+/// The halves of a triangle, with the reference's vertex sort and side test.
+fn halves(t: &FixedTriangle, height: u32) -> Vec<HalfSpec> {
+    if t.area2() == 0 {
+        return Vec::new();
+    }
+    let one = 1i128 << t.bits;
+    let half = one / 2;
+    let mut v = [0usize, 1, 2];
+    v.sort_by_key(|&k| t.y[k]);
+    let px = v.map(|k| t.x[k] as i128);
+    let py = v.map(|k| t.y[k] as i128);
+    let cross = (px[1] - px[0]) * (py[2] - py[0]) - (py[1] - py[0]) * (px[2] - px[0]);
+    let mid_right = cross > 0;
+    let row_of = |y: i128| ceil_div(y - half, one);
+    let h = height as i128;
+    let edge = |a: usize, b: usize| Edge {
+        xa: px[a],
+        ya: py[a],
+        xb: px[b],
+        yb: py[b],
+    };
+    let long = edge(0, 2);
+    let mut out = Vec::new();
+    for (which, short, ja, jb) in [
+        (Half::First, (0, 1), row_of(py[0]), row_of(py[1])),
+        (Half::Second, (1, 2), row_of(py[1]), row_of(py[2])),
+    ] {
+        let (ja, jb) = (ja.max(0), jb.min(h));
+        if ja >= jb {
+            continue;
+        }
+        let s = edge(short.0, short.1);
+        let (left, right) = if mid_right { (long, s) } else { (s, long) };
+        out.push(HalfSpec {
+            half: which,
+            left,
+            right,
+            ja,
+            jb,
+        });
+    }
+    out
+}
+
+/// Sets up one screen triangle: its pieces, tagged with their half, in row order.
+/// An empty result means the triangle covers no pixel of the screen.
+pub fn setup_triangle(
+    st: &ScreenTriangle,
+    width: u32,
+    height: u32,
+    opts: &SetupOptions,
+) -> Result<Vec<(Half, Piece)>, SetupError> {
+    let t = &st.fixed;
+    let Some(planes) = Planes::of(st) else {
+        return Ok(Vec::new());
+    };
+    let mut out = Vec::new();
+    for h in halves(t, height) {
+        let (xmin, xmax) = extent(&h, t.bits);
+        let (xlo, xhi) = (xmin.max(0), xmax.min(width as i128));
+        if xlo >= xhi {
+            continue;
+        }
+        let max_rows = opts.max_rows.clamp(1, 2048) as i128;
+        let max_width = opts.max_width.clamp(1, 2048) as i128;
+        let mut ja = h.ja;
+        while ja < h.jb {
+            let jb = (ja + max_rows).min(h.jb);
+            let mut x = xlo;
+            while x < xhi {
+                let xe = (x + max_width).min(xhi);
+                cut(&h, &planes, t.bits, ja, jb, x, xe, &mut out)?;
+                x = xe;
+            }
+            ja = jb;
+        }
+    }
+    Ok(out)
+}
+
+/// Span x extent [min left bound, max right bound) of a half over its rows: bounds are
+/// monotone in the row (ceilings of linear functions), so the ends decide.
+fn extent(h: &HalfSpec, bits: u32) -> (i128, i128) {
+    let (a, b) = (h.ja, h.jb - 1);
+    let xmin = h.left.bound(a, bits).min(h.left.bound(b, bits));
+    let xmax = h.right.bound(a, bits).max(h.right.bound(b, bits));
+    (xmin, xmax)
+}
+
+/// Rows [ja, jb) × window [xlo, xhi) of a half as one piece, or cut in two if it does not
+/// fit the 16/12-bit formats.
+#[allow(clippy::too_many_arguments)]
+fn cut(
+    h: &HalfSpec,
+    planes: &Planes,
+    bits: u32,
+    ja: i128,
+    jb: i128,
+    xlo: i128,
+    xhi: i128,
+    out: &mut Vec<(Half, Piece)>,
+) -> Result<(), SetupError> {
+    // Longest span: the bounds are ceilings of linear functions of the row, so their
+    // difference is within one pixel of linear and its maximum is at an end row (+1).
+    let len = |j: i128| h.right.bound(j, bits) - h.left.bound(j, bits);
+    let lmax = (len(ja).max(len(jb - 1)) + 1).min(xhi - xlo).max(1);
+    // A one-row piece whose span misses the window has no pixels: drop it.
+    if jb - ja == 1 {
+        let l = h.left.bound(ja, bits).max(xlo);
+        let r = h.right.bound(ja, bits).min(xhi);
+        if l >= r {
+            return Ok(());
+        }
+    }
+    match fit(h, planes, bits, ja, jb, xlo, xhi, lmax) {
+        Ok(p) => {
+            out.push((h.half, p));
+            Ok(())
+        }
+        Err(prefer_rows) => {
+            let split_rows = jb - ja > 1 && (prefer_rows || xhi - xlo <= 1);
+            if split_rows {
+                let m = ja + (jb - ja) / 2;
+                cut(h, planes, bits, ja, m, xlo, xhi, out)?;
+                cut(h, planes, bits, m, jb, xlo, xhi, out)
+            } else if xhi - xlo > 1 {
+                let m = xlo + (xhi - xlo) / 2;
+                cut(h, planes, bits, ja, jb, xlo, m, out)?;
+                cut(h, planes, bits, ja, jb, m, xhi, out)
+            } else {
+                Err(SetupError::Range("a one-pixel piece does not fit"))
+            }
+        }
+    }
+}
+
+/// The piece record for rows [ja, jb) × [xlo, xhi), if every quantity fits its format.
+#[allow(clippy::too_many_arguments)]
+fn fit(
+    h: &HalfSpec,
+    planes: &Planes,
+    bits: u32,
+    ja: i128,
+    jb: i128,
+    xlo: i128,
+    xhi: i128,
+    lmax: i128,
+) -> Result<Piece, bool> {
+    // Reference pixel: a covered pixel (where every plane value is a valid colour or
+    // depth) as near the window's centre as possible, on the middle, first or last row.
+    let xc = (xlo + xhi - 1) / 2;
+    let (yref, xref) = [(ja + jb - 1) / 2, ja, jb - 1]
+        .into_iter()
+        .find_map(|j| {
+            let (l, r) = (h.left.bound(j, bits), h.right.bound(j, bits));
+            (l < r).then(|| (j, xc.clamp(l, r - 1)))
+        })
+        .unwrap_or(((ja + jb - 1) / 2, xc));
+    // Largest |x_last − xref| (x_last ∈ [xlo, xhi)) and |y − yref|.
+    let rx = (xref - xlo).abs().max((xhi - 1 - xref).abs());
+    let ry = (yref - ja).abs().max((jb - 1 - yref).abs());
+    // Scaled offsets along x (kk, xrk) and y (jj) reach 2^e times these.
+    let (reach_x, reach_y) = ((lmax - 1).max(rx), ry);
+    let prefer_rows = ry >= rx;
+    let no = Err(prefer_rows);
+
+    // Smallest exponent whose mantissas fit 16 bits (smallest = most precise). A mantissa
+    // that only ever multiplies 0 (no reach in its direction) is set to 0 and not checked:
+    // that is what lets one-pixel-wide slivers with near-infinite gradients through.
+    let mant = |g: f64, e: u32| (g * (1u64 << F) as f64 / (1u64 << e) as f64).round();
+    let Some(e) = (0..=MAX_EXP).find(|&e| {
+        (0..CHANNELS).all(|c| {
+            (reach_x == 0 || mant(planes.ddx[c], e).abs() <= 32767.0)
+                && (reach_y == 0 || mant(planes.ddy[c], e).abs() <= 32767.0)
+        })
+    }) else {
+        return no;
+    };
+    if reach_x.max(reach_y) << e > K12 as i128 {
+        return no;
+    }
+    let mut p = Piece {
+        step: 1 << e,
+        xlo: xlo as i16,
+        xhi: xhi as i16,
+        ..Piece::default()
+    };
+    let jp = ja - 1;
+    let rows = jb - ja;
+    for (is_left, edge) in [(true, &h.left), (false, &h.right)] {
+        let (b, e0) = edge.state(ja, bits);
+        let (d, q, rr) = (edge.d(), edge.q(), edge.rr());
+        let k = d - 1 - e0 - rr;
+        let b0 = b - q;
+        // In the cells: OUT = rr·n + k (n = 1..rows) must be ≥ 0 and its quotient by D
+        // below 2^16; q·n and every bound must fit 16 bits.
+        let blast = edge.bound(jb - 1, bits);
+        let ok = [d, q, rr, k, b0, b, blast, q * rows, q * rows + b0]
+            .iter()
+            .all(|&v| fits16(v as i64))
+            && rr * rows + k < d << 16
+            && rows <= K12 as i128;
+        if !ok {
+            return no;
+        }
+        let v = [d as i16, rr as i16, k as i16, q as i16, b0 as i16];
+        if is_left {
+            (p.dl, p.rrl, p.kl, p.ql, p.b0l) = (v[0], v[1], v[2], v[3], v[4]);
+        } else {
+            (p.dr, p.rrr, p.kr, p.qr, p.b0r) = (v[0], v[1], v[2], v[3], v[4]);
+        }
+    }
+    for v in [jp, jb, xref, yref] {
+        if !fits16(v as i64) {
+            return no;
+        }
+    }
+    p.y_pre = jp as i16;
+    p.jend = jb as i16;
+    p.xref = xref as i16;
+    p.yref = yref as i16;
+    let one = (1i64 << F) as f64;
+    for c in 0..CHANNELS {
+        p.m[c] = if reach_x == 0 {
+            0
+        } else {
+            mant(planes.ddx[c], e) as i16
+        };
+        p.my[c] = if reach_y == 0 {
+            0
+        } else {
+            mant(planes.ddy[c], e) as i16
+        };
+        let t = planes.at(c, xref as i64, yref as i64);
+        if c == 0 {
+            // Depth: hi only; + 1 cancels the mean of the two floors (row base, pixel).
+            let hi = (t + 1.0).round();
+            if !fits16(hi as i64) {
+                return no;
+            }
+            p.b0hi[0] = hi as i16;
+        } else {
+            // Colours: the row base is floor(value at x_last + δ) and a pixel k ≤ 0 columns
+            // left of x_last gets base + floor(g·k); the two floors lose a carry exactly
+            // when δ and frac(g·k) fall on different sides of 1 − frac(value). Over a long
+            // span frac(g·k) is uniform and δ = ½ is best; over a short one it stays near 0
+            // (g < 0) or near 1 (g > 0): then δ = 0 or δ = 1 − 2^−F is exact. A zero
+            // x-mantissa (rows of constant colour) needs δ = 0.
+            let g = p.m[c] as f64 * (p.step as f64) / one; // what the cell applies per pixel
+            let delta = if g == 0.0 || (g < 0.0 && -g * (lmax as f64) < 1.0) {
+                0.0
+            } else if g > 0.0 && g * (lmax as f64) < 1.0 {
+                1.0 - 1.0 / one
+            } else {
+                0.5
+            };
+            let hp = ((t + delta) * one + 0.5).floor() as i64;
+            let (hi, lo) = (hp >> F, hp & ((1 << F) - 1));
+            if !fits16(hi) {
+                return no;
+            }
+            p.b0hi[c] = hi as i16;
+            p.b0lo[c] = lo as i16;
+        }
+    }
+    Ok(p)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn walker_matches_direct_bounds() {
+        // Edges with every slope class, on a 1/16 grid, checked over many rows.
+        let bits = 4;
+        for (xa, ya, xb, yb) in [
+            (5, 3, 900, 17),
+            (900, 3, 5, 17),
+            (37, -40, 41, 1000),
+            (0, 0, -3000, 9),
+            (123, 45, 123, 800),
+            (-77, 8, 5000, 9),
+        ] {
+            let e = Edge { xa, ya, xb, yb };
+            let (mut b, mut ee) = e.state(-3, bits);
+            let (q, rr, d) = (e.q(), e.rr(), e.d());
+            for j in -2..80 {
+                ee -= rr;
+                if ee < 0 {
+                    ee += d;
+                    b += 1;
+                }
+                b += q;
+                assert_eq!(
+                    (b, ee),
+                    e.state(j, bits),
+                    "edge {xa},{ya}->{xb},{yb} row {j}"
+                );
+                assert!((0..d).contains(&ee));
+                // The closed form the cells use, from row -2.
+                let (b2, e2) = e.state(-2, bits);
+                let n = j + 2;
+                let k = d - 1 - e2 - rr;
+                assert_eq!(b2 - q + q * (n + 1) + (rr * (n + 1) + k).div_euclid(d), b);
+            }
+        }
+    }
+}

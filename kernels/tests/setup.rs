@@ -1,0 +1,150 @@
+//! Setup + cell arithmetic (software replica) against the reference rasteriser: exact
+//! coverage and colour/depth accuracy, without simulating the machine.
+
+use kernels::emu::run_piece;
+use kernels::format;
+use kernels::setup::{setup_triangle, SetupOptions};
+use proptest::prelude::*;
+use scene::raster::{self, FixedTriangle};
+use scene::render::{ScreenTriangle, ScreenVertex};
+use std::collections::BTreeSet;
+
+fn tri(p: [[f64; 2]; 3], depth: [f64; 3], col: [[f64; 3]; 3], bits: u32) -> Option<ScreenTriangle> {
+    let fixed = FixedTriangle::snap(p, bits)?;
+    let v = std::array::from_fn(|k| ScreenVertex {
+        x: p[k][0],
+        y: p[k][1],
+        depth: depth[k],
+        color: col[k],
+        world: [0.0; 3],
+        normal: [0.0; 3],
+        reflectance: [0.0; 3],
+    });
+    Some(ScreenTriangle {
+        v,
+        fixed,
+        flat: None,
+    })
+}
+
+struct Check {
+    fragments: u64,
+    colour_diff: u64,
+    max_err: i32,
+    overflows: u64,
+}
+
+fn check(st: &ScreenTriangle, w: u32, h: u32, opts: &SetupOptions) -> Check {
+    let mut want = BTreeSet::new();
+    raster::scan(&st.fixed, w, h, |j, i0, i1| {
+        for i in i0..i1 {
+            want.insert((i as i16, j as i16));
+        }
+    });
+    let planes = kernels::setup::Planes::of(st);
+    let pieces = setup_triangle(st, w, h, opts).expect("setup");
+    let mut got = BTreeSet::new();
+    let mut res = Check {
+        fragments: 0,
+        colour_diff: 0,
+        max_err: 0,
+        overflows: 0,
+    };
+    for (_, p) in &pieces {
+        let cell = run_piece(p, |f| {
+            assert!(
+                got.insert((f.x, f.y)),
+                "pixel ({}, {}) sent twice",
+                f.x,
+                f.y
+            );
+            let pl = planes.as_ref().unwrap();
+            let rgb = format::unbias_colour(f.colour);
+            for c in 0..3 {
+                let t = pl.at(c + 1, f.x as i64, f.y as i64);
+                // The reference: floor(c·255 + 0.5) of the interpolated, clamped colour.
+                let want = ((t + 32768.0) / 256.0).floor().clamp(0.0, 255.0) as i32;
+                let e = rgb[c] as i32 - want;
+                if e != 0 {
+                    res.colour_diff += 1;
+                }
+                res.max_err = res.max_err.max(e.abs());
+            }
+            let tz = pl.at(0, f.x as i64, f.y as i64);
+            assert!((f.z as f64 - tz).abs() <= 4.0, "depth {} vs {tz}", f.z);
+            res.fragments += 1;
+        });
+        res.overflows += cell.overflows;
+    }
+    assert_eq!(got, want, "coverage of {:?}", st.fixed);
+    res
+}
+
+#[test]
+fn hand_triangles() {
+    let bits = 4;
+    let col = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    for p in [
+        [[2.0, 1.0], [60.0, 10.0], [20.0, 45.0]],
+        [[10.5, 0.5], [10.5, 40.5], [50.5, 20.5]],
+        [[0.0, 0.0], [64.0, 0.0], [0.0, 48.0]],
+        [[-30.0, -10.0], [90.0, 20.0], [10.0, 70.0]],
+        [[5.0, 5.0], [6.0, 40.0], [5.5, 44.0]],
+    ] {
+        let st = tri(p, [0.2, 0.5, 0.9], col, bits).unwrap();
+        let r = check(&st, 64, 48, &SetupOptions::default());
+        assert_eq!(r.overflows, 0);
+        assert!(r.max_err <= 1);
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(400))]
+    #[test]
+    fn random_triangles(
+        pts in prop::array::uniform3(prop::array::uniform2(-20.0f64..100.0)),
+        cols in prop::array::uniform3(prop::array::uniform3(0.0f64..1.0)),
+        ds in prop::array::uniform3(0.0f64..1.0),
+        small in any::<bool>(),
+    ) {
+        let pts = pts.map(|p| p.map(|v| (v * 4.0).round() / 4.0));
+        if let Some(st) = tri(pts, ds, cols, 4) {
+            let opts = if small { SetupOptions { max_rows: 7, max_width: 9 } } else { SetupOptions::default() };
+            let r = check(&st, 80, 64, &opts);
+            prop_assert_eq!(r.overflows, 0);
+            prop_assert!(r.max_err <= 1);
+        }
+    }
+}
+
+#[test]
+fn colour_accuracy_statistics() {
+    // Many random triangles on a 128×128 screen: fraction of channel values that differ
+    // from the reference by one LSB.
+    let mut rng = 12345u64;
+    let mut next = || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut frags, mut diff) = (0u64, 0u64);
+    for _ in 0..300 {
+        let p: [[f64; 2]; 3] =
+            std::array::from_fn(|_| [next() * 140.0 - 6.0, next() * 140.0 - 6.0]);
+        let c: [[f64; 3]; 3] = std::array::from_fn(|_| [next(), next(), next()]);
+        let d = [next(), next(), next()];
+        if let Some(st) = tri(p, d, c, 4) {
+            let r = check(&st, 128, 128, &SetupOptions::default());
+            assert_eq!(r.overflows, 0);
+            frags += r.fragments;
+            diff += r.colour_diff;
+        }
+    }
+    let rate = diff as f64 / (3 * frags) as f64;
+    eprintln!(
+        "{frags} fragments, channel mismatch rate {:.4}%",
+        100.0 * rate
+    );
+    assert!(rate < 0.002, "mismatch rate {rate}");
+}

@@ -1,0 +1,83 @@
+//! `morpho stats`: the source's results (SOURCE.md §6) next to the kernel's, on icospheres
+//! of matched triangle counts.
+
+use super::{write_output, CliError};
+use kernels::stats::{run_stats, table, StatsOptions};
+use kernels::Strategy;
+
+/// Compare the kernel with the source's table: fps and triangles/s at --clock-mhz, plus
+/// fragments/cycle and cycles/triangle, for strategies 1 and 2.
+///
+/// Icosphere level 2 is the source's ball (320 triangles); level 6 (81,920) stands for the
+/// bunny/horse class, level 8 (1,310,720) for the happy buddha / thorax class. Each level
+/// and strategy is one model run; at 2300x2300 level 6 takes minutes, level 8 much longer.
+#[derive(clap::Args, Debug)]
+#[command(after_help = "Examples:
+  morpho stats
+  morpho stats --size 1024x1024 --levels 2,4,6 --json stats.json
+  morpho stats --levels 2,6,8          # the 1.09 M-triangle class too (long)")]
+pub struct Args {
+    /// Image size WxH
+    #[arg(long, value_name = "WxH", default_value = "2300x2300", value_parser = super::run::parse_size)]
+    size: (u32, u32),
+
+    /// Clock for fps and triangles/s
+    #[arg(long, value_name = "MHZ", default_value_t = 450.0)]
+    clock_mhz: f64,
+
+    /// Icosphere levels to measure (20·4^N triangles)
+    #[arg(long, value_name = "N,…", value_delimiter = ',', default_value = "2,6")]
+    levels: Vec<u32>,
+
+    /// Strategies to measure
+    #[arg(long, value_name = "1,2", value_delimiter = ',', default_value = "1,2")]
+    strategies: Vec<u32>,
+
+    /// Keep the scene's triangle order (default: sort by shape)
+    #[arg(long)]
+    no_sort: bool,
+
+    /// Write the rows as JSON to FILE
+    #[arg(long, value_name = "FILE")]
+    json: Option<std::path::PathBuf>,
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    if let Some(l) = args.levels.iter().find(|&&l| l > 8) {
+        return Err(CliError::Usage(format!("icosphere level {l}: at most 8")));
+    }
+    let strategies = args
+        .strategies
+        .iter()
+        .map(|s| match s {
+            1 => Ok(Strategy::S1),
+            2 => Ok(Strategy::S2),
+            _ => Err(CliError::Usage(format!("strategy {s}: 1 or 2"))),
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let opts = StatsOptions {
+        size: args.size,
+        clock_mhz: args.clock_mhz,
+        levels: args.levels.clone(),
+        strategies,
+        sort: !args.no_sort,
+        ..StatsOptions::default()
+    };
+    let rows = run_stats(&opts, |r| {
+        eprintln!(
+            "  {} strategy {}: {} cycles, {:.3} fragments/cycle ({:.1} s)",
+            r.scene,
+            r.strategy.number(),
+            r.cycles,
+            r.fragments_per_cycle,
+            r.seconds
+        )
+    })
+    .map_err(|e| CliError::input(e.to_string()))?;
+    if let Some(p) = &args.json {
+        let j =
+            serde_json::to_string_pretty(&rows).map_err(|e| CliError::Internal(e.to_string()))?;
+        write_output(Some(p), (j + "\n").as_bytes())?;
+    }
+    write_output(None, table(&rows, &opts).as_bytes())
+}
