@@ -2,9 +2,15 @@
 //! docs/isa.md §1, timed as architecture.md §4.2–§4.3.
 //!
 //! Speed by design: state is kept as flat arrays (structure of arrays), contexts are
-//! pre-decoded into [`Dec`] once when written to the context memory, and since every
-//! broadcast sends one context per line, execution dispatches once per line and runs the
-//! line's 8 cells in a tight loop. Nothing is allocated per cycle.
+//! pre-decoded into [`Dec`] once when written to the context memory, and nothing is
+//! allocated per cycle. Execution has two implementations with the same effect:
+//! [`Array::exec_line`] runs one line's 8 cells (the reference, line by line as the spec
+//! reads), and the fast path runs each distinct context of a cycle once over all 64 cells,
+//! with the per-cell booleans as 64-bit masks (see "Fast path" below and
+//! [`Array::execute`]).
+
+// Lane loops index several arrays in step: plain index loops read best and vectorise.
+#![allow(clippy::needless_range_loop)]
 
 use super::state::{CellState, ZRequest};
 use crate::isa::{Cond, Context, ContextError, OperandB, RcOp, Shift};
@@ -287,6 +293,23 @@ impl Default for Latch {
     }
 }
 
+/// One context index of a block, all 8 sets: raw words and their decoded form.
+#[derive(Clone, Copy, Debug)]
+pub struct CtxLines {
+    pub raw: [u32; 8],
+    pub dec: [Dec; 8],
+    /// All 8 words are the same.
+    pub uniform: bool,
+}
+
+impl CtxLines {
+    pub const RESET: CtxLines = CtxLines {
+        raw: [0; 8],
+        dec: [Dec::KEEPP; 8],
+        uniform: true,
+    };
+}
+
 /// Per-cycle cell counters (architecture.md §4.3 classes of a cell-cycle).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct CellCounters {
@@ -344,6 +367,12 @@ pub struct Array {
     /// A broadcast's contexts are in the context registers (executing this cycle).
     pub loaded: bool,
     fb_any: bool,
+    /// All 8 lines hold the same context (fast path 1 of [`Array::execute`]).
+    uniform: bool,
+    /// Run [`Array::execute_reference`] instead of the fast path (for cross-checks).
+    reference: bool,
+    /// The CPU runs the AVX2 build of the fast path (detected once, at construction).
+    avx2: bool,
 }
 
 impl Default for Array {
@@ -369,7 +398,19 @@ impl Array {
             dir: false,
             loaded: false,
             fb_any: false,
+            uniform: false,
+            reference: false,
+            avx2: has_avx2(),
         }
+    }
+
+    /// Use the reference (line-by-line) execution instead of the 64-lane fast path. Same
+    /// results, slower; for cross-checking the fast path.
+    pub fn set_reference(&mut self, on: bool) {
+        self.reference = on;
+    }
+    pub fn reference(&self) -> bool {
+        self.reference
     }
 
     /// Line of cell `i` in the current context registers' direction.
@@ -427,6 +468,7 @@ impl Array {
                 self.line_hit = l.hit;
                 self.line_raw = l.raw;
                 self.line_dec = l.dec;
+                self.uniform = l.hit == [true; 8] && l.raw.iter().all(|&w| w == l.raw[0]);
                 if l.fb_any || self.fb_any {
                     self.fba = l.fba;
                     self.fbb = l.fbb;
@@ -440,6 +482,7 @@ impl Array {
                     self.line_hit = [false; 8];
                     self.line_raw = [0; 8];
                     self.line_dec = [Dec::KEEPP; 8];
+                    self.uniform = false;
                 }
                 if self.fb_any {
                     self.fba = [0; CELLS];
@@ -450,62 +493,160 @@ impl Array {
         }
     }
 
+    /// End-of-cycle latch of a cbcast to all lines (no FB data): line `l` gets set `l` of
+    /// the context. The same as [`Array::latch`] with the equivalent [`Latch`].
+    #[inline]
+    pub fn latch_lines(&mut self, dir: bool, c: &CtxLines) {
+        self.loaded = true;
+        self.dir = dir;
+        self.line_hit = [true; 8];
+        self.line_raw = c.raw;
+        self.line_dec = c.dec;
+        self.uniform = c.uniform;
+        if self.fb_any {
+            self.fba = [0; CELLS];
+            self.fbb = [0; CELLS];
+            self.fb_any = false;
+        }
+    }
+
     /// Execute the context registers for one cycle (architecture.md §4.3). Reads the state at
     /// the start of the cycle, updates it in place; Z requests go to `zarb`.
-    #[allow(clippy::needless_range_loop)]
+    ///
+    /// There are two implementations with the same effect (including the counters):
+    /// [`Array::execute_reference`] runs every line through [`Array::exec_line`], the spec
+    /// line by line; the fast path below runs each distinct ordinary context once over all
+    /// 64 lanes ([`Array::exec_lanes`]) with the per-cell booleans (awake, flags, "executes")
+    /// as 64-bit masks. `tests/sim_fastpath.rs` runs random contexts, states and command
+    /// streams through both (`Module::set_reference_path`).
     pub fn execute(&mut self, cnt: &mut CellCounters, zarb: &mut ZArb) -> Result<(), BadContext> {
         if !self.loaded {
-            let aw = self.awake_count() as u64;
+            // No broadcast reached the cells: every cell runs KEEPP.
+            let aw = self.awake_bits().count_ones() as u64;
             cnt.idle += aw;
             cnt.sleeping += CELLS as u64 - aw;
             return Ok(());
         }
-        // Other cells' OUT[15:0] at the start of the cycle.
-        let mut outs = [0u16; CELLS];
-        for (o, v) in outs.iter_mut().zip(self.out.iter()) {
-            *o = *v as u16;
+        if self.reference {
+            return self.execute_reference(cnt, zarb);
         }
+        // The fast path is plain Rust compiled twice: for the baseline target and, picked at
+        // run time when the CPU has it, with AVX2 (twice the vector width; same results).
+        #[cfg(target_arch = "x86_64")]
+        if self.avx2 {
+            // SAFETY: `avx2` is only set when the CPU supports every feature
+            // `execute_fast_avx2` is compiled for (`has_avx2`, at construction).
+            return unsafe { self.execute_fast_avx2(cnt, zarb) };
+        }
+        self.execute_fast(cnt, zarb)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,popcnt,bmi1")]
+    fn execute_fast_avx2(
+        &mut self,
+        cnt: &mut CellCounters,
+        zarb: &mut ZArb,
+    ) -> Result<(), BadContext> {
+        self.execute_fast(cnt, zarb)
+    }
+
+    /// The fast path of [`Array::execute`] (context registers loaded).
+    #[inline(always)]
+    fn execute_fast(&mut self, cnt: &mut CellCounters, zarb: &mut ZArb) -> Result<(), BadContext> {
+        // Fast path 1: all 8 lines hold the same context (SIMD over the whole array, the
+        // common case): one 64-lane pass.
+        if self.uniform {
+            let d = self.line_dec[0];
+            match d.op {
+                KEEPP => {
+                    let aw = self.awake_bits().count_ones() as u64;
+                    cnt.idle += aw;
+                    cnt.sleeping += CELLS as u64 - aw;
+                    return Ok(());
+                }
+                PTARG | PBRAN => {
+                    let awake = self.awake_bits();
+                    self.exec_branch_lanes(&d, u64::MAX, awake, cnt);
+                    return Ok(());
+                }
+                // ZSTOR and invalid words: the general path below (per line, in line order).
+                ZSTOR | OP_INVALID => {}
+                _ => {
+                    let outs = if reads_outs(&d) {
+                        self.outs()
+                    } else {
+                        [0; CELLS]
+                    };
+                    let awake = self.awake_bits();
+                    self.exec_lanes(&d, u64::MAX, awake, &outs, cnt);
+                    return Ok(());
+                }
+            }
+        }
+        // Fast path 2 (general): lines in order; PBRAN/PTARG/ZSTOR take effect as they come, an
+        // invalid line stops the cycle there; the distinct ordinary contexts are collected and
+        // each run once with a lane mask (or per line when there are many), lines whose cells
+        // all sleep only count (sleeping cells ignore everything but PTARG).
         let dir = self.dir as usize;
-        // Distinct ordinary contexts of this cycle, each run once over all 64 lanes with a
-        // lane mask (the common case is one context, or a few, for 8 lines).
-        let mut groups: [(Dec, u8); 8] = [(Dec::KEEPP, 0); 8];
+        // Awake cells at the start of the cycle. PBRAN/PTARG change only their own line's
+        // cells, so the mask stays exact for the other lines.
+        let awake = self.awake_bits();
+        // Ordinary contexts: (a line holding it, the lanes of every line holding it).
+        let mut groups = [(0usize, 0u64); 8];
         let mut ng = 0;
+        let mut asleep = 0;
         for l in 0..8 {
-            let d = self.line_dec[l];
-            let cells = &LINE_CELLS[dir][l];
-            if d.op == KEEPP {
-                let aw: u64 = cells.iter().map(|&i| self.awake[i as usize] as u64).sum();
-                cnt.idle += aw;
-                cnt.sleeping += 8 - aw;
-                continue;
-            }
-            if d.op == OP_INVALID {
-                return Err(BadContext {
-                    cell: cells[0] as usize,
-                    word: self.line_raw[l],
-                });
-            }
-            if matches!(d.op, PTARG | PBRAN | ZSTOR) {
-                if dir == 0 {
-                    self.exec_line::<0>(l, &d, &outs, cnt, zarb);
-                } else {
-                    self.exec_line::<1>(l, &d, &outs, cnt, zarb);
+            let op = self.line_dec[l].op;
+            let lanes = LINE_MASK[dir][l];
+            let aw = awake & lanes;
+            match op {
+                KEEPP => {
+                    let n = aw.count_ones() as u64;
+                    cnt.idle += n;
+                    cnt.sleeping += 8 - n;
                 }
-                continue;
-            }
-            match groups[..ng].iter_mut().find(|g| g.0 == d) {
-                Some(g) => g.1 |= 1 << l,
-                None => {
-                    groups[ng] = (d, 1 << l);
-                    ng += 1;
+                OP_INVALID => {
+                    return Err(BadContext {
+                        cell: LINE_CELLS[dir][l][0] as usize,
+                        word: self.line_raw[l],
+                    });
+                }
+                PTARG | PBRAN => {
+                    let d = self.line_dec[l];
+                    self.exec_branch_lanes(&d, lanes, aw, cnt);
+                }
+                ZSTOR => {
+                    let d = self.line_dec[l];
+                    self.exec_zstor_line(&d, dir, l, aw, cnt, zarb);
+                }
+                // An ordinary context on a line that sleeps: counted with the other ordinary
+                // lines, once no invalid line has stopped the cycle.
+                _ if aw == 0 => asleep += 8,
+                _ => {
+                    // Equal words decode equally: group by the raw word.
+                    let w = self.line_raw[l];
+                    match groups[..ng].iter_mut().find(|g| self.line_raw[g.0] == w) {
+                        Some(g) => g.1 |= lanes,
+                        None => {
+                            groups[ng] = (l, lanes);
+                            ng += 1;
+                        }
+                    }
                 }
             }
         }
-        if ng > 2 {
-            // Many distinct contexts: per-line lanes are cheaper than several 64-lane passes.
-            for &(d, lines) in &groups[..ng] {
+        cnt.sleeping += asleep;
+        if ng == 0 {
+            return Ok(());
+        }
+        let outs = self.outs();
+        for &(first, lanes) in &groups[..ng] {
+            let d = self.line_dec[first];
+            if ng > 2 {
+                // Many distinct contexts: per-line lanes are cheaper than several 64-lane passes.
                 for l in 0..8 {
-                    if lines & (1 << l) != 0 {
+                    if lanes & LINE_MASK[dir][l] != 0 {
                         if dir == 0 {
                             self.exec_line::<0>(l, &d, &outs, cnt, zarb);
                         } else {
@@ -513,66 +654,240 @@ impl Array {
                         }
                     }
                 }
-            }
-        } else {
-            for &(d, lines) in &groups[..ng] {
-                let mut mask = [0u8; CELLS];
-                for (i, m) in mask.iter_mut().enumerate() {
-                    let l = if dir == 0 { i / 8 } else { i % 8 };
-                    *m = (lines >> l) & 1;
-                }
-                self.exec_masked(&d, &mask, &outs, cnt);
+            } else {
+                self.exec_lanes(&d, lanes, awake & lanes, &outs, cnt);
             }
         }
         Ok(())
     }
 
-    /// Execute an ordinary (ALU) context on the cells of `mask`, all 64 lanes at once:
-    /// fixed-size loops over contiguous arrays that the compiler vectorises.
-    #[inline(never)]
-    #[allow(clippy::needless_range_loop)]
-    fn exec_masked(
+    /// The reference implementation of [`Array::execute`] (for a loaded context register):
+    /// each line's 8 cells through [`Array::exec_line`]. Lines are taken in order; PBRAN, PTARG
+    /// and ZSTOR lines take effect as they come and an invalid line ends the cycle with an
+    /// error, the ordinary lines run once all lines are checked (as in the fast path; the
+    /// order only matters for the state left behind by an error, lines are disjoint).
+    fn execute_reference(
+        &mut self,
+        cnt: &mut CellCounters,
+        zarb: &mut ZArb,
+    ) -> Result<(), BadContext> {
+        let outs = self.outs();
+        let dir = self.dir as usize;
+        let mut ordinary = [false; 8];
+        for l in 0..8 {
+            let d = self.line_dec[l];
+            match d.op {
+                KEEPP => {
+                    let aw: u64 = LINE_CELLS[dir][l]
+                        .iter()
+                        .map(|&i| self.awake[i as usize] as u64)
+                        .sum();
+                    cnt.idle += aw;
+                    cnt.sleeping += 8 - aw;
+                }
+                OP_INVALID => {
+                    return Err(BadContext {
+                        cell: LINE_CELLS[dir][l][0] as usize,
+                        word: self.line_raw[l],
+                    })
+                }
+                PTARG | PBRAN | ZSTOR => self.exec_line_dir(l, &d, &outs, cnt, zarb),
+                _ => ordinary[l] = true,
+            }
+        }
+        for l in 0..8 {
+            if ordinary[l] {
+                let d = self.line_dec[l];
+                self.exec_line_dir(l, &d, &outs, cnt, zarb);
+            }
+        }
+        Ok(())
+    }
+
+    fn exec_line_dir(
+        &mut self,
+        l: usize,
+        d: &Dec,
+        outs: &[u16; CELLS],
+        cnt: &mut CellCounters,
+        zarb: &mut ZArb,
+    ) {
+        if self.dir {
+            self.exec_line::<1>(l, d, outs, cnt, zarb);
+        } else {
+            self.exec_line::<0>(l, d, outs, cnt, zarb);
+        }
+    }
+
+    // ----- Fast path: 64 lanes at once -----
+    //
+    // Per-cell booleans become u64 masks (bit i = cell i, row-major): `lanes` are the cells
+    // the context reaches, `act` those that are awake and whose predicate holds. Values stay
+    // in the flat arrays; every loop below is a fixed 64-lane loop over contiguous arrays
+    // that the compiler vectorises, and the common case (every lane active) writes without
+    // blending.
+
+    /// OUT[15:0] of every cell (what neighbour, quadrant, express and OUT sources read).
+    #[inline(always)]
+    fn outs(&self) -> [u16; CELLS] {
+        let mut o = [0u16; CELLS];
+        for i in 0..CELLS {
+            o[i] = self.out[i] as u16;
+        }
+        o
+    }
+
+    #[inline(always)]
+    fn awake_bits(&self) -> u64 {
+        // Everybody awake is the common case, and one 64-byte compare.
+        if self.awake == [1; CELLS] {
+            u64::MAX
+        } else {
+            bits(&self.awake)
+        }
+    }
+
+    /// Cells whose flags satisfy the condition truth table `cmask` ([`Dec::cmask`]).
+    #[inline(always)]
+    fn cond_bits(&self, cmask: u8) -> u64 {
+        if cmask == 0xf {
+            return u64::MAX;
+        }
+        let (z, n) = (bits(&self.z), bits(&self.n));
+        let c = |k: u8| 0u64.wrapping_sub(((cmask >> k) & 1) as u64);
+        (c(0) & !z & !n) | (c(1) & !z & n) | (c(2) & z & !n) | (c(3) & z & n)
+    }
+
+    /// PBRAN / PTARG on the cells of `lanes` (architecture.md §4.3): PTARG wakes the sleepers
+    /// whose tag is the label, PBRAN puts the awake cells whose condition holds to sleep.
+    #[inline(always)]
+    /// `awake` is the awake cells of `lanes`.
+    fn exec_branch_lanes(&mut self, d: &Dec, lanes: u64, awake: u64, cnt: &mut CellCounters) {
+        let n_awake = awake.count_ones() as u64;
+        cnt.sleeping += lanes.count_ones() as u64 - n_awake;
+        cnt.executed += n_awake;
+        if d.op == PTARG {
+            let mut tagged = 0u64;
+            if d.imm <= 0xff {
+                let l = d.imm as u8;
+                for i in 0..CELLS {
+                    tagged |= ((self.tag[i] == l) as u64) << i;
+                }
+            }
+            let wake = lanes & !awake & tagged;
+            cnt.woken += wake.count_ones() as u64;
+            for_bits(wake, |i| self.awake[i] = 1);
+        } else {
+            let sleep = awake & self.cond_bits(d.cmask);
+            cnt.slept += sleep.count_ones() as u64;
+            let tag = d.imm as u8;
+            for_bits(sleep, |i| {
+                self.awake[i] = 0;
+                self.tag[i] = tag;
+            });
+        }
+    }
+
+    /// ZSTOR on line `l` (direction `dir`), whose awake cells are `awake`: the cells whose
+    /// predicate holds and whose position is in the mask request (architecture.md §4.7).
+    #[inline(always)]
+    fn exec_zstor_line(
         &mut self,
         d: &Dec,
-        mask: &[u8; CELLS],
+        dir: usize,
+        l: usize,
+        awake: u64,
+        cnt: &mut CellCounters,
+        zarb: &mut ZArb,
+    ) {
+        let act = awake & self.cond_bits(d.cmask);
+        let (n_awake, n_act) = (awake.count_ones() as u64, act.count_ones() as u64);
+        cnt.sleeping += 8 - n_awake;
+        cnt.executed += n_act;
+        cnt.predicated_off += n_awake - n_act;
+        for (p, &i) in LINE_CELLS[dir][l].iter().enumerate() {
+            if act >> i & 1 != 0 && (d.imm >> p) & 1 != 0 {
+                self.zstor(i as usize, p, d.rd, zarb);
+            }
+        }
+    }
+
+    /// Execute an ordinary (ALU) context on the cells of `lanes`, all 64 lanes at once.
+    #[inline(always)]
+    /// `awake` is the awake cells of `lanes`.
+    fn exec_lanes(
+        &mut self,
+        d: &Dec,
+        lanes: u64,
+        awake: u64,
         outs: &[u16; CELLS],
         cnt: &mut CellCounters,
     ) {
-        // The predicate as a boolean formula of Z, N (no per-lane variable shifts).
-        let c = [
-            d.cmask & 1,
-            (d.cmask >> 1) & 1,
-            (d.cmask >> 2) & 1,
-            (d.cmask >> 3) & 1,
-        ];
-        let mut act = [0u8; CELLS];
-        let (mut n_mask, mut n_awake, mut n_act) = (0u32, 0u32, 0u32);
-        for i in 0..CELLS {
-            let (z, n) = (self.z[i], self.n[i]);
-            let (nz, nn) = (z ^ 1, n ^ 1);
-            let holds = (nz & nn & c[0]) | (nz & n & c[1]) | (z & nn & c[2]) | (z & n & c[3]);
-            let aw = mask[i] & self.awake[i];
-            act[i] = aw & holds;
-            n_mask += mask[i] as u32;
-            n_awake += aw as u32;
-            n_act += act[i] as u32;
-        }
-        cnt.sleeping += (n_mask - n_awake) as u64;
-        cnt.executed += n_act as u64;
-        cnt.predicated_off += (n_awake - n_act) as u64;
-        if n_act == 0 {
+        let act = awake & self.cond_bits(d.cmask);
+        let (n_lanes, n_awake, n_act) = (
+            lanes.count_ones() as u64,
+            awake.count_ones() as u64,
+            act.count_ones() as u64,
+        );
+        cnt.sleeping += n_lanes - n_awake;
+        cnt.executed += n_act;
+        cnt.predicated_off += n_awake - n_act;
+        if act == 0 {
             return;
         }
-        let mut av = [0u16; CELLS];
-        Self::gather(&mut av, d.a, false, self, outs);
-        let mut bv = [0u16; CELLS];
-        if d.b == B_IMM {
-            bv = [d.imm; CELLS];
-        } else {
-            Self::gather(&mut bv, d.b, true, self, outs);
+        let mut r = self.alu_lanes(d, outs);
+        if d.op == CMPAB {
+            // Compare to flags: Z, N only, no shift (docs/isa.md).
+            self.write_flags(&r, act);
+            return;
         }
+        if d.sh != 0 {
+            let n = d.sh as u32;
+            if d.shl {
+                for x in r.iter_mut() {
+                    *x <<= n;
+                }
+            } else {
+                for x in r.iter_mut() {
+                    *x = ((*x as i32) >> n) as u32;
+                }
+            }
+        }
+        if d.wr {
+            cnt.overflow16 += self.write_reg(d.rd as usize & 15, &r, act) as u64;
+        }
+        if d.wo {
+            if act == u64::MAX {
+                self.out = r;
+            } else {
+                let m = lanes8(act);
+                for i in 0..CELLS {
+                    let m32 = m[i] as i8 as i32 as u32;
+                    self.out[i] = (self.out[i] & !m32) | (r[i] & m32);
+                }
+            }
+            self.write_flags(&r, act);
+        }
+    }
+
+    /// R of the op for every lane (lanes that do not execute are computed and discarded).
+    #[inline(always)]
+    fn alu_lanes(&self, d: &Dec, outs: &[u16; CELLS]) -> [u32; CELLS] {
+        let av = if uses_a(d.op) {
+            self.operand_a(d.a, outs)
+        } else {
+            [0; CELLS]
+        };
+        let bv = if !uses_b(d.op) {
+            [0; CELLS]
+        } else if d.b == B_IMM {
+            [d.imm; CELLS]
+        } else {
+            self.operand_b(d.b, outs)
+        };
         let ov = &self.out;
         let mut r = [0u32; CELLS];
+        // One loop per op, each an `alu` call with a constant op.
         macro_rules! lanes {
             ($($op:ident),*) => {
                 match d.op {
@@ -589,81 +904,69 @@ impl Array {
             BYPAS, BYPSB, INCMT, DECMT, ADDAB, SUBAB, SUBBA, ANDAB, ORRAB, XORAB, NOTAA, SHLAB,
             SHRAB, SRAAB, MULAB, MACAB, ABSAA, ABSDF, MINAB, MAXAB, CMPAB, NEGAA, DIVST
         );
-        if d.op == CMPAB {
+        r
+    }
+
+    /// `r[rd] ← S[15:0]` on the lanes of `act`; returns the number of 16-bit overflow events.
+    #[inline(always)]
+    fn write_reg(&mut self, rd: usize, r: &[u32; CELLS], act: u64) -> u32 {
+        let regs = &mut self.regs[rd];
+        let mut ovf = 0u32;
+        if act == u64::MAX {
             for i in 0..CELLS {
-                let a = act[i];
-                self.z[i] = (self.z[i] & !a) | (a & (r[i] == 0) as u8);
-                self.n[i] = (self.n[i] & !a) | (a & (r[i] >> 31) as u8);
+                regs[i] = r[i] as u16;
+                ovf += overflows16(r[i]) as u32;
             }
-            return;
+        } else {
+            let m = lanes8(act);
+            for i in 0..CELLS {
+                let m16 = m[i] as i8 as i16 as u16;
+                regs[i] = (regs[i] & !m16) | (r[i] as u16 & m16);
+                ovf += (overflows16(r[i]) as u8 & m[i]) as u32 & 1;
+            }
         }
-        if d.sh != 0 {
-            let n = d.sh as u32;
-            if d.shl {
-                for x in r.iter_mut() {
-                    *x <<= n;
-                }
-            } else {
-                for x in r.iter_mut() {
-                    *x = ((*x as i32) >> n) as u32;
-                }
-            }
-        }
-        if d.wr {
-            let rd = d.rd as usize & 15;
-            let mut ovf = 0u32;
-            let regs = &mut self.regs[rd];
+        ovf
+    }
+
+    /// `Z ← (S == 0)`, `N ← S[31]` on the lanes of `act`.
+    #[inline(always)]
+    fn write_flags(&mut self, r: &[u32; CELLS], act: u64) {
+        let q = narrow_saturating(r);
+        if act == u64::MAX {
             for i in 0..CELLS {
-                let m = (act[i] as u16).wrapping_neg();
-                regs[i] = (regs[i] & !m) | (r[i] as u16 & m);
+                self.z[i] = (q[i] == 0) as u8;
+                self.n[i] = (q[i] < 0) as u8;
             }
+        } else {
+            let m = lanes8(act);
             for i in 0..CELLS {
-                let s = r[i];
-                ovf += (act[i] & ((s as i32) != (s as u16 as i16 as i32)) as u8) as u32;
-            }
-            cnt.overflow16 += ovf as u64;
-        }
-        if d.wo {
-            // One loop per field, blends as bit operations: these vectorise.
-            let mut m32 = [0u32; CELLS];
-            for i in 0..CELLS {
-                m32[i] = (act[i] as u32).wrapping_neg();
-            }
-            for i in 0..CELLS {
-                self.out[i] = (self.out[i] & !m32[i]) | (r[i] & m32[i]);
-            }
-            for i in 0..CELLS {
-                self.z[i] = (self.z[i] & !act[i]) | (act[i] & (r[i] == 0) as u8);
-            }
-            for i in 0..CELLS {
-                self.n[i] = (self.n[i] & !act[i]) | (act[i] & (r[i] >> 31) as u8);
+                let a = m[i] & 1;
+                self.z[i] = (self.z[i] & !a) | (a & (q[i] == 0) as u8);
+                self.n[i] = (self.n[i] & !a) | (a & (q[i] < 0) as u8);
             }
         }
     }
 
-    /// Operand values of all 64 cells for mux code `code` (mux B when `is_b`).
+    /// Mux A values of all 64 cells (docs/isa.md "Mux sources").
     #[inline(always)]
-    fn gather(v: &mut [u16; CELLS], code: u8, is_b: bool, a: &Array, outs: &[u16; CELLS]) {
-        match (code, is_b) {
-            (0..=15, _) => *v = a.regs[code as usize & 15],
-            // N: (r-1, c) is cell i-8 on the torus; S: i+8.
-            (16, _) => {
-                v[8..].copy_from_slice(&outs[..56]);
-                v[..8].copy_from_slice(&outs[56..]);
-            }
-            (17, _) => {
-                v[..56].copy_from_slice(&outs[8..]);
-                v[56..].copy_from_slice(&outs[..8]);
-            }
-            (18..=29, false) | (18 | 19, true) => {
-                let k = code as usize - 16;
-                for (i, x) in v.iter_mut().enumerate() {
-                    *x = outs[NEIGHBOURS[i][k] as usize & (CELLS - 1)];
-                }
-            }
-            (30, false) | (20, true) => *v = a.fba,
-            (21, true) => *v = a.fbb,
-            _ => *v = *outs, // OUT: A 31, B 22
+    fn operand_a(&self, code: u8, outs: &[u16; CELLS]) -> [u16; CELLS] {
+        match code {
+            0..=15 => self.regs[code as usize & 15],
+            16..=29 => neighbour(code - 16, outs),
+            30 => self.fba,
+            _ => *outs,
+        }
+    }
+
+    /// Mux B values of all 64 cells (not the constant).
+    #[inline(always)]
+    fn operand_b(&self, code: u8, outs: &[u16; CELLS]) -> [u16; CELLS] {
+        match code {
+            0..=15 => self.regs[code as usize & 15],
+            16..=19 => neighbour(code - 16, outs),
+            20 => self.fba,
+            21 => self.fbb,
+            _ => *outs,
         }
     }
 
@@ -880,4 +1183,145 @@ pub fn set_line(l: &mut Latch, line: usize, raw: u32, dec: Dec) {
     l.hit[line] = true;
     l.raw[line] = raw;
     l.dec[line] = dec;
+}
+
+// ----- Helpers of the 64-lane fast path -----
+
+/// Whether the CPU runs the AVX2 build of the fast path.
+fn has_avx2() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("popcnt")
+            && std::arch::is_x86_feature_detected!("bmi1")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    false
+}
+
+/// `LINE_MASK[dir][line]`: the cells of a line as a 64-bit mask (bit = row-major index).
+pub static LINE_MASK: [[u64; 8]; 2] = {
+    let mut t = [[0u64; 8]; 2];
+    let mut l = 0;
+    while l < 8 {
+        t[0][l] = 0xff << (8 * l);
+        t[1][l] = 0x0101_0101_0101_0101 << l;
+        l += 1;
+    }
+    t
+};
+
+/// Bit i set where `v[i]` is 1, for bytes that are 0 or 1 (the invariant of the flag and
+/// awake arrays). Eight bytes at a time (SWAR): one multiply gathers byte j's bit 0 at bit
+/// 56 + j (every partial product lands on a distinct bit, so there are no carries).
+#[inline(always)]
+fn bits(v: &[u8; CELLS]) -> u64 {
+    debug_assert!(v.iter().all(|&x| x <= 1), "flag bytes are 0 or 1");
+    // A fold from the top byte keeps this scalar (the vector forms are slower).
+    v.chunks_exact(8).rev().fold(0u64, |m, chunk| {
+        let w = u64::from_le_bytes(chunk.try_into().expect("8 bytes"));
+        (m << 8) | (w.wrapping_mul(0x0102_0408_1020_4080) >> 56)
+    })
+}
+
+/// The mask as byte lanes: 0xff where the bit is set, else 0. Eight lanes at a time: copy
+/// the mask byte into every byte, keep bit j in byte j, widen non-zero bytes to 0xff.
+#[inline(always)]
+fn lanes8(m: u64) -> [u8; CELLS] {
+    const LO7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
+    let mut v = [0u8; CELLS];
+    for (k, chunk) in v.chunks_exact_mut(8).enumerate() {
+        let b = (m >> (8 * k)) & 0xff;
+        let x = b.wrapping_mul(0x0101_0101_0101_0101) & 0x8040_2010_0804_0201;
+        let nz = ((((x & LO7) + LO7) | x) & !LO7) >> 7;
+        chunk.copy_from_slice(&nz.wrapping_mul(0xff).to_le_bytes());
+    }
+    v
+}
+
+/// Call `f` with the index of every set bit, lowest first.
+#[inline(always)]
+fn for_bits(mut m: u64, mut f: impl FnMut(usize)) {
+    while m != 0 {
+        f(m.trailing_zeros() as usize);
+        m &= m - 1;
+    }
+}
+
+/// S narrowed to 8 bits with signed saturation (twice: 32 → 16 → 8, the vector pack
+/// instructions): zero exactly when S is zero, negative exactly when S[31] is set.
+#[inline(always)]
+fn narrow_saturating(r: &[u32; CELLS]) -> [i8; CELLS] {
+    let mut h = [0i16; CELLS];
+    for i in 0..CELLS {
+        h[i] = (r[i] as i32).clamp(i16::MIN as i32, i16::MAX as i32) as i16;
+    }
+    let mut q = [0i8; CELLS];
+    for i in 0..CELLS {
+        q[i] = h[i].clamp(i8::MIN as i16, i8::MAX as i16) as i8;
+    }
+    q
+}
+
+/// `wr` stores S[15:0] with S ≠ sext(S[15:0]): a 16-bit overflow event (docs/isa.md §1).
+#[inline(always)]
+fn overflows16(s: u32) -> bool {
+    (s as i32) != (s as u16 as i16 as i32)
+}
+
+/// Ops that read mux A / mux B (docs/isa.md "Operations", shapes).
+#[inline(always)]
+fn uses_a(op: u8) -> bool {
+    !matches!(op, BYPSB | DIVST)
+}
+#[inline(always)]
+fn uses_b(op: u8) -> bool {
+    !matches!(op, BYPAS | INCMT | DECMT | NOTAA | ABSAA | NEGAA)
+}
+
+/// Whether an ordinary context reads other cells' (or its own) OUT[15:0].
+#[inline(always)]
+fn reads_outs(d: &Dec) -> bool {
+    (uses_a(d.op) && matches!(d.a, 16..=29 | 31)) || (uses_b(d.op) && matches!(d.b, 16..=19 | 22))
+}
+
+/// `v[8r + c] = src[8·row(r) + col(c)]`: an interconnect source as a row selection and a
+/// within-row permutation, the same for every row and column (architecture.md §4.3). With
+/// constant selections this compiles to row moves and in-register shuffles.
+#[inline(always)]
+fn permute(
+    src: &[u16; CELLS],
+    row: impl Fn(usize) -> usize,
+    col: impl Fn(usize) -> usize,
+) -> [u16; CELLS] {
+    let mut v = [0u16; CELLS];
+    for r in 0..8 {
+        let s = 8 * (row(r) & 7);
+        for c in 0..8 {
+            v[8 * r + c] = src[s + (col(c) & 7)];
+        }
+    }
+    v
+}
+
+/// Source `k` of [`NEIGHBOURS`] (N, S, E, W, QR0..3, QC0..3, XR, XC) for all 64 cells.
+#[inline(always)]
+fn neighbour(k: u8, outs: &[u16; CELLS]) -> [u16; CELLS] {
+    let id = |x: usize| x;
+    match k {
+        0 => permute(outs, |r| r + 7, id),            // N: (r-1, c)
+        1 => permute(outs, |r| r + 1, id),            // S: (r+1, c)
+        2 => permute(outs, id, |c| c + 1),            // E: (r, c+1)
+        3 => permute(outs, id, |c| c + 7),            // W: (r, c-1)
+        4 => permute(outs, id, |c| 4 * (c / 4)),      // QR0
+        5 => permute(outs, id, |c| 4 * (c / 4) + 1),  // QR1
+        6 => permute(outs, id, |c| 4 * (c / 4) + 2),  // QR2
+        7 => permute(outs, id, |c| 4 * (c / 4) + 3),  // QR3
+        8 => permute(outs, |r| 4 * (r / 4), id),      // QC0
+        9 => permute(outs, |r| 4 * (r / 4) + 1, id),  // QC1
+        10 => permute(outs, |r| 4 * (r / 4) + 2, id), // QC2
+        11 => permute(outs, |r| 4 * (r / 4) + 3, id), // QC3
+        12 => permute(outs, id, |c| c ^ 4),           // XR
+        _ => permute(outs, |r| r ^ 4, id),            // XC
+    }
 }

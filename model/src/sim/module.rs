@@ -5,7 +5,7 @@
 //! command stream to both.
 
 use super::array::{
-    set_line, Array, BadContext, CellCounters, Dec, Latch, ZArb, CELLS, LINE_CELLS,
+    set_line, Array, BadContext, CellCounters, CtxLines, Dec, Latch, ZArb, CELLS, LINE_CELLS,
 };
 use super::memory::MemPort;
 use super::state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest, ZWrite};
@@ -129,7 +129,9 @@ pub struct ModuleStats {
 pub struct ContextMemory {
     depth: usize,
     raw: Vec<u32>,
-    dec: Vec<Dec>,
+    /// The same words context-major, pre-decoded: entry `block·depth + ctx` holds what an
+    /// all-lines broadcast of `ctx` sends (set `l` to line `l`), copied in one go.
+    by_ctx: Vec<CtxLines>,
 }
 
 impl ContextMemory {
@@ -137,7 +139,7 @@ impl ContextMemory {
         ContextMemory {
             depth,
             raw: vec![0; 16 * depth],
-            dec: vec![Dec::KEEPP; 16 * depth],
+            by_ctx: vec![CtxLines::RESET; 2 * depth],
         }
     }
     pub fn depth(&self) -> usize {
@@ -154,15 +156,29 @@ impl ContextMemory {
     pub fn words(&self) -> &[u32] {
         &self.raw
     }
+    /// Context `ctx` (modulo the depth) of every set of a block, decoded.
+    #[inline]
+    pub fn lines(&self, block: usize, ctx: usize) -> &CtxLines {
+        // The depth is 16 or 64 (a mask, not a division), whatever else a test may pick.
+        let ctx = if self.depth.is_power_of_two() {
+            ctx & (self.depth - 1)
+        } else {
+            ctx % self.depth
+        };
+        &self.by_ctx[(block & 1) * self.depth + ctx]
+    }
     /// Write one word, decoding it once (invalid words are kept and reported when executed).
     pub fn write(&mut self, block: usize, set: usize, ctx: usize, w: u32) {
         let i = self.index(block & 1, set & 7, ctx);
         self.raw[i] = w;
-        self.dec[i] = Dec::from_word_or_invalid(w);
+        let e = &mut self.by_ctx[(block & 1) * self.depth + ctx % self.depth];
+        e.raw[set & 7] = w;
+        e.dec[set & 7] = Dec::from_word_or_invalid(w);
+        e.uniform = e.raw.iter().all(|&x| x == e.raw[0]);
     }
     fn reset(&mut self) {
         self.raw.fill(0);
-        self.dec.fill(Dec::KEEPP);
+        self.by_ctx.fill(CtxLines::RESET);
     }
 }
 
@@ -360,7 +376,9 @@ impl Module {
 
     /// Reset (architecture.md §5): everything 0 except `awake = 1`.
     pub fn reset(&mut self) {
+        let reference = self.array.reference();
         self.array = Array::new();
+        self.array.set_reference(reference);
         self.cm.reset();
         self.fb.data.fill(0);
         self.z.depth.fill(0);
@@ -410,7 +428,21 @@ impl Module {
     /// Run one clock cycle with command `cmd` and memory port `mem`; returns this cycle's
     /// status outputs. Reads use the state at the start of the cycle, all writes land at its
     /// end (architecture.md §4).
+    #[inline]
     pub fn cycle<M: MemPort + ?Sized>(
+        &mut self,
+        cmd: &Command,
+        mem: &mut M,
+    ) -> Result<Status, ModuleError> {
+        if self.is_quiet(cmd) && !self.array.reference() {
+            return self.cycle_quiet(cmd);
+        }
+        self.cycle_general(cmd, mem)
+    }
+
+    /// [`Module::cycle`], every case.
+    #[inline(never)]
+    fn cycle_general<M: MemPort + ?Sized>(
         &mut self,
         cmd: &Command,
         mem: &mut M,
@@ -480,31 +512,10 @@ impl Module {
         });
 
         // --- Cells execute their context registers (§4.3).
-        let mut zarb = ZArb::default();
-        if let Err(BadContext { cell, word }) = self.array.execute(&mut self.stats.cells, &mut zarb)
-        {
-            let reason = Context::decode(word)
-                .err()
-                .unwrap_or(ContextError::BadOp(word >> 27));
-            return Err(ModuleError::InvalidContext {
-                cycle,
-                row: (cell / 8) as u8,
-                col: (cell % 8) as u8,
-                word,
-                reason,
-            });
-        }
+        let zarb = self.execute_array()?;
 
         // --- Z-buffer: commit last cycle's requests, port 0 first (§4.7); then the clear.
-        let mut zc = ZCycle {
-            req: self.zreq,
-            writes: [None; 2],
-        };
-        for port in 0..2 {
-            if let Some(r) = self.zreq[port] {
-                zc.writes[port] = self.z.commit(&r, port, &mut self.stats.z);
-            }
-        }
+        let zc = self.commit_z();
         if mop == Some(Mop::Zclr) && self.zclr.is_none() {
             let n = self.z.depth.len() as u64;
             self.zclr = Some(ZClear {
@@ -569,13 +580,109 @@ impl Module {
 
         // --- End of cycle: context registers, Z requests.
         self.array.latch(now_valid.then_some(&*self.now));
+        self.latch_zreq(&zarb);
+        self.last_z = zc;
+        self.last_status = st;
+        self.cycle += 1;
+        self.stats.cycles += 1;
+        Ok(st)
+    }
+
+    /// The cells execute their context registers (§4.3); the Z requests they form.
+    #[inline(always)]
+    fn execute_array(&mut self) -> Result<ZArb, ModuleError> {
+        let mut zarb = ZArb::default();
+        match self.array.execute(&mut self.stats.cells, &mut zarb) {
+            Ok(()) => Ok(zarb),
+            Err(BadContext { cell, word }) => {
+                let reason = Context::decode(word)
+                    .err()
+                    .unwrap_or(ContextError::BadOp(word >> 27));
+                Err(ModuleError::InvalidContext {
+                    cycle: self.cycle,
+                    row: (cell / 8) as u8,
+                    col: (cell % 8) as u8,
+                    word,
+                    reason,
+                })
+            }
+        }
+    }
+
+    /// Commit last cycle's Z requests, port 0 first (§4.7).
+    #[inline(always)]
+    fn commit_z(&mut self) -> ZCycle {
+        let mut zc = ZCycle {
+            req: self.zreq,
+            writes: [None; 2],
+        };
+        for port in 0..2 {
+            if let Some(r) = self.zreq[port] {
+                zc.writes[port] = self.z.commit(&r, port, &mut self.stats.z);
+            }
+        }
+        zc
+    }
+
+    /// End of cycle: the arbitration winners become the requests committed next cycle.
+    #[inline(always)]
+    fn latch_zreq(&mut self, zarb: &ZArb) {
         for port in 0..2 {
             let n = zarb.count[port] as u64;
             self.stats.z.requests[port] += n;
             self.stats.z.conflicts[port] += n.saturating_sub(1);
             self.zreq[port] = zarb.win[port].map(|(_, r)| r);
         }
-        self.last_z = zc;
+    }
+
+    // ----- Fast path: the quiet cycle -----
+    //
+    // Most cycles of a compute kernel have nothing in flight but the context registers: no
+    // FB broadcast between its two cycles, DMA idle, no Z-buffer request, clear or read-back,
+    // no wfb, and the command is a cbcast or nothing. Then most of `cycle` above does
+    // nothing; `cycle_quiet` does the rest with the same effect (checked against the general
+    // path by tests/sim_fastpath.rs, which turns the fast paths off with
+    // `set_reference_path`).
+
+    /// Whether cycle `cmd` is a quiet one (see above).
+    #[inline(always)]
+    fn is_quiet(&self, cmd: &Command) -> bool {
+        let cbcast_or_none =
+            !cmd.valid || (cmd.instr >> 31 == 1 && MOP.get(cmd.instr) == Mop::Cbcast as u32);
+        cbcast_or_none
+            && !self.stage_valid
+            && !self.dma.st.busy
+            && self.zclr.is_none()
+            && self.zrd.is_none()
+            && self.wfb.is_none()
+            && self.zreq[0].is_none()
+            && self.zreq[1].is_none()
+    }
+
+    /// [`Module::cycle`] for a quiet cycle.
+    #[inline(always)]
+    fn cycle_quiet(&mut self, cmd: &Command) -> Result<Status, ModuleError> {
+        let st = self.status();
+        let w = cmd.instr;
+        let all_lines = cmd.valid && BC_SCOPE.get(w) == 0;
+        if all_lines {
+            self.stats.broadcasts += 1;
+        } else if cmd.valid {
+            self.fill_broadcast(w, false, false);
+        }
+        let zarb = self.execute_array()?;
+        if all_lines {
+            // A cbcast to all lines: the CM rows go straight to the context registers (the
+            // DMA is idle, so the CM is the same as at the start of the cycle).
+            let dir = BC_RC.get(w) as usize;
+            self.array
+                .latch_lines(dir == 1, self.cm.lines(dir, BC_CTX.get(w) as usize));
+        } else {
+            self.array.latch(cmd.valid.then_some(&*self.now));
+        }
+        self.latch_zreq(&zarb);
+        // No request was pending, so the Z-buffer did nothing.
+        self.last_z = ZCycle::default();
         self.last_status = st;
         self.cycle += 1;
         self.stats.cycles += 1;
@@ -598,21 +705,28 @@ impl Module {
         self.stats.fb_broadcasts += fb as u64;
         let l = if fb { &mut *self.stage } else { &mut *self.now };
         l.dir = dir == 1;
-        l.hit = [false; 8];
-        l.raw = [0; 8];
-        l.dec = [Dec::KEEPP; 8];
+        // Line `l` gets set `l` of the context (scope all: every line; single: one line).
+        let src = self.cm.lines(dir, ctx);
+        if lines.len() == 8 {
+            l.hit = [true; 8];
+            l.raw = src.raw;
+            l.dec = src.dec;
+        } else {
+            l.hit = [false; 8];
+            l.raw = [0; 8];
+            l.dec = [Dec::KEEPP; 8];
+            set_line(l, lines.start, src.raw[lines.start], src.dec[lines.start]);
+        }
         if l.fb_any {
             l.fba = [0; CELLS];
             l.fbb = [0; CELLS];
         }
         l.fb_any = fb;
-        let set = BC_FBSET.get(w) as usize;
-        let addr = BC_ADDR.get(w) as u64;
-        let dist = BC_DIST.get(w);
-        for line in lines {
-            let i = self.cm.index(dir, line, ctx);
-            set_line(l, line, self.cm.raw[i], self.cm.dec[i]);
-            if fb {
+        if fb {
+            let set = BC_FBSET.get(w) as usize;
+            let addr = BC_ADDR.get(w) as u64;
+            let dist = BC_DIST.get(w);
+            for line in lines {
                 for p in 0..8 {
                     let cell = LINE_CELLS[dir][line][p] as usize;
                     // dist 0: one datum; 1: one per line; 2: one per cell (§4.2 "FB data").
@@ -786,6 +900,15 @@ impl Module {
     }
 
     // ----- Test and harness pokes (not instructions) -----
+
+    /// Run the simple reference paths instead of the fast paths (same behaviour, slower):
+    /// for tests that cross-check the two. Kept across [`Module::reset`].
+    pub fn set_reference_path(&mut self, on: bool) {
+        self.array.set_reference(on);
+    }
+    pub fn reference_path(&self) -> bool {
+        self.array.reference()
+    }
 
     /// Overwrite a cell's registers, OUT, flags, awake and tag (not its context register).
     pub fn poke_cell(&mut self, i: usize, s: &CellState) {

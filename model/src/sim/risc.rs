@@ -111,8 +111,8 @@ pub struct TinyRisc {
     cont: Cont,
     /// pc of the last DMA instruction issued (DMA errors are reported there).
     dma_pc: u32,
-    /// Direct-mapped decode cache: (pc, word, instr).
-    dcache: Vec<(u32, u32, Instr)>,
+    /// Direct-mapped decode cache: (pc, word, instr, instr re-encoded for the command bus).
+    dcache: Vec<(u32, u32, Instr, u32)>,
     stats: RiscCounters,
 }
 
@@ -139,7 +139,7 @@ impl TinyRisc {
             last_lw: None,
             cont: Cont::None,
             dma_pc: 0,
-            dcache: vec![(u32::MAX, 0, Instr::Halt); DCACHE],
+            dcache: vec![(u32::MAX, 0, Instr::Halt, 0); DCACHE],
             stats: RiscCounters::default(),
         }
     }
@@ -182,20 +182,23 @@ impl TinyRisc {
         }
     }
 
-    fn fetch(&mut self, mem: &Memory) -> Result<Instr, RiscError> {
+    /// The instruction at pc and its encoding (what a MorphoSys op puts on `cmd_instr`).
+    #[inline]
+    fn fetch(&mut self, mem: &Memory) -> Result<(Instr, u32), RiscError> {
         let pc = self.pc;
         let word = mem.get(pc).ok_or(RiscError::Fetch { pc })?;
         let slot = &mut self.dcache[pc as usize % DCACHE];
         if slot.0 == pc && slot.1 == word {
-            return Ok(slot.2);
+            return Ok((slot.2, slot.3));
         }
         let i = Instr::decode(word).map_err(|reason| RiscError::Decode { pc, word, reason })?;
-        *slot = (pc, word, i);
-        Ok(i)
+        *slot = (pc, word, i, i.encode());
+        Ok((i, slot.3))
     }
 
     /// First half of a cycle: decide stall or issue from the module's start-of-cycle status
     /// `pre`, execute the ordinary part of the instruction and form the command.
+    #[inline]
     pub fn begin_cycle(&mut self, pre: &Status, mem: &Memory) -> Result<Issue, RiscError> {
         let mut out = Issue::default();
         if self.halted {
@@ -220,7 +223,7 @@ impl TinyRisc {
             }
             _ => self.cont = Cont::None,
         }
-        let instr = self.fetch(mem)?;
+        let (instr, word) = self.fetch(mem)?;
         let s = &mut self.stats.stalls;
         // Load-use (§4.1): one cycle, only right after the lw.
         if let Some(r) = self.last_lw.take() {
@@ -334,7 +337,6 @@ impl TinyRisc {
             _ => {
                 // MorphoSys instruction: one command beat in its first issue cycle (§4.1).
                 self.stats.morpho_instructions += 1;
-                let word = instr.encode();
                 let (rs, rt) = match instr {
                     Instr::Ldctx { rs, .. } | Instr::Zclr { rs } => (r(rs), 0),
                     Instr::Ldfb { rs, rfb, .. } | Instr::Stfb { rs, rfb, .. } => (r(rs), r(rfb)),
@@ -371,6 +373,7 @@ impl TinyRisc {
 
     /// Second half of a cycle: register writes from the module's `rd_data`, and the store.
     /// A DMA write to the same address in the same cycle wins over the `sw` (§4.6).
+    #[inline]
     pub fn end_cycle(&mut self, issue: &Issue, st: &Status, mem: &mut Memory) {
         if let Some(rd) = issue.rd_from_status {
             self.wr(rd, st.rd_data);
