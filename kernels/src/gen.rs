@@ -19,12 +19,62 @@ pub const PIXEL_OPS: usize = 11;
 /// Row-block contexts after the pixel loop: the per-row fix-ups that end a row step
 /// (see [`fixup_contexts`]).
 pub const FIXUP: usize = PERIOD;
-/// Words per batch in external memory: two banks of 1024 16-bit entries.
-pub const BATCH_WORDS: u32 = 1024;
+/// Words per batch in external memory: two banks of 1024 16-bit entries, then the in-cell
+/// sort's input (256 entries of bank 0 at [`SORT_BASE`], docs/kernels.md §3.1).
+pub const BATCH_WORDS: u32 = 1024 + 128;
 /// DMA chunk (words): a row step issues up to two, each busy for 2 × CHUNK cycles.
 pub const CHUNK: u32 = 128;
-/// Chunks per batch.
+/// Chunks per batch: 4 per bank, then the sort input.
 pub const CHUNKS: u32 = BATCH_WORDS / CHUNK;
+/// FB entry (bank 0) of the sort input: `SORT_BASE + 64·k + 8·row + col`, k = 0..2 the
+/// vertex y in input order, 3 the flags. The kernel needs an FB depth of 2048.
+pub const SORT_BASE: usize = 1024;
+/// FB depth the kernel needs.
+pub const FB_DEPTH: usize = 2048;
+/// Row-block contexts of the in-cell vertex sort, after the fix-ups.
+pub const SORT_CTX: usize = FIXUP + 2;
+
+/// The in-cell vertex sort and edge denominators (docs/kernels.md §3.1), as row-block
+/// contexts (the same text in all 8 row sets), by name. r0..r2 the vertex y, r3 the flags
+/// `o·(1+h)`; results D_l in r6, D_r in r7.
+pub fn sort_contexts() -> Vec<(String, String)> {
+    let mut v: Vec<(String, String)> = Vec::new();
+    let mut add = |n: &str, t: &str| v.push((n.to_string(), t.to_string()));
+    add("LY0", "BYPAS r0 FBA nout");
+    add("LY1", "BYPAS r1 FBA nout");
+    add("LY2", "BYPAS r2 FBA nout");
+    add("LF", "BYPAS r3 FBA nout");
+    for (i, j) in [(0, 1), (1, 2)] {
+        // Compare, then an XOR swap predicated on y_i > y_j (strict: a stable sort).
+        add(&format!("C{i}{j}"), &format!("CMPAB r{i} r{j}"));
+        add(
+            &format!("X{i}{j}a"),
+            &format!("XORAB r{i} r{i} r{j} nout ?GT"),
+        );
+        add(
+            &format!("X{i}{j}b"),
+            &format!("XORAB r{j} r{i} r{j} nout ?GT"),
+        );
+        add(
+            &format!("X{i}{j}c"),
+            &format!("XORAB r{i} r{i} r{j} nout ?GT"),
+        );
+    }
+    // Every swap flips the orientation of the vertex order.
+    add("NF", "NEGAA r3 r3 nout ?GT");
+    add("DLONG", "SUBAB r4 r2 r0 nout");
+    add("DS1", "SUBAB r5 r1 r0 nout");
+    add("HT", "ANDAB out r3 #1");
+    add("DS2", "SUBAB r5 r2 r1 nout ?EQ");
+    add("MR", "CMPAB r3 #0");
+    add("SL0", "BYPAS r6 r5 nout");
+    add("SL1", "BYPAS r6 r4 nout ?GT");
+    add("SR0", "BYPAS r7 r4 nout");
+    add("SR1", "BYPAS r7 r5 nout ?GT");
+    add("OL", "BYPAS out r6");
+    add("OR", "BYPAS out r7");
+    v
+}
 /// Header words before the first batch: batch count, Z clear word, 2 reserved.
 pub const HEADER_WORDS: u32 = 4;
 
@@ -256,6 +306,13 @@ fn contexts_text(col: &ColTable) -> String {
             }
         }
     }
+    for (k, (name, text)) in sort_contexts().iter().enumerate() {
+        let _ = writeln!(s, "// {name}");
+        for r in 0..8 {
+            let _ = write!(s, "set {},{r} {text}; ", SORT_CTX + k);
+        }
+        s.push('\n');
+    }
     let _ = writeln!(
         s,
         "\n// Column block: batch init and the row step (SIMD: all 8 column sets alike)."
@@ -319,13 +376,20 @@ impl<'a> Prog<'a> {
         let skip = self.fresh("_dskip");
         let b1 = self.fresh("_dbank1");
         let common = self.fresh("_dnext");
+        let ex = self.fresh("_dsort");
         self.line(format!("beq $4, $0, {skip}"));
-        self.line(format!("slti $6, $4, {}", CHUNKS / 2 + 1));
+        self.line("slti $6, $4, 2");
+        self.line(format!("bne $6, $0, {ex}"));
+        self.line("slti $6, $4, 6");
         self.line(format!("bne $6, $0, {b1}"));
         self.line(format!("ldfb $3,{target},0,$5,{CHUNK}"));
         self.line(format!("j {common}"));
         self.label(&b1);
         self.line(format!("ldfb $3,{target},1,$5,{CHUNK}"));
+        self.line(format!("j {common}"));
+        // The last chunk: the sort input, bank 0 at SORT_BASE ($13).
+        self.label(&ex);
+        self.line(format!("ldfb $3,{target},0,$13,{CHUNK}"));
         self.label(&common);
         self.line(format!("addi $3, $3, {CHUNK}"));
         self.line(format!("addi $5, $5, {}", 2 * CHUNK));
@@ -362,6 +426,7 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
     g.line("ldctx $1,0,row,0,__ctx_row_words");
     g.line("li $1, __ctx_col_base");
     g.line("ldctx $1,0,col,0,__ctx_col_words");
+    g.line(format!("addi $13, $0, {SORT_BASE}"));
     g.line("li $10, HDR");
     g.line("lw $2, 0($10)");
     g.line("lw $9, 1($10)");
@@ -394,6 +459,41 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
         g.cb("PT1");
         g.cb("PT2");
         g.cb("PT3");
+        // In-cell vertex sort → D_l, D_r, written over their (unsent) FB entries.
+        let sc = sort_contexts();
+        let sidx = |n: &str| SORT_CTX + sc.iter().position(|c| c.0 == n).expect("sort ctx");
+        for (k, n) in ["LY0", "LY1", "LY2", "LF"].iter().enumerate() {
+            for line in 0..8 {
+                let addr = SORT_BASE + 64 * k + 8 * line;
+                g.line(format!(
+                    "sbcb {line},1,row,{},{s},0,{addr},2     // {n}",
+                    sidx(n)
+                ));
+            }
+        }
+        for (i, j) in [(0, 1), (1, 2), (0, 1)] {
+            for n in ["C", "X_a", "X_b", "X_c"] {
+                let name = match n {
+                    "C" => format!("C{i}{j}"),
+                    _ => format!("X{i}{j}{}", &n[2..]),
+                };
+                g.line(format!("cbcast 0,0,row,{}     // {name}", sidx(&name)));
+            }
+            g.line(format!("cbcast 0,0,row,{}     // NF", sidx("NF")));
+        }
+        for n in [
+            "DLONG", "DS1", "HT", "DS2", "MR", "SL0", "SL1", "SR0", "SR1",
+        ] {
+            g.line(format!("cbcast 0,0,row,{}     // {n}", sidx(n)));
+        }
+        for (n, sl) in [("OL", slot::RRL_DL), ("OR", slot::KL_DR)] {
+            g.line(format!("cbcast 0,0,row,{}     // {n}", sidx(n)));
+            for line in 0..8 {
+                g.line(format!("wfbi {line},col,{s},1,{}", 64 * sl + 8 * line));
+            }
+        }
+        // (Test hook: sorted y in r0..r2, flags in r3, D_l/D_r in r6/r7 and the FB here.)
+        g.label(format!("_sorted_{s}"));
         g.fb("I_Y", slot::KR_YPRE, Bus::B, s);
         g.fb("I_STEP", slot::MR_STEP, Bus::B, s);
         g.fb("I_MZ", slot::MZ_HIZ, Bus::A, s);

@@ -138,7 +138,11 @@ pub fn batch_words(b: &Batch, out: &mut Vec<u32>) {
     let words = &mut out[start..];
     for (cell, p) in b.iter().enumerate() {
         let (row, col) = (cell / 8, cell % 8);
-        for (k, pair) in p.slots().iter().enumerate() {
+        let mut slots = p.slots();
+        // D_l, D_r are not sent: the cells derive them from their sort (docs/kernels.md §3.1).
+        slots[slot::RRL_DL][1] = 0;
+        slots[slot::KL_DR][1] = 0;
+        for (k, pair) in slots.iter().enumerate() {
             let e = 64 * k + 8 * col + row;
             for bank in 0..2 {
                 let w = &mut words[bank * 512 + e / 2];
@@ -148,6 +152,22 @@ pub fn batch_words(b: &Batch, out: &mut Vec<u32>) {
                 } else {
                     *w = (*w & 0xffff) | v << 16;
                 }
+            }
+        }
+    }
+    // The in-cell sort's input (docs/kernels.md §3.1): bank 0 entries 1024 + 64·k + 8·row
+    // + col (row-major, for row-line broadcasts), k = 0..2 the vertex y in input order,
+    // k = 3 the flags, after the two banks.
+    for (cell, p) in b.iter().enumerate() {
+        let vals = [p.vy[0], p.vy[1], p.vy[2], p.vflags];
+        for (k, v) in vals.iter().enumerate() {
+            let e = 64 * k + cell;
+            let w = &mut words[1024 + e / 2];
+            let v = *v as u16 as u32;
+            if e % 2 == 0 {
+                *w = (*w & 0xffff_0000) | v;
+            } else {
+                *w = (*w & 0xffff) | v << 16;
             }
         }
     }

@@ -391,6 +391,7 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
         z_height: h,
         mem_words,
         max_cycles: opts.max_cycles,
+        fb_depth: crate::gen::FB_DEPTH,
         ..Config::default()
     };
     let mut m = Machine::with_image(&cfg, &image)?;
@@ -674,4 +675,56 @@ impl RenderReport {
         }
         s
     }
+}
+
+/// The kernel on the model for already prepared screen triangles, in the given order (no
+/// shape sort, no reference): the machine loaded with the kernel and its data, not yet run,
+/// the kernel source (for its labels) and the batches. For tests.
+pub fn machine_for_triangles(
+    tris: &[scene::render::ScreenTriangle],
+    width: u32,
+    height: u32,
+    strategy: Strategy,
+    setup: &SetupOptions,
+) -> Result<(Machine, gen::KernelSource, Vec<Box<pack::Batch>>), KernelError> {
+    let mut packer = Packer::new(strategy);
+    for st in tris {
+        packer.add(&setup_triangle(st, width, height, setup)?);
+    }
+    let (batches, _) = packer.finish();
+    let kernel = gen::build(None, &gen::KernelParams::default())
+        .map_err(|e| KernelError::Asm(e.to_string()))?;
+    let data = pack::data_words(&batches, format::clear_word([0, 0, 0]));
+    let mut image = kernel.image.clone();
+    let data_end = kernel.data_base as usize + data.len();
+    image.segments.push(Segment {
+        addr: kernel.data_base,
+        words: data,
+    });
+    let cfg = Config {
+        z_width: width,
+        z_height: height,
+        mem_words: data_end.next_power_of_two().max(1 << 20),
+        fb_depth: gen::FB_DEPTH,
+        ..Config::default()
+    };
+    let m = Machine::with_image(&cfg, &image)?;
+    Ok((m, kernel, batches))
+}
+
+/// [`machine_for_triangles`], run to the end: the Z-buffer's depths and colours.
+pub fn render_triangles(
+    tris: &[scene::render::ScreenTriangle],
+    width: u32,
+    height: u32,
+    strategy: Strategy,
+) -> Result<(Vec<u16>, Vec<u32>), KernelError> {
+    let (mut m, _, _) =
+        machine_for_triangles(tris, width, height, strategy, &SetupOptions::default())?;
+    let run = m.run(200_000_000)?;
+    if run.outcome == Outcome::CycleLimit {
+        return Err(KernelError::CycleLimit(run.cycles));
+    }
+    let zb = m.module().zbuf();
+    Ok((zb.depths().to_vec(), zb.colours().to_vec()))
 }

@@ -15,6 +15,11 @@
 //! This runs on the host for now (the setup "stage A" of docs/kernels.md): the cells receive
 //! the finished piece records. Everything a piece holds is a 16-bit integer, so moving the
 //! setup into the cells changes where these numbers are computed, not what they are.
+//!
+//! Except the vertex sort: a piece also carries its triangle's vertex y in input order and
+//! an orientation/half flag ([`Piece::vy`], [`Piece::vflags`]); the cells sort them and
+//! compute `dl`, `dr`, which the host does not send ([`cell_sort`] replicates it; the host
+//! still sorts internally for everything else).
 
 use crate::format::{self, fits16, F, K12, MAX_EXP};
 use scene::raster::FixedTriangle;
@@ -63,6 +68,14 @@ pub struct Piece {
     /// `hi·2^F + lo`. Depth has no `lo` (one unit of depth error is invisible).
     pub b0hi: [i16; CHANNELS],
     pub b0lo: [i16; CHANNELS],
+    /// *Raw input of the in-cell sort* (docs/kernels.md §3.1): the triangle's vertex y
+    /// (grid units) in input order, unsorted. The cells sort them and derive `dl`, `dr`
+    /// from the result; the host does not send `dl`, `dr`.
+    pub vy: [i16; 3],
+    /// `o·(1 + h)`: o = ±1 the sign of the input order's cross product
+    /// `(x1−x0)(y2−y0) − (y1−y0)(x2−x0)` (never 0 for a piece), h = 0 for the first half,
+    /// 1 for the second. 0 for an idle cell.
+    pub vflags: i16,
 }
 
 /// Slots of the per-cell table in a frame-buffer set: slot k holds `(bank 0, bank 1)`
@@ -151,6 +164,29 @@ impl Piece {
             b(self.b0r, self.qr, self.rrr, self.kr, self.dr),
         )
     }
+}
+
+/// What the cells compute from a piece's raw input `(vy, vflags)` (docs/kernels.md §3.1),
+/// replicated on the host for the tests: the compare-swap network (0,1), (1,2), (0,1) on y
+/// (swap when strictly greater, hence stable, the reference's order), the flag's sign
+/// flipped on every swap, and then the edge denominators. Returns the sorted y, the sorted
+/// flag and `(D_l, D_r)`.
+pub fn cell_sort(vy: [i16; 3], vflags: i16) -> ([i16; 3], i16, (i16, i16)) {
+    let (mut y, mut f) = (vy, vflags);
+    for (i, j) in [(0, 1), (1, 2), (0, 1)] {
+        if y[i] > y[j] {
+            y.swap(i, j);
+            f = f.wrapping_neg();
+        }
+    }
+    let long = y[2].wrapping_sub(y[0]);
+    let short = if f & 1 == 0 {
+        y[2].wrapping_sub(y[1])
+    } else {
+        y[1].wrapping_sub(y[0])
+    };
+    let d = if f > 0 { (long, short) } else { (short, long) };
+    (y, f, d)
 }
 
 /// Which half of its triangle a piece belongs to.
@@ -287,6 +323,9 @@ impl Planes {
 /// A half triangle before it is cut into pieces.
 #[derive(Clone, Copy, Debug)]
 struct HalfSpec {
+    /// Input-order vertex y and the input order's orientation (±1), for the in-cell sort.
+    vy: [i16; 3],
+    orient: i16,
     half: Half,
     left: Edge,
     right: Edge,
@@ -329,6 +368,22 @@ fn halves(t: &FixedTriangle, height: u32) -> Vec<HalfSpec> {
         let s = edge(short.0, short.1);
         let (left, right) = if mid_right { (long, s) } else { (s, long) };
         out.push(HalfSpec {
+            // Relative to the (order-independent) mean: D needs differences only, and every
+            // difference is at most the long edge's D, which every piece checks fits 16 bits.
+            vy: {
+                let y = t.y.map(|v| v as i128);
+                let mean = (y[0] + y[1] + y[2]).div_euclid(3);
+                y.map(|v| (v - mean).clamp(-32768, 32767) as i16)
+            },
+            orient: {
+                let (x, y) = (t.x.map(|v| v as i128), t.y.map(|v| v as i128));
+                let c = (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]);
+                if c > 0 {
+                    1
+                } else {
+                    -1
+                }
+            },
             half: which,
             left,
             right,
@@ -477,6 +532,8 @@ fn fit(
         return no;
     }
     let mut p = Piece {
+        vy: h.vy,
+        vflags: h.orient * if h.half == Half::First { 1 } else { 2 },
         step: 1 << e,
         xlo: xlo as i16,
         xhi: xhi as i16,
@@ -512,6 +569,11 @@ fn fit(
             return no;
         }
     }
+    debug_assert_eq!(
+        cell_sort(p.vy, p.vflags).2,
+        (p.dl, p.dr),
+        "in-cell sort input"
+    );
     p.y_pre = jp as i16;
     p.jend = jb as i16;
     p.xref = xref as i16;
