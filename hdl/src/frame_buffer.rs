@@ -1,0 +1,278 @@
+//! `FrameBuffer`: 2 sets x 2 banks x depth x 16 bits (docs/architecture.md §4.5).
+//!
+//! Each bank is 8-way interleaved: entry `e` lives in sub-bank `e % 8` at row `e / 8`, and
+//! every sub-bank is a synchronous RAM with one read and one write port. Eight consecutive
+//! entries `a .. a+7` (mod depth) therefore sit in eight different sub-banks, at row
+//! `a / 8` for sub-banks `s >= a % 8` and at the next row for `s < a % 8`, so one access
+//! reads or writes them all at any alignment. The sub-bank outputs come out rotated by
+//! `a % 8`, which is registered with the read and undone on the output side.
+//!
+//! Ports (one cycle each):
+//! - broadcast read of one set, both banks: `bus_a[k]` / `bus_b[k]` = entry `a + k` of bank
+//!   0 / 1, valid the cycle after `bc_read` (sbcb/dbcb: read at t, on the bus at t+1);
+//! - `wfb` write of 8 entries `a + p` of one bank, `wr_data[p]`, at the end of the cycle;
+//! - DMA: one entry, read (data the next cycle on `dma_rdata`) or write.
+//!
+//! The FB set interlock keeps the DMA and the array off the same set in the same cycle. If
+//! a command stream breaks it anyway, the array's access wins that set's ports.
+//!
+//! The depth is a power of two (8 ..= 2048) so that "mod depth" is a mask.
+
+use crate::bits_ext::FbRow;
+use crate::ram::SyncRam;
+use rust_hdl::prelude::*;
+
+/// RAM index of sub-bank `s` of `bank` in `set`.
+pub fn sub_bank(set: usize, bank: usize, s: usize) -> usize {
+    16 * set + 8 * bank + s
+}
+
+#[derive(LogicBlock)]
+pub struct FrameBuffer {
+    pub clock: Signal<In, Clock>,
+
+    // ---- broadcast read ----
+    pub bc_read: Signal<In, Bit>,
+    pub bc_set: Signal<In, Bit>,
+    pub bc_addr: Signal<In, Bits<11>>,
+    pub bus_a: [Signal<Out, Bits<16>>; 8],
+    pub bus_b: [Signal<Out, Bits<16>>; 8],
+
+    // ---- wfb write ----
+    pub wr_en: Signal<In, Bit>,
+    pub wr_set: Signal<In, Bit>,
+    pub wr_bank: Signal<In, Bit>,
+    pub wr_addr: Signal<In, Bits<11>>,
+    pub wr_data: [Signal<In, Bits<16>>; 8],
+
+    // ---- DMA port ----
+    pub dma_read: Signal<In, Bit>,
+    pub dma_write: Signal<In, Bit>,
+    pub dma_set: Signal<In, Bit>,
+    pub dma_bank: Signal<In, Bit>,
+    pub dma_addr: Signal<In, Bits<11>>,
+    pub dma_wdata: Signal<In, Bits<16>>,
+    pub dma_rdata: Signal<Out, Bits<16>>,
+
+    /// Sub-bank RAMs, indexed by [`sub_bank`].
+    pub subs: Vec<SyncRam<Bits<16>, 8>>,
+
+    /// depth - 1 (entry mask) and depth / 8 - 1 (row mask).
+    entry_mask: Constant<Bits<11>>,
+    row_mask: Constant<Bits<8>>,
+
+    /// Registered with a broadcast read: it happened, and `a % 8`.
+    bc_valid: DFF<Bit>,
+    bc_set_q: DFF<Bit>,
+    bc_rot: DFF<Bits<3>>,
+    /// Registered with a DMA read: the RAM that holds the entry.
+    dma_valid: DFF<Bit>,
+    dma_sel: DFF<Bits<5>>,
+
+    // locals: masked addresses, their offset in a row, their row and the next row
+    bc_e: Signal<Local, Bits<11>>,
+    bc_o: Signal<Local, Bits<3>>,
+    bc_row: Signal<Local, Bits<8>>,
+    bc_row1: Signal<Local, Bits<8>>,
+    wr_e: Signal<Local, Bits<11>>,
+    wr_o: Signal<Local, Bits<3>>,
+    wr_row: Signal<Local, Bits<8>>,
+    wr_row1: Signal<Local, Bits<8>>,
+    dma_e: Signal<Local, Bits<11>>,
+    dma_row: Signal<Local, Bits<8>>,
+    dma_s: Signal<Local, Bits<5>>,
+    out_a: [Signal<Local, Bits<16>>; 8],
+    out_b: [Signal<Local, Bits<16>>; 8],
+    out_dma: Signal<Local, Bits<16>>,
+}
+
+impl FrameBuffer {
+    /// A frame buffer of `depth` entries per bank; `depth` must be a power of two in
+    /// 8 ..= 2048 (checked by [`crate::RtlConfig::validate`]).
+    pub fn new(depth: usize) -> Self {
+        let depth = depth.clamp(8, 2048).next_power_of_two();
+        Self {
+            clock: Default::default(),
+            bc_read: Default::default(),
+            bc_set: Default::default(),
+            bc_addr: Default::default(),
+            bus_a: Default::default(),
+            bus_b: Default::default(),
+            wr_en: Default::default(),
+            wr_set: Default::default(),
+            wr_bank: Default::default(),
+            wr_addr: Default::default(),
+            wr_data: Default::default(),
+            dma_read: Default::default(),
+            dma_write: Default::default(),
+            dma_set: Default::default(),
+            dma_bank: Default::default(),
+            dma_addr: Default::default(),
+            dma_wdata: Default::default(),
+            dma_rdata: Default::default(),
+            subs: (0..32).map(|_| SyncRam::new(depth / 8)).collect(),
+            entry_mask: Constant::new(((depth - 1) as u64).into()),
+            row_mask: Constant::new(((depth / 8 - 1) as u64).into()),
+            bc_valid: Default::default(),
+            bc_set_q: Default::default(),
+            bc_rot: Default::default(),
+            dma_valid: Default::default(),
+            dma_sel: Default::default(),
+            bc_e: Default::default(),
+            bc_o: Default::default(),
+            bc_row: Default::default(),
+            bc_row1: Default::default(),
+            wr_e: Default::default(),
+            wr_o: Default::default(),
+            wr_row: Default::default(),
+            wr_row1: Default::default(),
+            dma_e: Default::default(),
+            dma_row: Default::default(),
+            dma_s: Default::default(),
+            out_a: Default::default(),
+            out_b: Default::default(),
+            out_dma: Default::default(),
+        }
+    }
+
+    /// Entries per bank.
+    pub fn depth(&self) -> usize {
+        self.subs[0].depth() * 8
+    }
+
+    /// Back-door read of `FB[set][bank][entry]`.
+    pub fn peek(&self, set: usize, bank: usize, entry: usize) -> u16 {
+        let e = entry % self.depth();
+        self.subs[sub_bank(set & 1, bank & 1, e % 8)]
+            .peek(e / 8)
+            .to_u16()
+    }
+
+    /// Back-door write, for tests.
+    pub fn poke(&mut self, set: usize, bank: usize, entry: usize, value: u16) {
+        let e = entry % self.depth();
+        self.subs[sub_bank(set & 1, bank & 1, e % 8)].poke(e / 8, (value as u64).into());
+    }
+}
+
+impl Default for FrameBuffer {
+    fn default() -> Self {
+        Self::new(1024)
+    }
+}
+
+impl Logic for FrameBuffer {
+    #[hdl_gen]
+    fn update(&mut self) {
+        dff_setup!(self, clock, bc_valid, bc_set_q, bc_rot, dma_valid, dma_sel);
+
+        // Entry addresses mod depth, split into row and offset.
+        self.bc_e.next = self.bc_addr.val() & self.entry_mask.val();
+        self.bc_o.next = bit_cast::<3, 11>(self.bc_e.val());
+        self.bc_row.next = self.bc_e.val().get_value_fb_row();
+        self.bc_row1.next = (self.bc_row.val() + 1) & self.row_mask.val();
+        self.wr_e.next = self.wr_addr.val() & self.entry_mask.val();
+        self.wr_o.next = bit_cast::<3, 11>(self.wr_e.val());
+        self.wr_row.next = self.wr_e.val().get_value_fb_row();
+        self.wr_row1.next = (self.wr_row.val() + 1) & self.row_mask.val();
+        self.dma_e.next = self.dma_addr.val() & self.entry_mask.val();
+        self.dma_row.next = self.dma_e.val().get_value_fb_row();
+        // RAM index of the DMA entry: set, bank, entry % 8.
+        self.dma_s.next = bit_cast::<5, 3>(bit_cast::<3, 11>(self.dma_e.val()));
+        if self.dma_bank.val() {
+            self.dma_s.next = self.dma_s.val() + 8;
+        }
+        if self.dma_set.val() {
+            self.dma_s.next = self.dma_s.val() + 16;
+        }
+
+        for set in 0..2 {
+            for bank in 0..2 {
+                for s in 0..8 {
+                    self.subs[16 * set + 8 * bank + s].clock.next = self.clock.val();
+                    // Read port: the broadcast if it reads this set, else the DMA.
+                    self.subs[16 * set + 8 * bank + s].read_address.next = self.dma_row.val();
+                    if self.bc_read.val() & (self.bc_set.val() == (set == 1)) {
+                        if self.bc_o.val().index() > s {
+                            self.subs[16 * set + 8 * bank + s].read_address.next =
+                                self.bc_row1.val();
+                        } else {
+                            self.subs[16 * set + 8 * bank + s].read_address.next =
+                                self.bc_row.val();
+                        }
+                    }
+                    // Write port: wfb if it writes this bank, else the DMA on its sub-bank.
+                    self.subs[16 * set + 8 * bank + s].write_enable.next = false;
+                    self.subs[16 * set + 8 * bank + s].write_address.next = self.dma_row.val();
+                    self.subs[16 * set + 8 * bank + s].write_data.next = self.dma_wdata.val();
+                    if self.wr_en.val()
+                        & (self.wr_set.val() == (set == 1))
+                        & (self.wr_bank.val() == (bank == 1))
+                    {
+                        self.subs[16 * set + 8 * bank + s].write_enable.next = true;
+                        if self.wr_o.val().index() > s {
+                            self.subs[16 * set + 8 * bank + s].write_address.next =
+                                self.wr_row1.val();
+                        } else {
+                            self.subs[16 * set + 8 * bank + s].write_address.next =
+                                self.wr_row.val();
+                        }
+                        // Sub-bank s holds entry a + p with p = (s - a) mod 8.
+                        for p in 0..8 {
+                            if ((self.wr_o.val().index() + p) & 7) == s {
+                                self.subs[16 * set + 8 * bank + s].write_data.next =
+                                    self.wr_data[p].val();
+                            }
+                        }
+                    } else if self.dma_write.val()
+                        & (self.dma_s.val().index() == 16 * set + 8 * bank + s)
+                    {
+                        self.subs[16 * set + 8 * bank + s].write_enable.next = true;
+                    }
+                }
+            }
+        }
+
+        // Registered with the reads, used by the output side next cycle.
+        self.bc_valid.d.next = self.bc_read.val();
+        self.bc_set_q.d.next = self.bc_set.val();
+        self.bc_rot.d.next = self.bc_o.val();
+        self.dma_valid.d.next = self.dma_read.val();
+        self.dma_sel.d.next = self.dma_s.val();
+
+        // Broadcast output: entry a + k is in sub-bank (a + k) mod 8 of the set read.
+        // (Outputs are written once per evaluation, from locals: see RcCell's docs.)
+        for k in 0..8 {
+            self.out_a[k].next = 0.into();
+            self.out_b[k].next = 0.into();
+        }
+        if self.bc_valid.q.val() {
+            for set in 0..2 {
+                for k in 0..8 {
+                    for s in 0..8 {
+                        if (self.bc_set_q.q.val() == (set == 1))
+                            & (((self.bc_rot.q.val().index() + k) & 7) == s)
+                        {
+                            self.out_a[k].next = self.subs[16 * set + s].read_data.val();
+                            self.out_b[k].next = self.subs[16 * set + 8 + s].read_data.val();
+                        }
+                    }
+                }
+            }
+        }
+        for k in 0..8 {
+            self.bus_a[k].next = self.out_a[k].val();
+            self.bus_b[k].next = self.out_b[k].val();
+        }
+
+        self.out_dma.next = 0.into();
+        if self.dma_valid.q.val() {
+            for i in 0..32 {
+                if self.dma_sel.q.val().index() == i {
+                    self.out_dma.next = self.subs[i].read_data.val();
+                }
+            }
+        }
+        self.dma_rdata.next = self.out_dma.val();
+    }
+}

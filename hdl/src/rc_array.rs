@@ -1,0 +1,293 @@
+//! `RcArray`: the 8 x 8 array of [`RcCell`]s and its interconnect (docs/architecture.md
+//! §4.2, §4.3, §4.7).
+//!
+//! Cell `i = 8 * row + col`. The array
+//! - routes every cell's `OUT[15:0]` to the cells that can read it: nearest neighbours on a
+//!   torus (N, S, E, W), the cells of its quadrant row / column (QR0..3, QC0..3) and the
+//!   express lanes to the neighbouring quadrant (XR = column xor 4, XC = row xor 4);
+//! - hands each cell its next context: line `l` of a broadcast is a row (`bc_dir = 0`, the
+//!   cell's position is its column) or a column (`bc_dir = 1`, position = row); a cell on an
+//!   enabled line gets `bc_ctx[l]` and, for FB broadcasts, the bus entries chosen by the
+//!   distribution (offset 0, the line `l` or the position `p` into the 8 entries on the bus);
+//!   every other cell gets 0 (KEEPP, buses 0, direction 0);
+//! - arbitrates ZSTOR requests onto the Z-buffer's two ports by position parity: the
+//!   requesting cell with the lowest index wins a port, the others are dropped;
+//! - provides the read paths of `rcrisc` (one cell's OUT), `wfb` (the OUTs of one line, by
+//!   position) and `rcawk` (the number of awake cells).
+//!
+//! Index arithmetic below is evaluated per unrolled loop iteration by rust-hdl's Verilog
+//! generator: `(i - i % 8) / 8` is the row of cell `i` and `i % 8` its column.
+
+use crate::rc_cell::RcCell;
+use rust_hdl::prelude::*;
+
+pub const CELLS: usize = 64;
+
+#[derive(LogicBlock)]
+pub struct RcArray {
+    pub clock: Signal<In, Clock>,
+
+    // ---- context delivery: what the cells latch at the end of this cycle -----------------
+    /// Broadcast direction: 0 = lines are rows, 1 = lines are columns.
+    pub bc_dir: Signal<In, Bit>,
+    /// Lines that receive a context this cycle (all 0 when nothing is delivered).
+    pub bc_line_en: [Signal<In, Bit>; 8],
+    /// The context word of each line.
+    pub bc_ctx: [Signal<In, Bits<32>>; 8],
+    /// FB buses: driven flags and the 8 consecutive entries `addr + k` of bank 0 / bank 1.
+    pub bc_fba_en: Signal<In, Bit>,
+    pub bc_fbb_en: Signal<In, Bit>,
+    pub bc_fba: [Signal<In, Bits<16>>; 8],
+    pub bc_fbb: [Signal<In, Bits<16>>; 8],
+    /// Distribution: one datum per line (dist 1) / per position (dist 2); neither = dist 0.
+    pub bc_per_line: Signal<In, Bit>,
+    pub bc_per_pos: Signal<In, Bit>,
+
+    // ---- read paths -----------------------------------------------------------------------
+    /// `rcrisc`: the cell `8 * row + col` and its OUT.
+    pub sel_cell: Signal<In, Bits<6>>,
+    pub sel_out: Signal<Out, Bits<32>>,
+    /// `wfb`: line `line_sel` in direction `line_dir`; `line_out[p]` = OUT[15:0] at position p.
+    pub line_sel: Signal<In, Bits<3>>,
+    pub line_dir: Signal<In, Bit>,
+    pub line_out: [Signal<Out, Bits<16>>; 8],
+    /// `rcawk`: number of awake cells.
+    pub awake_count: Signal<Out, Bits<7>>,
+
+    // ---- Z-buffer requests after arbitration (port = position parity) ----------------------
+    pub z0_valid: Signal<Out, Bit>,
+    pub z0_x: Signal<Out, Bits<16>>,
+    pub z0_y: Signal<Out, Bits<16>>,
+    pub z0_z: Signal<Out, Bits<16>>,
+    pub z0_colour: Signal<Out, Bits<24>>,
+    pub z1_valid: Signal<Out, Bit>,
+    pub z1_x: Signal<Out, Bits<16>>,
+    pub z1_y: Signal<Out, Bits<16>>,
+    pub z1_z: Signal<Out, Bits<16>>,
+    pub z1_colour: Signal<Out, Bits<24>>,
+
+    /// Cell `8 * row + col` (a Vec: 64 cells are too big for the stack).
+    pub cells: Vec<RcCell>,
+
+    /// Row and column of cell i, tied to the cells' position inputs.
+    row_of: Vec<Constant<Bits<3>>>,
+    col_of: Vec<Constant<Bits<3>>>,
+    /// Cell i is on an enabled line; its line's context and bus entries.
+    tgt: [Signal<Local, Bit>; CELLS],
+    ctx_sel: [Signal<Local, Bits<32>>; CELLS],
+    fba_sel: [Signal<Local, Bits<16>>; CELLS],
+    fbb_sel: [Signal<Local, Bits<16>>; CELLS],
+    /// Read paths and arbitration winners before they go to the outputs.
+    sel: Signal<Local, Bits<32>>,
+    line: [Signal<Local, Bits<16>>; 8],
+    w0: Signal<Local, Bit>,
+    w0_x: Signal<Local, Bits<16>>,
+    w0_y: Signal<Local, Bits<16>>,
+    w0_z: Signal<Local, Bits<16>>,
+    w0_colour: Signal<Local, Bits<24>>,
+    w1: Signal<Local, Bit>,
+    w1_x: Signal<Local, Bits<16>>,
+    w1_y: Signal<Local, Bits<16>>,
+    w1_z: Signal<Local, Bits<16>>,
+    w1_colour: Signal<Local, Bits<24>>,
+    /// The FB datum index is the cell's row / column (else entry offset 0).
+    by_row: Signal<Local, Bit>,
+    by_col: Signal<Local, Bit>,
+    count: Signal<Local, Bits<7>>,
+}
+
+impl Default for RcArray {
+    fn default() -> Self {
+        Self {
+            clock: Default::default(),
+            bc_dir: Default::default(),
+            bc_line_en: Default::default(),
+            bc_ctx: Default::default(),
+            bc_fba_en: Default::default(),
+            bc_fbb_en: Default::default(),
+            bc_fba: Default::default(),
+            bc_fbb: Default::default(),
+            bc_per_line: Default::default(),
+            bc_per_pos: Default::default(),
+            sel_cell: Default::default(),
+            sel_out: Default::default(),
+            line_sel: Default::default(),
+            line_dir: Default::default(),
+            line_out: Default::default(),
+            awake_count: Default::default(),
+            z0_valid: Default::default(),
+            z0_x: Default::default(),
+            z0_y: Default::default(),
+            z0_z: Default::default(),
+            z0_colour: Default::default(),
+            z1_valid: Default::default(),
+            z1_x: Default::default(),
+            z1_y: Default::default(),
+            z1_z: Default::default(),
+            z1_colour: Default::default(),
+            cells: (0..CELLS).map(|i| RcCell::new(i / 8, i % 8)).collect(),
+            row_of: (0..CELLS)
+                .map(|i| Constant::new(((i / 8) as u64).into()))
+                .collect(),
+            col_of: (0..CELLS)
+                .map(|i| Constant::new(((i % 8) as u64).into()))
+                .collect(),
+            tgt: std::array::from_fn(|_| Default::default()),
+            ctx_sel: std::array::from_fn(|_| Default::default()),
+            fba_sel: std::array::from_fn(|_| Default::default()),
+            fbb_sel: std::array::from_fn(|_| Default::default()),
+            sel: Default::default(),
+            line: Default::default(),
+            w0: Default::default(),
+            w0_x: Default::default(),
+            w0_y: Default::default(),
+            w0_z: Default::default(),
+            w0_colour: Default::default(),
+            w1: Default::default(),
+            w1_x: Default::default(),
+            w1_y: Default::default(),
+            w1_z: Default::default(),
+            w1_colour: Default::default(),
+            by_row: Default::default(),
+            by_col: Default::default(),
+            count: Default::default(),
+        }
+    }
+}
+
+impl Logic for RcArray {
+    #[hdl_gen]
+    fn update(&mut self) {
+        // Dist 1 (per line) indexes by the line, dist 2 (per cell) by the position; which of
+        // row / column that is depends on the direction.
+        self.by_row.next = (self.bc_per_line.val() & !self.bc_dir.val())
+            | (self.bc_per_pos.val() & self.bc_dir.val());
+        self.by_col.next = (self.bc_per_line.val() & self.bc_dir.val())
+            | (self.bc_per_pos.val() & !self.bc_dir.val());
+
+        for i in 0..64 {
+            self.cells[i].clock.next = self.clock.val();
+            self.cells[i].row.next = self.row_of[i].val();
+            self.cells[i].col.next = self.col_of[i].val();
+
+            // ---- interconnect (torus) ----
+            self.cells[i].north.next = self.cells[(i + 56) % 64].out16.val();
+            self.cells[i].south.next = self.cells[(i + 8) % 64].out16.val();
+            self.cells[i].east.next = self.cells[i - i % 8 + (i + 1) % 8].out16.val();
+            self.cells[i].west.next = self.cells[i - i % 8 + (i + 7) % 8].out16.val();
+            self.cells[i].qr0.next = self.cells[i - i % 4].out16.val();
+            self.cells[i].qr1.next = self.cells[i - i % 4 + 1].out16.val();
+            self.cells[i].qr2.next = self.cells[i - i % 4 + 2].out16.val();
+            self.cells[i].qr3.next = self.cells[i - i % 4 + 3].out16.val();
+            self.cells[i].qc0.next = self.cells[i - i % 32 + i % 8].out16.val();
+            self.cells[i].qc1.next = self.cells[i - i % 32 + 8 + i % 8].out16.val();
+            self.cells[i].qc2.next = self.cells[i - i % 32 + 16 + i % 8].out16.val();
+            self.cells[i].qc3.next = self.cells[i - i % 32 + 24 + i % 8].out16.val();
+            self.cells[i].xr.next = self.cells[i - i % 8 + (i + 4) % 8].out16.val();
+            self.cells[i].xc.next = self.cells[(i + 32) % 64].out16.val();
+
+            // ---- context delivery: line = row (dir 0) or column (dir 1) ----
+            // Each cell input is written once (see RcCell's docs on glitches).
+            if self.bc_dir.val() {
+                self.tgt[i].next = self.bc_line_en[i % 8].val();
+                self.ctx_sel[i].next = self.bc_ctx[i % 8].val();
+            } else {
+                self.tgt[i].next = self.bc_line_en[(i - i % 8) / 8].val();
+                self.ctx_sel[i].next = self.bc_ctx[(i - i % 8) / 8].val();
+            }
+            if self.by_row.val() {
+                self.fba_sel[i].next = self.bc_fba[(i - i % 8) / 8].val();
+                self.fbb_sel[i].next = self.bc_fbb[(i - i % 8) / 8].val();
+            } else if self.by_col.val() {
+                self.fba_sel[i].next = self.bc_fba[i % 8].val();
+                self.fbb_sel[i].next = self.bc_fbb[i % 8].val();
+            } else {
+                self.fba_sel[i].next = self.bc_fba[0].val();
+                self.fbb_sel[i].next = self.bc_fbb[0].val();
+            }
+            // Untargeted cells latch KEEPP, direction 0; undriven buses latch 0.
+            self.cells[i].dir_in.next = self.tgt[i].val() & self.bc_dir.val();
+            if self.tgt[i].val() {
+                self.cells[i].ctx_in.next = self.ctx_sel[i].val();
+            } else {
+                self.cells[i].ctx_in.next = 0.into();
+            }
+            if self.tgt[i].val() & self.bc_fba_en.val() {
+                self.cells[i].fba_in.next = self.fba_sel[i].val();
+            } else {
+                self.cells[i].fba_in.next = 0.into();
+            }
+            if self.tgt[i].val() & self.bc_fbb_en.val() {
+                self.cells[i].fbb_in.next = self.fbb_sel[i].val();
+            } else {
+                self.cells[i].fbb_in.next = 0.into();
+            }
+        }
+
+        // ---- rcrisc / rcawk ----
+        self.sel.next = 0.into();
+        self.count.next = 0.into();
+        for i in 0..64 {
+            if self.sel_cell.val().index() == i {
+                self.sel.next = self.cells[i].out.val();
+            }
+            self.count.next = self.count.val() + self.cells[i].awake.val();
+        }
+        self.sel_out.next = self.sel.val();
+        self.awake_count.next = self.count.val();
+
+        // ---- wfb: the OUTs of one line by position p ----
+        for p in 0..8 {
+            self.line[p].next = 0.into();
+            for l in 0..8 {
+                if self.line_sel.val().index() == l {
+                    if self.line_dir.val() {
+                        self.line[p].next = self.cells[8 * p + l].out16.val();
+                    } else {
+                        self.line[p].next = self.cells[8 * l + p].out16.val();
+                    }
+                }
+            }
+            self.line_out[p].next = self.line[p].val();
+        }
+
+        // ---- ZSTOR arbitration: scan from the highest index so the lowest one wins ----
+        self.w0.next = false;
+        self.w0_x.next = 0.into();
+        self.w0_y.next = 0.into();
+        self.w0_z.next = 0.into();
+        self.w0_colour.next = 0.into();
+        self.w1.next = false;
+        self.w1_x.next = 0.into();
+        self.w1_y.next = 0.into();
+        self.w1_z.next = 0.into();
+        self.w1_colour.next = 0.into();
+        for i in 0..64 {
+            if self.cells[63 - i].zreq.val() {
+                if self.cells[63 - i].zport.val() {
+                    self.w1.next = true;
+                    self.w1_x.next = self.cells[63 - i].zx.val();
+                    self.w1_y.next = self.cells[63 - i].zy.val();
+                    self.w1_z.next = self.cells[63 - i].zz.val();
+                    self.w1_colour.next = self.cells[63 - i].zcolour.val();
+                } else {
+                    self.w0.next = true;
+                    self.w0_x.next = self.cells[63 - i].zx.val();
+                    self.w0_y.next = self.cells[63 - i].zy.val();
+                    self.w0_z.next = self.cells[63 - i].zz.val();
+                    self.w0_colour.next = self.cells[63 - i].zcolour.val();
+                }
+            }
+        }
+        self.z0_valid.next = self.w0.val();
+        self.z0_x.next = self.w0_x.val();
+        self.z0_y.next = self.w0_y.val();
+        self.z0_z.next = self.w0_z.val();
+        self.z0_colour.next = self.w0_colour.val();
+        self.z1_valid.next = self.w1.val();
+        self.z1_x.next = self.w1_x.val();
+        self.z1_y.next = self.w1_y.val();
+        self.z1_z.next = self.w1_z.val();
+        self.z1_colour.next = self.w1_colour.val();
+    }
+}

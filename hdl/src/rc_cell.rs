@@ -1,0 +1,667 @@
+//! `RcCell`: one reconfigurable cell of the 8 x 8 array (docs/architecture.md §4.3,
+//! docs/isa.md §1).
+//!
+//! Every cycle the cell latches the context word, the two frame-buffer bus values and the
+//! broadcast direction that the array hands it (all 0 when it is not targeted); the context latched at
+//! the end of cycle t executes in cycle t+1. Execution reads the state at the start of the
+//! cycle (registers, `OUT`, flags, the latched buses and the neighbours' `OUT[15:0]`) and
+//! updates it at the end:
+//!
+//! ```text
+//!  ctx ──> ContextDecoder ──> mux A ─┐            ┌─> r[rd]      (wr)
+//!                             mux B ─┼─> ALU ─> shifter ─> OUT, Z, N (wo)
+//!                     16 x 12 mult ─┘            └─> ZSTOR request (to the array)
+//! ```
+//!
+//! Sleep: an asleep cell ignores everything except `PTARG L` with `L == tag`. The reset
+//! state is awake, so the flip-flop holds `asleep` (reset value 0) rather than `awake`.
+//!
+//! Arithmetic is done on 32-bit two's-complement `Bits` (rust-hdl's `Signed` is slow).
+//! Every intermediate result lives in a local of its exact width so that Verilog's
+//! context-sized expressions compute exactly what the Rust simulation computes, and every
+//! output port is written exactly once per evaluation: a port assigned a default and then
+//! overridden glitches in Verilog, and two blocks glitching at each other make an
+//! event-driven simulator (Icarus) loop forever in one time step.
+
+use crate::bits_ext::{Sl1, Sl2, Sl4, Sl8, Sr1, Sr2, Sr4, Sr8};
+use crate::decode::{ASrc, BSrc, CondCode, ContextDecoder, RcOpCode};
+use rust_hdl::prelude::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Whether cells skip re-evaluating unchanged logic (see `Logic for RcCell`). On by
+/// default; tests turn it off to check that it changes nothing.
+static EVAL_SHORTCUT: AtomicBool = AtomicBool::new(true);
+
+pub fn set_eval_shortcut(on: bool) {
+    EVAL_SHORTCUT.store(on, Ordering::Relaxed);
+}
+
+#[derive(LogicBlock)]
+pub struct RcCell {
+    pub clock: Signal<In, Clock>,
+
+    // ---- broadcast inputs, latched at the end of every cycle -------------------------
+    /// Context for the next cycle (0 = KEEPP when this cell is not targeted).
+    pub ctx_in: Signal<In, Bits<32>>,
+    /// Frame-buffer bus A / B values for the next cycle (0 when not driven).
+    pub fba_in: Signal<In, Bits<16>>,
+    pub fbb_in: Signal<In, Bits<16>>,
+    /// Broadcast direction (0 row, 1 column; 0 when not targeted).
+    pub dir_in: Signal<In, Bit>,
+
+    // ---- interconnect: OUT[15:0] of other cells (geometry in RcArray) ----------------
+    pub north: Signal<In, Bits<16>>,
+    pub south: Signal<In, Bits<16>>,
+    pub east: Signal<In, Bits<16>>,
+    pub west: Signal<In, Bits<16>>,
+    pub qr0: Signal<In, Bits<16>>,
+    pub qr1: Signal<In, Bits<16>>,
+    pub qr2: Signal<In, Bits<16>>,
+    pub qr3: Signal<In, Bits<16>>,
+    pub qc0: Signal<In, Bits<16>>,
+    pub qc1: Signal<In, Bits<16>>,
+    pub qc2: Signal<In, Bits<16>>,
+    pub qc3: Signal<In, Bits<16>>,
+    pub xr: Signal<In, Bits<16>>,
+    pub xc: Signal<In, Bits<16>>,
+
+    // ---- outputs -----------------------------------------------------------------------
+    /// The output register OUT, and OUT[15:0] (what other cells read).
+    pub out: Signal<Out, Bits<32>>,
+    pub out16: Signal<Out, Bits<16>>,
+    pub awake: Signal<Out, Bit>,
+    /// A ZSTOR request formed this cycle, for port `zport` (position parity).
+    pub zreq: Signal<Out, Bit>,
+    pub zport: Signal<Out, Bit>,
+    pub zx: Signal<Out, Bits<16>>,
+    pub zy: Signal<Out, Bits<16>>,
+    pub zz: Signal<Out, Bits<16>>,
+    pub zcolour: Signal<Out, Bits<24>>,
+
+    // ---- architectural state -----------------------------------------------------------
+    pub regs: [DFF<Bits<16>>; 16],
+    pub out_reg: DFF<Bits<32>>,
+    pub flag_z: DFF<Bit>,
+    pub flag_n: DFF<Bit>,
+    pub asleep: DFF<Bit>,
+    pub tag: DFF<Bits<4>>,
+    pub ctx: DFF<Bits<32>>,
+    pub fba: DFF<Bits<16>>,
+    pub fbb: DFF<Bits<16>>,
+    pub dir: DFF<Bit>,
+
+    // ---- structure ----------------------------------------------------------------------
+    /// This cell's row and column (its position in a column / row broadcast line), tied
+    /// to constants by the array. Inputs rather than constants keep all 64 cells one
+    /// Verilog module.
+    pub row: Signal<In, Bits<3>>,
+    pub col: Signal<In, Bits<3>>,
+    pub dec: ContextDecoder,
+
+    // ---- combinational locals -----------------------------------------------------------
+    a: Signal<Local, Bits<16>>,
+    b: Signal<Local, Bits<16>>,
+    /// sext(a), sext(b), sext(b[11:0]) (isa.md: `sa`, `sb`, `b12`).
+    sa: Signal<Local, Bits<32>>,
+    sb: Signal<Local, Bits<32>>,
+    b12: Signal<Local, Bits<32>>,
+    /// sa - sb: SUB, ABSD, MIN/MAX (its sign is sa < sb: no overflow on 17-bit values), CMP.
+    diff: Signal<Local, Bits<32>>,
+    /// Signed 16 x 12 product from the magnitudes |a|, |b12|.
+    mul_a: Signal<Local, Bits<16>>,
+    mul_b: Signal<Local, Bits<16>>,
+    prod: Signal<Local, Bits<32>>,
+    /// DIVST: t[32:16] and the divisor, both 17 bits.
+    div_hi: Signal<Local, Bits<17>>,
+    div_b: Signal<Local, Bits<17>>,
+    div_lo: Signal<Local, Bits<16>>,
+    div_bit: Signal<Local, Bits<32>>,
+    /// ALU result R and shifter output S.
+    r: Signal<Local, Bits<32>>,
+    s: Signal<Local, Bits<32>>,
+    /// Shifter stages: the value being shifted, a stage temporary, R is shifted >>> < 0.
+    sh: Signal<Local, Bits<32>>,
+    sh_t: Signal<Local, Bits<32>>,
+    sh_neg: Signal<Local, Bit>,
+    /// Predicate holds on the flags.
+    holds: Signal<Local, Bit>,
+    /// The op runs (awake, ordinary op, predicate holds).
+    run: Signal<Local, Bit>,
+    /// Position in the current line (column for a row broadcast, row for a column one).
+    pos: Signal<Local, Bits<3>>,
+    /// ZSTOR: base register + 1 .. + 5 (mod 16).
+    zr1: Signal<Local, Bits<4>>,
+    zr2: Signal<Local, Bits<4>>,
+    zr3: Signal<Local, Bits<4>>,
+    zr4: Signal<Local, Bits<4>>,
+    zr5: Signal<Local, Bits<4>>,
+    zc_r: Signal<Local, Bits<8>>,
+    zc_g: Signal<Local, Bits<8>>,
+    zc_b: Signal<Local, Bits<8>>,
+    /// The ZSTOR request before it goes to the outputs.
+    zq: Signal<Local, Bit>,
+    zq_x: Signal<Local, Bits<16>>,
+    zq_y: Signal<Local, Bits<16>>,
+    zq_z: Signal<Local, Bits<16>>,
+    zq_colour: Signal<Local, Bits<24>>,
+
+    /// Simulation only: `logic` has run at least once.
+    _evaluated: bool,
+}
+
+impl RcCell {
+    /// A cell; (`row`, `col`) only set the initial values of the position inputs (the array
+    /// drives them), so a cell tested alone knows where it is.
+    pub fn new(row: usize, col: usize) -> Self {
+        let mut c = Self {
+            clock: Default::default(),
+            ctx_in: Default::default(),
+            fba_in: Default::default(),
+            fbb_in: Default::default(),
+            dir_in: Default::default(),
+            north: Default::default(),
+            south: Default::default(),
+            east: Default::default(),
+            west: Default::default(),
+            qr0: Default::default(),
+            qr1: Default::default(),
+            qr2: Default::default(),
+            qr3: Default::default(),
+            qc0: Default::default(),
+            qc1: Default::default(),
+            qc2: Default::default(),
+            qc3: Default::default(),
+            xr: Default::default(),
+            xc: Default::default(),
+            out: Default::default(),
+            out16: Default::default(),
+            awake: Default::default(),
+            zreq: Default::default(),
+            zport: Default::default(),
+            zx: Default::default(),
+            zy: Default::default(),
+            zz: Default::default(),
+            zcolour: Default::default(),
+            regs: Default::default(),
+            out_reg: Default::default(),
+            flag_z: Default::default(),
+            flag_n: Default::default(),
+            asleep: Default::default(),
+            tag: Default::default(),
+            ctx: Default::default(),
+            fba: Default::default(),
+            fbb: Default::default(),
+            dir: Default::default(),
+            row: Default::default(),
+            col: Default::default(),
+            dec: Default::default(),
+            a: Default::default(),
+            b: Default::default(),
+            sa: Default::default(),
+            sb: Default::default(),
+            b12: Default::default(),
+            diff: Default::default(),
+            mul_a: Default::default(),
+            mul_b: Default::default(),
+            prod: Default::default(),
+            div_hi: Default::default(),
+            div_b: Default::default(),
+            div_lo: Default::default(),
+            div_bit: Default::default(),
+            r: Default::default(),
+            s: Default::default(),
+            sh: Default::default(),
+            sh_t: Default::default(),
+            sh_neg: Default::default(),
+            holds: Default::default(),
+            run: Default::default(),
+            pos: Default::default(),
+            zr1: Default::default(),
+            zr2: Default::default(),
+            zr3: Default::default(),
+            zr4: Default::default(),
+            zr5: Default::default(),
+            zc_r: Default::default(),
+            zc_g: Default::default(),
+            zc_b: Default::default(),
+            zq: Default::default(),
+            zq_x: Default::default(),
+            zq_y: Default::default(),
+            zq_z: Default::default(),
+            zq_colour: Default::default(),
+            _evaluated: false,
+        };
+        c.row.next = (row as u64 & 7).into();
+        c.col.next = (col as u64 & 7).into();
+        c
+    }
+}
+
+impl Default for RcCell {
+    fn default() -> Self {
+        Self::new(0, 0)
+    }
+}
+
+impl Logic for RcCell {
+    /// Simulation shortcut, exact: the logic is a function of the signals tested in
+    /// [`RcCell::inputs_changed`], so when none changed since the last evaluation its
+    /// outputs would be rewritten with the same values. Skipping it cuts simulation time
+    /// (most settle iterations of a cycle change nothing in most cells). The Verilog is that
+    /// of [`RcCell::logic`].
+    fn update(&mut self) {
+        if self._evaluated && EVAL_SHORTCUT.load(Ordering::Relaxed) && !self.inputs_changed() {
+            return;
+        }
+        self._evaluated = true;
+        self.logic();
+    }
+    fn connect(&mut self) {
+        RcCell::connect(self);
+    }
+    fn hdl(&self) -> Verilog {
+        RcCell::hdl(self)
+    }
+}
+
+impl RcCell {
+    /// Did anything the logic reads change in the last settle iteration?
+    fn inputs_changed(&self) -> bool {
+        let ins = [
+            self.clock.changed,
+            self.row.changed,
+            self.col.changed,
+            self.ctx_in.changed,
+            self.fba_in.changed,
+            self.fbb_in.changed,
+            self.dir_in.changed,
+            self.north.changed,
+            self.south.changed,
+            self.east.changed,
+            self.west.changed,
+            self.qr0.changed,
+            self.qr1.changed,
+            self.qr2.changed,
+            self.qr3.changed,
+            self.qc0.changed,
+            self.qc1.changed,
+            self.qc2.changed,
+            self.qc3.changed,
+            self.xr.changed,
+            self.xc.changed,
+        ];
+        let state = [
+            self.out_reg.q.changed,
+            self.flag_z.q.changed,
+            self.flag_n.q.changed,
+            self.asleep.q.changed,
+            self.tag.q.changed,
+            self.ctx.q.changed,
+            self.fba.q.changed,
+            self.fbb.q.changed,
+            self.dir.q.changed,
+        ];
+        let d = &self.dec;
+        let dec = [
+            d.op.changed,
+            d.a_src.changed,
+            d.a_reg.changed,
+            d.a_k.changed,
+            d.b_src.changed,
+            d.b_reg.changed,
+            d.cond.changed,
+            d.rd.changed,
+            d.wr.changed,
+            d.wo.changed,
+            d.imm_sel.changed,
+            d.imm12.changed,
+            d.shift_left.changed,
+            d.shift_amount.changed,
+        ];
+        ins.iter().chain(&state).chain(&dec).any(|c| *c) || self.regs.iter().any(|r| r.q.changed)
+    }
+
+    #[hdl_gen]
+    fn logic(&mut self) {
+        // Every flip-flop holds unless written below.
+        for i in 0..16 {
+            self.regs[i].clock.next = self.clock.val();
+            self.regs[i].d.next = self.regs[i].q.val();
+        }
+        dff_setup!(self, clock, out_reg, flag_z, flag_n, asleep, tag, ctx, fba, fbb, dir);
+
+        // Next cycle's context, buses and direction: latched every cycle (the array zeroes
+        // them for cells that are not targeted).
+        self.ctx.d.next = self.ctx_in.val();
+        self.fba.d.next = self.fba_in.val();
+        self.fbb.d.next = self.fbb_in.val();
+        self.dir.d.next = self.dir_in.val();
+        self.dec.word.next = self.ctx.q.val();
+        self.out.next = self.out_reg.q.val();
+        self.out16.next = bit_cast::<16, 32>(self.out_reg.q.val());
+        self.awake.next = !self.asleep.q.val();
+
+        // ---- operand A ----
+        self.a.next = 0.into();
+        match self.dec.a_src.val() {
+            ASrc::Reg => {
+                for i in 0..16 {
+                    if self.dec.a_reg.val().index() == i {
+                        self.a.next = self.regs[i].q.val();
+                    }
+                }
+            }
+            ASrc::North => self.a.next = self.north.val(),
+            ASrc::South => self.a.next = self.south.val(),
+            ASrc::East => self.a.next = self.east.val(),
+            ASrc::West => self.a.next = self.west.val(),
+            ASrc::QRow => match self.dec.a_k.val().index() {
+                0 => self.a.next = self.qr0.val(),
+                1 => self.a.next = self.qr1.val(),
+                2 => self.a.next = self.qr2.val(),
+                _ => self.a.next = self.qr3.val(),
+            },
+            ASrc::QCol => match self.dec.a_k.val().index() {
+                0 => self.a.next = self.qc0.val(),
+                1 => self.a.next = self.qc1.val(),
+                2 => self.a.next = self.qc2.val(),
+                _ => self.a.next = self.qc3.val(),
+            },
+            ASrc::XRow => self.a.next = self.xr.val(),
+            ASrc::XCol => self.a.next = self.xc.val(),
+            ASrc::FbA => self.a.next = self.fba.q.val(),
+            ASrc::Out => self.a.next = bit_cast::<16, 32>(self.out_reg.q.val()),
+        }
+
+        // ---- operand B: the sign-extended constant (I = 1) or mux B ----
+        self.b.next = 0.into();
+        if self.dec.imm_sel.val() {
+            self.b.next = (bit_cast::<16, 12>(self.dec.imm12.val()) ^ 0x800) - 0x800;
+        } else {
+            match self.dec.b_src.val() {
+                BSrc::Reg => {
+                    for i in 0..16 {
+                        if self.dec.b_reg.val().index() == i {
+                            self.b.next = self.regs[i].q.val();
+                        }
+                    }
+                }
+                BSrc::North => self.b.next = self.north.val(),
+                BSrc::South => self.b.next = self.south.val(),
+                BSrc::East => self.b.next = self.east.val(),
+                BSrc::West => self.b.next = self.west.val(),
+                BSrc::FbA => self.b.next = self.fba.q.val(),
+                BSrc::FbB => self.b.next = self.fbb.q.val(),
+                BSrc::Out => self.b.next = bit_cast::<16, 32>(self.out_reg.q.val()),
+                BSrc::Reserved => self.b.next = 0.into(),
+            }
+        }
+
+        // Sign extensions by (x ^ msb) - msb, which is exact in any expression width.
+        self.sa.next = (bit_cast::<32, 16>(self.a.val()) ^ 0x8000) - 0x8000;
+        self.sb.next = (bit_cast::<32, 16>(self.b.val()) ^ 0x8000) - 0x8000;
+        self.b12.next = (bit_cast::<32, 12>(bit_cast::<12, 16>(self.b.val())) ^ 0x800) - 0x800;
+        self.diff.next = self.sa.val() - self.sb.val();
+
+        // ---- 16 x 12 signed multiply: |a| * |b12| on the unsigned 16 x 16 multiplier,
+        // negated when the signs differ (|-32768| = 0x8000 still fits 16 unsigned bits).
+        self.mul_a.next = self.a.val();
+        if self.a.val().get_bit(15) {
+            self.mul_a.next = 0 - self.a.val();
+        }
+        self.mul_b.next = bit_cast::<16, 32>(self.b12.val());
+        if self.b12.val().get_bit(31) {
+            self.mul_b.next = 0 - bit_cast::<16, 32>(self.b12.val());
+        }
+        self.prod.next = self.mul_a.val() * self.mul_b.val();
+        if self.a.val().get_bit(15) ^ self.b12.val().get_bit(31) {
+            self.prod.next = 0 - self.prod.val();
+        }
+        self.div_hi.next = 0.into();
+        self.div_b.next = 0.into();
+        self.div_lo.next = 0.into();
+        self.div_bit.next = 0.into();
+
+        // ---- ALU: R ----
+        self.r.next = 0.into();
+        match self.dec.op.val() {
+            RcOpCode::Bypas => self.r.next = self.sa.val(),
+            RcOpCode::Bypsb => self.r.next = self.sb.val(),
+            RcOpCode::Incmt => self.r.next = self.sa.val() + 1,
+            RcOpCode::Decmt => self.r.next = self.sa.val() - 1,
+            RcOpCode::Addab => self.r.next = self.sa.val() + self.sb.val(),
+            RcOpCode::Subab => self.r.next = self.diff.val(),
+            RcOpCode::Subba => self.r.next = self.sb.val() - self.sa.val(),
+            RcOpCode::Andab => self.r.next = self.sa.val() & self.sb.val(),
+            RcOpCode::Orrab => self.r.next = self.sa.val() | self.sb.val(),
+            RcOpCode::Xorab => self.r.next = self.sa.val() ^ self.sb.val(),
+            RcOpCode::Notaa => self.r.next = !self.sa.val(),
+            RcOpCode::Shlab => self.r.next = self.sa.val() << self.b.val().get_bits::<4>(0),
+            RcOpCode::Shrab => {
+                self.r.next = bit_cast::<32, 16>(self.a.val()) >> self.b.val().get_bits::<4>(0)
+            }
+            RcOpCode::Sraab => {
+                // Arithmetic shift: invert negatives around a logical shift.
+                if self.a.val().get_bit(15) {
+                    self.r.next = !((!self.sa.val()) >> self.b.val().get_bits::<4>(0));
+                } else {
+                    self.r.next = self.sa.val() >> self.b.val().get_bits::<4>(0);
+                }
+            }
+            RcOpCode::Mulab => self.r.next = self.prod.val(),
+            RcOpCode::Macab => self.r.next = self.out_reg.q.val() + self.prod.val(),
+            RcOpCode::Absaa => {
+                self.r.next = self.sa.val();
+                if self.a.val().get_bit(15) {
+                    self.r.next = 0 - self.sa.val();
+                }
+            }
+            RcOpCode::Absdf => {
+                self.r.next = self.diff.val();
+                if self.diff.val().get_bit(31) {
+                    self.r.next = 0 - self.diff.val();
+                }
+            }
+            RcOpCode::Minab => {
+                self.r.next = self.sb.val();
+                if self.diff.val().get_bit(31) {
+                    self.r.next = self.sa.val();
+                }
+            }
+            RcOpCode::Maxab => {
+                self.r.next = self.sa.val();
+                if self.diff.val().get_bit(31) {
+                    self.r.next = self.sb.val();
+                }
+            }
+            RcOpCode::Cmpab => self.r.next = self.diff.val(),
+            RcOpCode::Negaa => self.r.next = 0 - self.sa.val(),
+            RcOpCode::Divst => {
+                // t = OUT * 2 (33 bits); subtract zext(b) from t[32:16] = OUT[31:15] if it fits.
+                self.div_hi.next = self.out_reg.q.val().get_bits::<17>(15);
+                self.div_b.next = bit_cast::<17, 16>(self.b.val());
+                if self.div_hi.val() >= self.div_b.val() {
+                    self.div_hi.next = self.div_hi.val() - self.div_b.val();
+                    self.div_bit.next = 1.into();
+                }
+                self.div_lo.next = bit_cast::<16, 32>(self.out_reg.q.val() << 1);
+                self.r.next = (bit_cast::<32, 17>(self.div_hi.val()) << 16)
+                    | bit_cast::<32, 16>(self.div_lo.val())
+                    | self.div_bit.val();
+            }
+            _ => {}
+        }
+
+        // ---- output shifter: none with a constant B; else << n or >>> n ----
+        // Four stages (1, 2, 4, 8) built from part-selects, which simulate fast (see
+        // bits_ext); the arithmetic right shift inverts a negative R around a logical one.
+        self.s.next = self.r.val();
+        self.sh.next = self.r.val();
+        self.sh_t.next = 0.into();
+        self.sh_neg.next = !self.dec.shift_left.val() & self.r.val().get_bit(31);
+        if !self.dec.imm_sel.val() & (self.dec.shift_amount.val() != 0) {
+            if self.sh_neg.val() {
+                self.sh.next = !self.r.val();
+            }
+            if self.dec.shift_amount.val().get_bit(0) {
+                if self.dec.shift_left.val() {
+                    self.sh_t.next = 0.into();
+                    self.sh_t
+                        .next
+                        .set_value_sl1(bit_cast::<31, 32>(self.sh.val()));
+                    self.sh.next = self.sh_t.val();
+                } else {
+                    self.sh.next = bit_cast::<32, 31>(self.sh.val().get_value_sr1());
+                }
+            }
+            if self.dec.shift_amount.val().get_bit(1) {
+                if self.dec.shift_left.val() {
+                    self.sh_t.next = 0.into();
+                    self.sh_t
+                        .next
+                        .set_value_sl2(bit_cast::<30, 32>(self.sh.val()));
+                    self.sh.next = self.sh_t.val();
+                } else {
+                    self.sh.next = bit_cast::<32, 30>(self.sh.val().get_value_sr2());
+                }
+            }
+            if self.dec.shift_amount.val().get_bit(2) {
+                if self.dec.shift_left.val() {
+                    self.sh_t.next = 0.into();
+                    self.sh_t
+                        .next
+                        .set_value_sl4(bit_cast::<28, 32>(self.sh.val()));
+                    self.sh.next = self.sh_t.val();
+                } else {
+                    self.sh.next = bit_cast::<32, 28>(self.sh.val().get_value_sr4());
+                }
+            }
+            if self.dec.shift_amount.val().get_bit(3) {
+                if self.dec.shift_left.val() {
+                    self.sh_t.next = 0.into();
+                    self.sh_t
+                        .next
+                        .set_value_sl8(bit_cast::<24, 32>(self.sh.val()));
+                    self.sh.next = self.sh_t.val();
+                } else {
+                    self.sh.next = bit_cast::<32, 24>(self.sh.val().get_value_sr8());
+                }
+            }
+            self.s.next = self.sh.val();
+            if self.sh_neg.val() {
+                self.s.next = !self.sh.val();
+            }
+        }
+
+        // ---- predicate on the flags at the start of the cycle ----
+        self.holds.next = true;
+        match self.dec.cond.val() {
+            CondCode::Al => self.holds.next = true,
+            CondCode::Eq => self.holds.next = self.flag_z.q.val(),
+            CondCode::Ne => self.holds.next = !self.flag_z.q.val(),
+            CondCode::Lt => self.holds.next = self.flag_n.q.val(),
+            CondCode::Ge => self.holds.next = !self.flag_n.q.val(),
+            CondCode::Gt => self.holds.next = !self.flag_z.q.val() & !self.flag_n.q.val(),
+            CondCode::Le => self.holds.next = self.flag_z.q.val() | self.flag_n.q.val(),
+            CondCode::Nv => self.holds.next = false,
+        }
+
+        // ---- effects ----
+        self.run.next = false;
+        self.zq.next = false;
+        self.pos.next = self.col.val();
+        if self.dir.q.val() {
+            self.pos.next = self.row.val();
+        }
+        self.zport.next = self.pos.val().get_bit(0);
+        self.zq_x.next = 0.into();
+        self.zq_y.next = 0.into();
+        self.zq_z.next = 0.into();
+        self.zq_colour.next = 0.into();
+        self.zr1.next = self.dec.rd.val() + 1;
+        self.zr2.next = self.dec.rd.val() + 2;
+        self.zr3.next = self.dec.rd.val() + 3;
+        self.zr4.next = self.dec.rd.val() + 4;
+        self.zr5.next = self.dec.rd.val() + 5;
+        self.zc_r.next = 0.into();
+        self.zc_g.next = 0.into();
+        self.zc_b.next = 0.into();
+        match self.dec.op.val() {
+            RcOpCode::Keepp => {}
+            RcOpCode::Invalid => {}
+            RcOpCode::Pbran => {
+                if !self.asleep.q.val() & self.holds.val() {
+                    self.asleep.d.next = true;
+                    self.tag.d.next = bit_cast::<4, 12>(self.dec.imm12.val());
+                }
+            }
+            RcOpCode::Ptarg => {
+                if self.asleep.q.val()
+                    & (self.tag.q.val() == bit_cast::<4, 12>(self.dec.imm12.val()))
+                {
+                    self.asleep.d.next = false;
+                }
+            }
+            RcOpCode::Zstor => {
+                if !self.asleep.q.val()
+                    & self.holds.val()
+                    & self.dec.imm12.val().get_bit(self.pos.val().index())
+                {
+                    self.zq.next = true;
+                }
+                // (x, y, z, colour) = r[rb], r[rb+1], r[rb+2], {r[rb+3..rb+5][15:8]}.
+                for i in 0..16 {
+                    if self.dec.rd.val().index() == i {
+                        self.zq_x.next = self.regs[i].q.val();
+                    }
+                    if self.zr1.val().index() == i {
+                        self.zq_y.next = self.regs[i].q.val();
+                    }
+                    if self.zr2.val().index() == i {
+                        self.zq_z.next = self.regs[i].q.val();
+                    }
+                    if self.zr3.val().index() == i {
+                        self.zc_r.next = self.regs[i].q.val().get_bits::<8>(8);
+                    }
+                    if self.zr4.val().index() == i {
+                        self.zc_g.next = self.regs[i].q.val().get_bits::<8>(8);
+                    }
+                    if self.zr5.val().index() == i {
+                        self.zc_b.next = self.regs[i].q.val().get_bits::<8>(8);
+                    }
+                }
+                self.zq_colour.next = (bit_cast::<24, 8>(self.zc_r.val()) << 16)
+                    | (bit_cast::<24, 8>(self.zc_g.val()) << 8)
+                    | bit_cast::<24, 8>(self.zc_b.val());
+            }
+            RcOpCode::Cmpab => {
+                // Compare to flags only.
+                if !self.asleep.q.val() & self.holds.val() {
+                    self.flag_z.d.next = self.diff.val() == 0;
+                    self.flag_n.d.next = self.diff.val().get_bit(31);
+                }
+            }
+            _ => {
+                // Ordinary ALU ops: predicated writes of r[rd] and OUT/flags.
+                self.run.next = !self.asleep.q.val() & self.holds.val();
+            }
+        }
+        if self.run.val() & self.dec.wo.val() {
+            self.out_reg.d.next = self.s.val();
+            self.flag_z.d.next = self.s.val() == 0;
+            self.flag_n.d.next = self.s.val().get_bit(31);
+        }
+        for i in 0..16 {
+            if self.run.val() & self.dec.wr.val() & (self.dec.rd.val().index() == i) {
+                self.regs[i].d.next = bit_cast::<16, 32>(self.s.val());
+            }
+        }
+
+        // Outputs are written once per evaluation (see the module docs).
+        self.zreq.next = self.zq.val();
+        self.zx.next = self.zq_x.val();
+        self.zy.next = self.zq_y.val();
+        self.zz.next = self.zq_z.val();
+        self.zcolour.next = self.zq_colour.val();
+    }
+}
