@@ -9,6 +9,7 @@ mod cli;
 cli::commands! {
     Asm => asm,
     Disasm => disasm,
+    ExportVerilog => export_verilog,
     Run => run,
     Bench => bench,
     Convert => convert,

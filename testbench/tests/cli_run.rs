@@ -83,3 +83,24 @@ fn convert_and_info_round_trip() {
     assert_eq!(r.code, 1);
     assert!(r.stderr.contains("builtin:nosuch"), "{}", r.stderr);
 }
+
+#[test]
+fn export_verilog_writes_a_top_module() {
+    let d = scratch("export");
+    let v = d.join("m.v");
+    let r = ok(&[
+        "export-verilog",
+        "-o",
+        s(&v),
+        "--zbuffer",
+        "8x8",
+        "--fb-depth",
+        "64",
+    ]);
+    assert!(r.stdout.contains("lines of Verilog"), "{}", r.stdout);
+    let text = std::fs::read_to_string(&v).unwrap();
+    assert!(text.contains("module top"), "no top module");
+    let r = morpho(&["export-verilog", "-o", s(&v), "--fb-depth", "100"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(r.stderr.contains("power of two"), "{}", r.stderr);
+}

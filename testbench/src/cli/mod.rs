@@ -5,6 +5,7 @@ pub mod asm;
 pub mod bench;
 pub mod convert;
 pub mod disasm;
+pub mod export_verilog;
 pub mod info;
 pub mod render;
 pub mod run;

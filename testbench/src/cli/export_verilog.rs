@@ -1,0 +1,66 @@
+//! `morpho export-verilog`: the ReconfigurableModule as Verilog, optionally checked by
+//! Yosys, Verilator and Icarus.
+
+use super::{run::parse_size, write_output, CliError};
+use hdl::{export_and_check, export_verilog, ExportError, RtlConfig};
+use std::path::PathBuf;
+
+/// Export the RTL of the reconfigurable module (RC array, context memory, frame buffer, DMA,
+/// Z-buffer) as one Verilog file with top module `top`.
+///
+/// --check then runs Yosys (`read_verilog -noautowire; hierarchy -check -top top; proc;
+/// check -assert; synth`; fails on latches, undriven or implicit nets; prints cells per
+/// block), `verilator --lint-only -Wall` (only WIDTH and DECLFILENAME, which rust-hdl's
+/// output always triggers, are waived) and an `iverilog -g2005` compile. The tools are the
+/// Debian packages yosys, verilator and iverilog (scripts/install-tools.sh installs them).
+#[derive(clap::Args, Debug)]
+#[command(after_help = "Examples:
+  morpho export-verilog -o build/morphosys.v
+  morpho export-verilog --zbuffer 32x32 --fb-depth 256 --check")]
+pub struct Args {
+    /// Output file
+    #[arg(short, long, value_name = "FILE", default_value = "build/morphosys.v")]
+    output: PathBuf,
+
+    /// Z-buffer size WxH (each 1..=4096); Yosys maps every memory bit to a flip-flop, so
+    /// large sizes synthesise slowly
+    #[arg(long, value_name = "WxH", default_value = "64x64", value_parser = parse_size)]
+    zbuffer: (u32, u32),
+
+    /// Frame-buffer entries per bank (a power of two, 8..=2048)
+    #[arg(long, value_name = "N", default_value_t = 1024)]
+    fb_depth: usize,
+
+    /// Run Yosys, Verilator lint and Icarus on the export
+    #[arg(long)]
+    check: bool,
+}
+
+pub fn run(args: Args) -> Result<(), CliError> {
+    let cfg = RtlConfig {
+        zbuf_width: args.zbuffer.0 as usize,
+        zbuf_height: args.zbuffer.1 as usize,
+        fb_depth: args.fb_depth,
+    };
+    cfg.validate().map_err(|e| CliError::Usage(e.to_string()))?;
+    let tool = |e: ExportError| match e {
+        ExportError::Config(c) => CliError::Usage(c.to_string()),
+        ExportError::Write { .. } => CliError::input(e.to_string()),
+        other => CliError::Internal(other.to_string()),
+    };
+    if args.check {
+        let report = export_and_check(&args.output, &cfg).map_err(tool)?;
+        write_output(None, report.summary().as_bytes())
+    } else {
+        let v = export_verilog(&cfg).map_err(tool)?;
+        write_output(Some(&args.output), v.as_bytes())?;
+        let lines = v.lines().count();
+        let msg = format!(
+            "{}: {} bytes, {} lines of Verilog\n",
+            args.output.display(),
+            v.len(),
+            lines
+        );
+        write_output(None, msg.as_bytes())
+    }
+}
