@@ -315,9 +315,8 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
     }
     if matches!(opts.engine, Engine::Rtl | Engine::Both) {
         return Err(KernelError::NotAvailable(
-            "engine rtl/both: the kernel needs a W×H Z-buffer and runs millions of cycles; \
-             driving hdl::harness::RtlModule from kernels::render is not wired up yet — use \
-             --engine model (or `morpho run --engine rtl` on a dumped image)"
+            "engine rtl/both: driving the RTL (hdl::harness::RtlModule) from the model's \
+             TinyRISC is not available yet; use --engine model or --engine reference"
                 .into(),
         ));
     }
