@@ -10,9 +10,9 @@ use std::path::PathBuf;
 pub enum Engine {
     /// The kernel on the behavioural model
     Model,
-    /// The kernel on the RTL (model TinyRISC driving hdl's RtlModule)
+    /// The kernel on the RTL (model TinyRISC driving hdl's RtlModule): not available yet
     Rtl,
-    /// Both, in lockstep
+    /// Both, in lockstep: not available yet
     Both,
     /// The scene crate's f64 reference renderer only
     Reference,
