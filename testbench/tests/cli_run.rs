@@ -42,8 +42,16 @@ fn run_cycle_limit_is_an_error() {
     ok(&["asm", s(&src), "-o", s(&hex), "-q"]);
     let r = morpho(&["run", s(&hex), "--max-cycles", "1000"]);
     assert_eq!(r.code, 1, "{}", r.stderr);
-    assert!(r.stdout.contains("cycle limit reached: 1000 cycles"), "{}", r.stdout);
-    assert!(r.stderr.contains("no halt within 1000 cycles"), "{}", r.stderr);
+    assert!(
+        r.stdout.contains("cycle limit reached: 1000 cycles"),
+        "{}",
+        r.stdout
+    );
+    assert!(
+        r.stderr.contains("no halt within 1000 cycles"),
+        "{}",
+        r.stderr
+    );
 }
 
 #[test]

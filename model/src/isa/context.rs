@@ -339,7 +339,10 @@ pub enum ContextError {
     #[error("mux B code {0} is reserved")]
     BadMuxB(u32),
     #[error("{op}: field {field} must be zero/default for this op")]
-    UnusedField { op: &'static str, field: &'static str },
+    UnusedField {
+        op: &'static str,
+        field: &'static str,
+    },
     #[error("{op}: {what}")]
     Invalid { op: &'static str, what: String },
 }
@@ -717,8 +720,14 @@ mod tests {
     fn layouts_tile_the_word() {
         assert_eq!(super::super::field::overlaps(&FIELDS_REG_FORM), None);
         assert_eq!(super::super::field::overlaps(&FIELDS_IMM_FORM), None);
-        let reg: u32 = FIELDS_REG_FORM.iter().map(|f| f.mask()).fold(0, |a, b| a | b);
-        let imm: u32 = FIELDS_IMM_FORM.iter().map(|f| f.mask()).fold(0, |a, b| a | b);
+        let reg: u32 = FIELDS_REG_FORM
+            .iter()
+            .map(|f| f.mask())
+            .fold(0, |a, b| a | b);
+        let imm: u32 = FIELDS_IMM_FORM
+            .iter()
+            .map(|f| f.mask())
+            .fold(0, |a, b| a | b);
         assert_eq!(reg, u32::MAX);
         assert_eq!(imm, u32::MAX);
     }

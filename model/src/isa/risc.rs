@@ -150,52 +150,141 @@ pub struct FbRef {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Instr {
     /// R form ALU: `rd = rs op rt`.
-    Alu { op: Opc, rd: u8, rs: u8, rt: u8 },
+    Alu {
+        op: Opc,
+        rd: u8,
+        rs: u8,
+        rt: u8,
+    },
     /// I form ALU: `rt = rs op imm` (ADDI, ANDI, ORI, XORI, SLLI, SRLI, SRAI, SLTI, SLTIU).
-    AluI { op: Opc, rt: u8, rs: u8, imm: u16 },
+    AluI {
+        op: Opc,
+        rt: u8,
+        rs: u8,
+        imm: u16,
+    },
     /// `rt = imm << 16`.
-    Lui { rt: u8, imm: u16 },
+    Lui {
+        rt: u8,
+        imm: u16,
+    },
     /// `rt = mem[rs + sext(imm)]` (word addresses).
-    Lw { rt: u8, rs: u8, imm: i16 },
+    Lw {
+        rt: u8,
+        rs: u8,
+        imm: i16,
+    },
     /// `mem[rs + sext(imm)] = rt`.
-    Sw { rt: u8, rs: u8, imm: i16 },
+    Sw {
+        rt: u8,
+        rs: u8,
+        imm: i16,
+    },
     /// Branch to `pc + 1 + off` when `rs cmp rt` (BEQ, BNE, BLT, BGE; signed).
-    Branch { op: Opc, rs: u8, rt: u8, off: i16 },
+    Branch {
+        op: Opc,
+        rs: u8,
+        rt: u8,
+        off: i16,
+    },
     /// Jump to the absolute word address.
-    J { target: u16 },
+    J {
+        target: u16,
+    },
     /// `rt = pc + 1`, jump to `target`.
-    Jal { rt: u8, target: u16 },
+    Jal {
+        rt: u8,
+        target: u16,
+    },
     /// Jump to the address in `rs`.
-    Jr { rs: u8 },
+    Jr {
+        rs: u8,
+    },
     Halt,
     /// Load `count` context words from `mem[rs]` into block `block`, starting at (set, ctx).
-    Ldctx { rs: u8, set: u8, block: RowCol, ctx: u8, count: u16 },
+    Ldctx {
+        rs: u8,
+        set: u8,
+        block: RowCol,
+        ctx: u8,
+        count: u16,
+    },
     /// DMA `words` 32-bit words from `mem[rs]` to FB set/bank at the entry address held in `rfb`.
-    Ldfb { rs: u8, set: u8, bank: u8, rfb: u8, words: u16 },
+    Ldfb {
+        rs: u8,
+        set: u8,
+        bank: u8,
+        rfb: u8,
+        words: u16,
+    },
     /// DMA from the FB to `mem[rs]`.
-    Stfb { rs: u8, set: u8, bank: u8, rfb: u8, words: u16 },
+    Stfb {
+        rs: u8,
+        set: u8,
+        bank: u8,
+        rfb: u8,
+        words: u16,
+    },
     /// Broadcast context `ctx` to the lines, no FB data (one cycle).
-    Cbcast { lines: Lines, ctx: u8 },
+    Cbcast {
+        lines: Lines,
+        ctx: u8,
+    },
     /// Broadcast with one FB bank on the bus: bank 0 drives FBA, bank 1 drives FBB (two cycles).
-    Sbcb { lines: Lines, ctx: u8, fb: FbRef, bank: u8 },
+    Sbcb {
+        lines: Lines,
+        ctx: u8,
+        fb: FbRef,
+        bank: u8,
+    },
     /// Broadcast with both banks: bank 0 on FBA, bank 1 on FBB (two cycles).
-    Dbcb { lines: Lines, ctx: u8, fb: FbRef },
+    Dbcb {
+        lines: Lines,
+        ctx: u8,
+        fb: FbRef,
+    },
     /// Write the output registers of one line to FB `set/bank` at `addr + p`.
-    Wfbi { line: u8, rc: RowCol, set: u8, bank: u8, addr: u16 },
+    Wfbi {
+        line: u8,
+        rc: RowCol,
+        set: u8,
+        bank: u8,
+        addr: u16,
+    },
     /// As `Wfbi`, with the address in register `ra`.
-    Wfb { line: u8, rc: RowCol, set: u8, bank: u8, ra: u8 },
+    Wfb {
+        line: u8,
+        rc: RowCol,
+        set: u8,
+        bank: u8,
+        ra: u8,
+    },
     /// `rd = OUT` of cell (row, col).
-    Rcrisc { rd: u8, row: u8, col: u8 },
+    Rcrisc {
+        rd: u8,
+        row: u8,
+        col: u8,
+    },
     /// Clear the Z-buffer: depth to farthest (0), colour to `rs[23:0]`.
-    Zclr { rs: u8 },
+    Zclr {
+        rs: u8,
+    },
     /// `rd = depth` of the Z-buffer entry at linear address `rs` (= y * width + x).
-    Zrdz { rd: u8, rs: u8 },
+    Zrdz {
+        rd: u8,
+        rs: u8,
+    },
     /// `rd = colour` (0x00RRGGBB) at linear address `rs`.
-    Zrdc { rd: u8, rs: u8 },
+    Zrdc {
+        rd: u8,
+        rs: u8,
+    },
     /// Wait until the DMA controller is idle.
     Dwait,
     /// `rd` = number of awake cells.
-    Rcawk { rd: u8 },
+    Rcawk {
+        rd: u8,
+    },
 }
 
 /// Why a word is not a valid instruction.
@@ -501,7 +590,11 @@ impl Instr {
                 fit(n, BC_ADDR, addr as u32)?;
             }
             Instr::Wfb {
-                line, set, bank, ra, ..
+                line,
+                set,
+                bank,
+                ra,
+                ..
             } => {
                 check_reg(n, &[ra])?;
                 fit(n, BC_LINE, line as u32)?;
@@ -703,8 +796,10 @@ impl Instr {
             rc: rowcol(BC_RC.get(w)),
             only: (BC_SCOPE.get(w) == 1).then_some(BC_LINE.get(w) as u8),
         };
-        let dist = Dist::from_code(BC_DIST.get(w))
-            .ok_or(InstrError::Invalid(mop.name(), "distribution 3 is reserved".into()));
+        let dist = Dist::from_code(BC_DIST.get(w)).ok_or(InstrError::Invalid(
+            mop.name(),
+            "distribution 3 is reserved".into(),
+        ));
         let fb = |dist| FbRef {
             set: BC_FBSET.get(w) as u8,
             addr: BC_ADDR.get(w) as u16,
