@@ -112,3 +112,27 @@ fn export_verilog_writes_a_top_module() {
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("power of two"), "{}", r.stderr);
 }
+
+#[test]
+fn run_rtl_matches_the_model_report() {
+    // The model's TinyRISC drives the rust-hdl module: same cycles, registers and counters.
+    let d = scratch("run-rtl");
+    let hex = sample_image(&d);
+    let m = ok(&["run", s(&hex), "--json"]);
+    let vcd = d.join("rtl.vcd");
+    let r = ok(&[
+        "run",
+        s(&hex),
+        "--engine",
+        "rtl",
+        "--json",
+        "--vcd",
+        s(&vcd),
+    ]);
+    let mv: serde_json::Value = serde_json::from_str(&m.stdout).unwrap();
+    let rv: serde_json::Value = serde_json::from_str(&r.stdout).unwrap();
+    assert_eq!(mv["outcome"], "halted");
+    assert_eq!(mv, rv, "model and RTL reports differ");
+    let text = std::fs::read_to_string(&vcd).unwrap();
+    assert!(text.contains("$scope module morpho $end"), "VCD scope");
+}

@@ -9,6 +9,7 @@ pub mod export_verilog;
 pub mod info;
 pub mod render;
 pub mod run;
+pub mod run_rtl;
 pub mod stats;
 
 use std::io::Write as _;

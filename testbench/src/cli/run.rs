@@ -10,6 +10,9 @@ use std::path::PathBuf;
 pub enum Engine {
     /// The behavioural model (fast; the executable spec).
     Model,
+    /// The rust-hdl RTL of the reconfigurable module, driven by the model's TinyRISC (slow:
+    /// thousands of cycles per second).
+    Rtl,
 }
 
 /// Run a memory image (hex or binary, as written by `morpho asm`) on an engine.
@@ -87,6 +90,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     let report = match args.engine {
         Engine::Model => run_image(&image, &cfg, args.vcd.as_deref())
+            .map_err(|e| CliError::input(format!("{path}: {e}")))?,
+        Engine::Rtl => super::run_rtl::run_image_rtl(&image, &cfg, args.vcd.as_deref())
             .map_err(|e| CliError::input(format!("{path}: {e}")))?,
     };
     let text = if args.json {
