@@ -136,3 +136,32 @@ fn run_rtl_matches_the_model_report() {
     let text = std::fs::read_to_string(&vcd).unwrap();
     assert!(text.contains("$scope module morpho $end"), "VCD scope");
 }
+
+#[test]
+fn render_writes_png_into_new_folders() {
+    let d = scratch("render");
+    let png = d.join("new/dir/ball.png");
+    let r = ok(&[
+        "render",
+        "builtin:icosphere:2",
+        "--engine",
+        "model",
+        "--size",
+        "48x48",
+        "--png",
+        s(&png),
+    ]);
+    assert!(r.stdout.contains("0 coverage mismatches"), "{}", r.stdout);
+    let bytes = std::fs::read(&png).unwrap();
+    assert_eq!(&bytes[1..4], b"PNG");
+    let r = morpho(&[
+        "render",
+        "builtin:triangle",
+        "--engine",
+        "rtl",
+        "--size",
+        "16x16",
+    ]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(r.stderr.contains("not available yet"), "{}", r.stderr);
+}

@@ -1,6 +1,6 @@
 //! `morpho convert`: PLY → the source's `.tri` format, PLY re-encoding (binary → ASCII).
 
-use super::{write_output, CliError};
+use super::{create_parent, write_output, CliError};
 use scene::{convert, ConvertOptions, PlyFormat};
 use std::path::PathBuf;
 
@@ -66,11 +66,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         (_, Some(Encoding::BinaryBigEndian)) => PlyFormat::BinaryBigEndian,
         _ => PlyFormat::Ascii,
     };
-    if let Some(dir) = args.output.parent().filter(|d| !d.as_os_str().is_empty()) {
-        std::fs::create_dir_all(dir).map_err(|e| {
-            CliError::input(format!("{}: cannot create directory: {e}", dir.display()))
-        })?;
-    }
+    create_parent(&args.output)?;
     let opts = ConvertOptions {
         width: args.width,
         height: args.height,

@@ -136,15 +136,21 @@ pub fn read_text(path: &Path) -> Result<String, CliError> {
         .map_err(|e| CliError::input(format!("{}: cannot read: {e}", path.display())))
 }
 
+/// Create the missing parent directories of an output file.
+pub fn create_parent(path: &Path) -> Result<(), CliError> {
+    match path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(dir) => std::fs::create_dir_all(dir).map_err(|e| {
+            CliError::input(format!("{}: cannot create directory: {e}", dir.display()))
+        }),
+        None => Ok(()),
+    }
+}
+
 /// Write `bytes` to `path` (creating missing parent directories) or to stdout.
 pub fn write_output(path: Option<&Path>, bytes: &[u8]) -> Result<(), CliError> {
     match path {
         Some(p) => {
-            if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-                std::fs::create_dir_all(dir).map_err(|e| {
-                    CliError::input(format!("{}: cannot create directory: {e}", dir.display()))
-                })?;
-            }
+            create_parent(p)?;
             std::fs::write(p, bytes)
                 .map_err(|e| CliError::input(format!("{}: cannot write: {e}", p.display())))
         }

@@ -186,6 +186,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
         sort: !args.no_sort,
         ..RenderOptions::default()
     };
+    // Output folders first, so a long render is not lost to a missing directory.
+    for p in [&args.png, &args.reference_png, &args.vcd]
+        .into_iter()
+        .flatten()
+    {
+        super::create_parent(p)?;
+    }
     let out = kernels::render(&args.scene, &opts).map_err(kernel_error)?;
     if let Some(p) = &args.png {
         out.framebuffer

@@ -1,6 +1,6 @@
 //! `morpho run`: run a memory image to `halt` (or to the cycle limit) and print a summary.
 
-use super::{write_output, CliError};
+use super::{create_parent, write_output, CliError};
 use model::image::MemoryImage;
 use model::sim::{run_image, Config, Outcome};
 use std::path::PathBuf;
@@ -81,12 +81,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         ..Config::default()
     };
     cfg.validate().map_err(|e| CliError::Usage(e.to_string()))?;
-    if let Some(dir) = args.vcd.as_deref().and_then(|p| p.parent()) {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|e| {
-                CliError::input(format!("{}: cannot create directory: {e}", dir.display()))
-            })?;
-        }
+    if let Some(p) = &args.vcd {
+        create_parent(p)?;
     }
     let report = match args.engine {
         Engine::Model => run_image(&image, &cfg, args.vcd.as_deref())
