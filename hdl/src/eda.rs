@@ -245,17 +245,21 @@ pub fn parse_yosys_log(log: &str) -> YosysReport {
         }
         let Some(module) = &current else { continue };
         if let Some(n) = t.strip_prefix("Number of cells:") {
-            let m = report.modules.get_mut(module).unwrap();
+            let m = report.modules.entry(module.clone()).or_default();
             m.cells = n.trim().parse().unwrap_or(0);
             in_cells = true;
             continue;
         }
         if in_cells {
             let mut parts = t.split_whitespace();
-            match (parts.next(), parts.next(), parts.next()) {
-                (Some(ty), Some(n), None) if n.parse::<usize>().is_ok() => {
-                    let m = report.modules.get_mut(module).unwrap();
-                    m.cells_by_type.insert(ty.to_string(), n.parse().unwrap());
+            match (
+                parts.next(),
+                parts.next().map(str::parse::<usize>),
+                parts.next(),
+            ) {
+                (Some(ty), Some(Ok(n)), None) => {
+                    let m = report.modules.entry(module.clone()).or_default();
+                    m.cells_by_type.insert(ty.to_string(), n);
                 }
                 _ => in_cells = false,
             }
