@@ -1,0 +1,4 @@
+//! The testbench library: what the `morpho` CLI and the test suites share (lockstep
+//! comparison, waveform diffing, random program generators, progress reporting).
+
+pub mod progress;
