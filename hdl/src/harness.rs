@@ -50,6 +50,9 @@ pub struct RtlModule {
     last_z: ZCycle,
     trace: Option<Trace>,
     dump: Option<VCDProbe<BufWriter<File>>>,
+    /// Fault to arm at the start of a cycle: (cycle, cell index, context XOR mask).
+    #[cfg(feature = "fault-injection")]
+    fault: Option<(u64, usize, u32)>,
 }
 
 impl RtlModule {
@@ -63,6 +66,8 @@ impl RtlModule {
             last_z: ZCycle::default(),
             trace: None,
             dump: None,
+            #[cfg(feature = "fault-injection")]
+            fault: None,
         };
         m.settle("reset")?;
         Ok(m)
@@ -115,6 +120,13 @@ impl RtlModule {
         cmd: &Command,
         mem: &mut dyn FnMut(u32, bool, u32) -> u32,
     ) -> Result<Status, RtlError> {
+        #[cfg(feature = "fault-injection")]
+        if let Some((at, cell, mask)) = self.fault {
+            if self.cycle >= at {
+                self.uut.array.cells[cell % 64].inject_decode_fault(mask);
+                self.fault = None;
+            }
+        }
         let u = &mut *self.uut;
         // 1. Memory port (registered state).
         let (addr, re, we, wdata) = (
@@ -173,6 +185,14 @@ impl RtlModule {
         }
         self.cycle += 1;
         Ok(status)
+    }
+
+    /// Test-only fault injection: from the start of cycle `at` on, cell `cell`'s decoder
+    /// sees its context word XOR `mask` (`1 << 22`: a wrong mux-A select). Simulation only;
+    /// the exported Verilog is unaffected.
+    #[cfg(feature = "fault-injection")]
+    pub fn inject_decode_fault(&mut self, at: u64, cell: usize, mask: u32) {
+        self.fault = Some((at, cell, mask));
     }
 
     /// Like [`RtlModule::cycle`] with no command.

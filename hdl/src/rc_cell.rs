@@ -147,6 +147,9 @@ pub struct RcCell {
 
     /// Simulation only: `logic` has run at least once.
     _evaluated: bool,
+    /// Simulation only (no Verilog): XOR mask applied to the context word the decoder sees,
+    /// 0 unless a fault-injection test arms it ([`RcCell::inject_decode_fault`]).
+    _fault_mask: u32,
 }
 
 impl RcCell {
@@ -230,6 +233,7 @@ impl RcCell {
             zq_z: Default::default(),
             zq_colour: Default::default(),
             _evaluated: false,
+            _fault_mask: 0,
         };
         c.row.next = (row as u64 & 7).into();
         c.col.next = (col as u64 & 7).into();
@@ -255,6 +259,11 @@ impl Logic for RcCell {
         }
         self._evaluated = true;
         self.logic();
+        if self._fault_mask != 0 {
+            // Rust-side only: the exported Verilog is that of `logic`, without the fault.
+            let mask: Bits<32> = (self._fault_mask as u64).into();
+            self.dec.word.next = self.ctx.q.val() ^ mask;
+        }
     }
     fn connect(&mut self) {
         RcCell::connect(self);
@@ -265,6 +274,16 @@ impl Logic for RcCell {
 }
 
 impl RcCell {
+    /// Test-only fault: the decoder sees the context word XOR `mask` from now on (e.g.
+    /// `1 << 22` flips mux A's select: r0 <-> r1, N <-> S, ...); 0 disarms it. Simulation
+    /// only: the Verilog export never contains it.
+    #[cfg(feature = "fault-injection")]
+    pub fn inject_decode_fault(&mut self, mask: u32) {
+        self._fault_mask = mask;
+        // Re-evaluate even if no input changes.
+        self._evaluated = false;
+    }
+
     /// Did anything the logic reads change in the last settle iteration?
     fn inputs_changed(&self) -> bool {
         let ins = [

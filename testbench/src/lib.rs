@@ -1,4 +1,6 @@
 //! The testbench library: what the `morpho` CLI and the test suites share (lockstep
 //! comparison, waveform diffing, random program generators, progress reporting).
 
+pub mod lockstep;
 pub mod progress;
+pub mod randprog;

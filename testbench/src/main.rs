@@ -16,6 +16,7 @@ cli::commands! {
     Info => info,
     Render => render,
     Stats => stats,
+    FuzzEquiv => fuzz_equiv,
 }
 
 fn main() -> std::process::ExitCode {

@@ -6,6 +6,7 @@ pub mod bench;
 pub mod convert;
 pub mod disasm;
 pub mod export_verilog;
+pub mod fuzz_equiv;
 pub mod info;
 pub mod render;
 pub mod run;

@@ -13,6 +13,9 @@ pub enum Engine {
     /// The rust-hdl RTL of the reconfigurable module, driven by the model's TinyRISC (slow:
     /// thousands of cycles per second).
     Rtl,
+    /// Model and RTL in lockstep, all architectural state compared after every cycle; the
+    /// first divergence stops the run (exit 1) and writes VCDs of both engines into waves/.
+    Lockstep,
 }
 
 /// Run a memory image (hex or binary, as written by `morpho asm`) on an engine.
@@ -45,6 +48,10 @@ pub struct Args {
     #[arg(long)]
     json: bool,
 
+    /// Lockstep: cycles before a divergence to include in its VCDs (waves/NAME.*.vcd)
+    #[arg(long, value_name = "N", default_value_t = 200)]
+    vcd_window: u64,
+
     /// Z-buffer size WxH
     #[arg(long, value_name = "WxH", default_value = "64x64", value_parser = parse_size)]
     zbuffer: (u32, u32),
@@ -69,6 +76,38 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     Ok((num(w)?, num(h)?))
 }
 
+fn run_lockstep(
+    args: &Args,
+    image: &MemoryImage,
+    cfg: &Config,
+    path: &str,
+) -> Result<model::sim::RunReport, CliError> {
+    use testbench::lockstep::{run_lockstep, LockstepError, Verdict, WaveOptions};
+    if args.vcd.is_some() {
+        return Err(CliError::Usage(
+            "--vcd is for the model and rtl engines; lockstep writes waves/ on a divergence \
+             (see --vcd-window)"
+                .into(),
+        ));
+    }
+    let name = args
+        .image
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "lockstep".into());
+    let waves = WaveOptions {
+        dir: PathBuf::from("waves"),
+        name,
+        window: args.vcd_window,
+    };
+    match run_lockstep(image, cfg, None, Some(&waves)) {
+        Ok(Verdict::Agree(r)) => Ok(r),
+        Ok(Verdict::Diverged(d)) => Err(CliError::input(format!("{path}: {d}"))),
+        Err(LockstepError::Input(e)) => Err(CliError::input(format!("{path}: {e}"))),
+        Err(e) => Err(CliError::Internal(format!("{path}: {e}"))),
+    }
+}
+
 pub fn run(args: Args) -> Result<(), CliError> {
     let path = args.image.display().to_string();
     let image =
@@ -89,6 +128,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .map_err(|e| CliError::input(format!("{path}: {e}")))?,
         Engine::Rtl => super::run_rtl::run_image_rtl(&image, &cfg, args.vcd.as_deref())
             .map_err(|e| CliError::input(format!("{path}: {e}")))?,
+        Engine::Lockstep => run_lockstep(&args, &image, &cfg, &path)?,
     };
     let text = if args.json {
         serde_json::to_string_pretty(&report)

@@ -1,0 +1,692 @@
+//! Lockstep: the model's TinyRISC drives the model's `Module` and the RTL's
+//! `ReconfigurableModule` with the same command beats, and all architectural state
+//! (docs/architecture.md §5) is compared after every cycle.
+//!
+//! Both engines see the external memory as it was at the start of the cycle: the RTL's port
+//! is served first from the shared memory without applying its write (the write is only
+//! recorded), then the model runs on the memory and applies its own; the two accesses are
+//! compared through the status outputs (`mem_addr`, `mem_we`, `mem_wdata`).
+//!
+//! Per cycle: the status outputs of the cycle, the start-of-next-cycle status, every cell's
+//! `CellState`, the DMA state, the Z-buffer requests and committed writes, and the Z-buffer
+//! entries either engine wrote. CM and FB are compared in full in cycles that can write
+//! them (DMA busy, wfb/wfbi commit, zclr), and everything in full every [`FULL_EVERY`]
+//! cycles and at the end. The first difference is a [`Divergence`].
+
+use hdl::harness::{RtlError, RtlModule};
+use hdl::RtlConfig;
+use model::image::MemoryImage;
+use model::isa::{Instr, Mop};
+use model::sim::state::{CellState, Command, Status};
+use model::sim::wave::Wave;
+use model::sim::{
+    Config, Counters, MemPort, Memory, Module, ModuleError, Outcome, RiscError, RunReport, TinyRisc,
+};
+use std::collections::VecDeque;
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// Full comparison of CM, FB and Z-buffer at least this often (cycles).
+pub const FULL_EVERY: u64 = 64;
+/// Commands kept for the divergence report.
+const HISTORY: usize = 16;
+
+/// Prepares the RTL after reset (e.g. a test arms a fault); re-applied when the run is
+/// replayed for waveforms.
+pub type RtlSetup = Arc<dyn Fn(&mut RtlModule) + Send + Sync>;
+
+/// The block a divergence is in.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Block {
+    /// Module outputs (§4.1), including the DMA memory port.
+    Status,
+    Cell,
+    Dma,
+    /// Z-buffer requests latched for commit and writes committed (`morpho.zbuf`).
+    Zbuf,
+    /// Context memory contents.
+    Cm,
+    /// Frame-buffer contents.
+    Fb,
+    /// Z-buffer contents.
+    Zmem,
+}
+
+impl fmt::Display for Block {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Block::Status => "status",
+            Block::Cell => "cell",
+            Block::Dma => "dma",
+            Block::Zbuf => "zbuf",
+            Block::Cm => "cm",
+            Block::Fb => "fb",
+            Block::Zmem => "zbuf-contents",
+        })
+    }
+}
+
+/// One cycle of the command history.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct HistoryEntry {
+    pub cycle: u64,
+    /// TinyRISC pc at the start of the cycle.
+    pub pc: u32,
+    pub cmd: Command,
+}
+
+/// The first difference between the engines.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Divergence {
+    /// The cycle during which the engines diverged: its outputs, or the state at its end
+    /// (= the start of cycle + 1), differ.
+    pub cycle: u64,
+    /// TinyRISC pc at the start of that cycle.
+    pub pc: u32,
+    pub block: Block,
+    /// (row, col) for [`Block::Cell`].
+    pub cell: Option<(u8, u8)>,
+    /// The docs/architecture.md §6 name (`r3`, `out`, `remaining`, `w0_addr`, ...), or the
+    /// memory entry (`cm[block][set][ctx]`, `fb[set][bank][entry]`, `depth[addr]`).
+    pub signal: String,
+    pub model: u64,
+    pub rtl: u64,
+    /// The last commands up to and including the diverging cycle.
+    pub history: Vec<HistoryEntry>,
+    /// VCDs written for the divergence (model, RTL), if any.
+    pub waves: Vec<PathBuf>,
+}
+
+impl fmt::Display for Divergence {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "lockstep divergence in cycle {} (pc {:#x}): {}",
+            self.cycle, self.pc, self.block
+        )?;
+        if let Some((r, c)) = self.cell {
+            write!(f, " rc_{r}_{c}")?;
+        }
+        writeln!(
+            f,
+            " signal {}: model {:#x}, RTL {:#x}",
+            self.signal, self.model, self.rtl
+        )?;
+        writeln!(f, "recent commands:")?;
+        for h in &self.history {
+            let text = if h.cmd.valid {
+                Instr::decode(h.cmd.instr)
+                    .map(|i| i.to_string())
+                    .unwrap_or_else(|e| format!("{:#010x} ({e})", h.cmd.instr))
+            } else {
+                "-".to_string()
+            };
+            writeln!(
+                f,
+                "  cycle {:>6} pc {:#06x}  {text}{}",
+                h.cycle,
+                h.pc,
+                if h.cmd.valid && (h.cmd.rs | h.cmd.rt) != 0 {
+                    format!("  (rs {:#x}, rt {:#x})", h.cmd.rs, h.cmd.rt)
+                } else {
+                    String::new()
+                }
+            )?;
+        }
+        for w in &self.waves {
+            writeln!(f, "wave: {}", w.display())?;
+        }
+        Ok(())
+    }
+}
+
+/// What stops a lockstep run other than a divergence: bad input or a simulator failure.
+#[derive(Debug, thiserror::Error)]
+pub enum LockstepError {
+    /// The program is invalid for the model (memory out of range, invalid word, ...).
+    #[error("{0}")]
+    Input(String),
+    #[error("RTL: {0}")]
+    Rtl(#[from] RtlError),
+    #[error("VCD: {0}")]
+    Vcd(String),
+}
+
+/// Result of a run.
+#[derive(Clone, Debug)]
+pub enum Verdict {
+    /// No divergence; the report is the model's (as `morpho run --engine model`).
+    Agree(RunReport),
+    Diverged(Box<Divergence>),
+}
+
+/// Memory port of the model's module that records its access.
+struct Recorder<'a> {
+    mem: &'a mut Memory,
+}
+
+impl MemPort for Recorder<'_> {
+    fn read(&mut self, addr: u32) -> Option<u32> {
+        self.mem.get(addr)
+    }
+    fn write(&mut self, addr: u32, value: u32) -> bool {
+        self.mem.set(addr, value)
+    }
+}
+
+/// The RTL configuration matching a model configuration (the RTL has 64 contexts per set).
+pub fn rtl_config(cfg: &Config) -> Result<RtlConfig, LockstepError> {
+    if cfg.cm_depth != 64 {
+        return Err(LockstepError::Input(format!(
+            "the RTL has 64 contexts per set; context-memory depth {} runs on the model only",
+            cfg.cm_depth
+        )));
+    }
+    Ok(RtlConfig {
+        zbuf_width: cfg.z_width as usize,
+        zbuf_height: cfg.z_height as usize,
+        fb_depth: cfg.fb_depth,
+    })
+}
+
+/// The two engines and the shared memory.
+pub struct Lockstep {
+    cfg: Config,
+    mem: Memory,
+    risc: TinyRisc,
+    model: Module,
+    rtl: RtlModule,
+    cycle: u64,
+    history: VecDeque<HistoryEntry>,
+    /// Last cycle's command (a wfb/wfbi commits in its second cycle).
+    last_cmd: Command,
+    wave: Option<Wave>,
+}
+
+fn mop(cmd: &Command) -> Option<Mop> {
+    if cmd.valid && cmd.instr >> 31 == 1 {
+        Mop::from_code(model::isa::risc::MOP.get(cmd.instr))
+    } else {
+        None
+    }
+}
+
+impl Lockstep {
+    /// Both engines in reset with `image` loaded; `setup` runs on the RTL after reset.
+    pub fn new(
+        image: &MemoryImage,
+        cfg: &Config,
+        setup: Option<&RtlSetup>,
+    ) -> Result<Lockstep, LockstepError> {
+        cfg.validate()
+            .map_err(|e| LockstepError::Input(e.to_string()))?;
+        let mut rtl = RtlModule::new(rtl_config(cfg)?)?;
+        if let Some(s) = setup {
+            s(&mut rtl);
+        }
+        let mut mem = Memory::new(cfg.mem_words);
+        mem.load(image).map_err(|(addr, len)| {
+            LockstepError::Input(format!(
+                "image segment at {addr:#x} ({len} words) does not fit a memory of {} words",
+                cfg.mem_words
+            ))
+        })?;
+        Ok(Lockstep {
+            cfg: *cfg,
+            mem,
+            risc: TinyRisc::new(image.entry),
+            model: Module::new(&cfg.module()),
+            rtl,
+            cycle: 0,
+            history: VecDeque::with_capacity(HISTORY + 1),
+            last_cmd: Command::default(),
+            wave: None,
+        })
+    }
+
+    pub fn cycle(&self) -> u64 {
+        self.cycle
+    }
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+    pub fn halted(&self) -> bool {
+        self.risc.halted()
+    }
+    pub fn model(&self) -> &Module {
+        &self.model
+    }
+    pub fn rtl(&self) -> &RtlModule {
+        &self.rtl
+    }
+    pub fn risc(&self) -> &TinyRisc {
+        &self.risc
+    }
+    pub fn memory(&self) -> &Memory {
+        &self.mem
+    }
+
+    /// The model's report of the run so far (the format of `morpho run --engine model`).
+    pub fn report(&self, max_cycles: u64) -> RunReport {
+        RunReport {
+            outcome: if self.risc.halted() {
+                Outcome::Halted
+            } else {
+                Outcome::CycleLimit
+            },
+            cycles: self.cycle,
+            max_cycles,
+            pc: self.risc.pc,
+            regs: *self.risc.regs(),
+            counters: Counters {
+                risc: *self.risc.stats(),
+                module: *self.model.stats(),
+            },
+        }
+    }
+
+    /// Stream VCDs of both engines from the current cycle on.
+    pub fn trace_to(&mut self, model_vcd: &Path, rtl_vcd: &Path) -> Result<(), LockstepError> {
+        let f = std::fs::File::create(model_vcd)
+            .map_err(|e| LockstepError::Vcd(format!("{}: {e}", model_vcd.display())))?;
+        let w = Wave::new(Box::new(std::io::BufWriter::new(f)))
+            .map_err(|e| LockstepError::Vcd(e.to_string()))?;
+        self.wave = Some(w);
+        self.rtl.trace_to(rtl_vcd)?;
+        Ok(())
+    }
+
+    /// Final samples and flush of the VCDs.
+    pub fn finish(&mut self) -> Result<(), LockstepError> {
+        if let Some(mut w) = self.wave.take() {
+            w.finish(self.cycle, &self.risc, &self.model)
+                .map_err(|e| LockstepError::Vcd(e.to_string()))?;
+        }
+        self.rtl.finish()?;
+        Ok(())
+    }
+
+    fn input_error(&self, what: String) -> LockstepError {
+        LockstepError::Input(format!(
+            "cycle {}, pc {:#x}: {what}",
+            self.cycle, self.risc.pc
+        ))
+    }
+
+    /// Run one cycle on both engines. With `compare`, returns the first difference.
+    /// Does nothing once the program has halted.
+    pub fn step(&mut self, compare: bool) -> Result<Option<Divergence>, LockstepError> {
+        if self.risc.halted() {
+            return Ok(None);
+        }
+        let pc = self.risc.pc;
+        let pre = self.model.status();
+        if let Some(w) = self.wave.as_mut() {
+            w.sample_state(self.cycle, &self.risc, &self.model)
+                .map_err(|e| LockstepError::Vcd(e.to_string()))?;
+        }
+        let issue = match self.risc.begin_cycle(&pre, &self.mem) {
+            Ok(i) => i,
+            Err(e) => return Err(self.input_error(risc_error(e))),
+        };
+        let cmd = issue.cmd;
+        self.history.push_back(HistoryEntry {
+            cycle: self.cycle,
+            pc,
+            cmd,
+        });
+        if self.history.len() > HISTORY {
+            self.history.pop_front();
+        }
+        let dma_before = (self.model.dma(), self.rtl.dma());
+
+        // RTL first: its read sees the start-of-cycle memory, its write is compared, not made.
+        let mem = &self.mem;
+        let rst = self.rtl.cycle(&cmd, &mut |addr, we, _| {
+            if we {
+                0
+            } else {
+                mem.get(addr).unwrap_or(0)
+            }
+        })?;
+        let mst = match self.model.cycle(&cmd, &mut Recorder { mem: &mut self.mem }) {
+            Ok(s) => s,
+            Err(e) => return Err(self.input_error(module_error(e))),
+        };
+        self.risc.end_cycle(&issue, &mst, &mut self.mem);
+        if let Some(w) = self.wave.as_mut() {
+            w.sample_cycle(&cmd, !issue.issued, &mst, &self.model.last_zcycle())
+                .map_err(|e| LockstepError::Vcd(e.to_string()))?;
+        }
+
+        let mut div = None;
+        if compare {
+            let full = self.cycle % FULL_EVERY == FULL_EVERY - 1 || self.risc.halted();
+            let dma_active = dma_before.0.busy || dma_before.1.busy;
+            let cm = full || dma_active;
+            let fb = full
+                || dma_active
+                || matches!(mop(&self.last_cmd), Some(Mop::Wfb | Mop::Wfbi))
+                || matches!(mop(&cmd), Some(Mop::Wfb | Mop::Wfbi));
+            let zfull = full || pre.zclr_busy || matches!(mop(&cmd), Some(Mop::Zclr));
+            div = self.compare(&mst, &rst, cm, fb, zfull);
+        }
+        self.last_cmd = cmd;
+        self.cycle += 1;
+        Ok(div.map(|(block, cell, signal, model, rtl)| Divergence {
+            cycle: self.cycle - 1,
+            pc,
+            block,
+            cell,
+            signal,
+            model,
+            rtl,
+            history: self.history.iter().copied().collect(),
+            waves: vec![],
+        }))
+    }
+
+    /// Compare after a cycle: (block, cell, signal, model value, RTL value) of the first
+    /// difference, in a fixed order (status, cells, DMA, Z, memories).
+    #[allow(clippy::type_complexity)]
+    fn compare(
+        &self,
+        ms: &Status,
+        rs: &Status,
+        cm: bool,
+        fb: bool,
+        zfull: bool,
+    ) -> Option<(Block, Option<(u8, u8)>, String, u64, u64)> {
+        let d = |b: Block, s: &str, m: u64, r: u64| Some((b, None, s.to_string(), m, r));
+        let status = |s: &Status| {
+            [
+                ("dma_busy", s.dma_busy as u64),
+                ("dma_set", s.dma_set as u64),
+                ("dma_is_fb", s.dma_is_fb as u64),
+                ("array_busy", s.array_busy as u64),
+                ("zclr_busy", s.zclr_busy as u64),
+                ("rd_data", s.rd_data as u64),
+                ("mem_addr", s.mem_addr as u64),
+                ("mem_we", s.mem_we as u64),
+                ("mem_wdata", s.mem_wdata as u64),
+            ]
+        };
+        for ((n, m), (_, r)) in status(ms).into_iter().zip(status(rs)) {
+            if m != r {
+                return d(Block::Status, n, m, r);
+            }
+        }
+        // The registered outputs at the start of the next cycle (the stall rules read them).
+        let (mn, u) = (self.model.status(), self.rtl.design());
+        let next = [
+            ("dma_busy", mn.dma_busy as u64, u.dma_busy.val() as u64),
+            ("dma_set", mn.dma_set as u64, u.dma_set.val() as u64),
+            ("dma_is_fb", mn.dma_is_fb as u64, u.dma_is_fb.val() as u64),
+            (
+                "array_busy",
+                mn.array_busy as u64,
+                u.array_busy.val() as u64,
+            ),
+            ("zclr_busy", mn.zclr_busy as u64, u.zclr_busy.val() as u64),
+        ];
+        for (n, m, r) in next {
+            if m != r {
+                return d(Block::Status, n, m, r);
+            }
+        }
+        for i in 0..64 {
+            let (m, r) = (self.model.cell(i), self.rtl.cell(i));
+            if m != r {
+                let (name, mv, rv) = cell_diff(&m, &r);
+                return Some((
+                    Block::Cell,
+                    Some(((i / 8) as u8, (i % 8) as u8)),
+                    name,
+                    mv,
+                    rv,
+                ));
+            }
+        }
+        let (md, rd) = (self.model.dma(), self.rtl.dma());
+        let dma = |s: &model::sim::DmaState| {
+            [
+                ("busy", s.busy as u64),
+                ("kind", s.kind as u64),
+                ("fb_set", s.fb_set as u64),
+                ("remaining", s.remaining as u64),
+            ]
+        };
+        for ((n, m), (_, r)) in dma(&md).into_iter().zip(dma(&rd)) {
+            if m != r {
+                return d(Block::Dma, n, m, r);
+            }
+        }
+        let (mz, rz) = (self.model.last_zcycle(), self.rtl.zcycle());
+        for p in 0..2 {
+            let f = |q: Option<model::sim::ZRequest>| {
+                let r = q.unwrap_or_default();
+                [
+                    ("valid", q.is_some() as u64),
+                    ("x", r.x as u64),
+                    ("y", r.y as u64),
+                    ("z", r.z as u64),
+                    ("colour", r.colour as u64),
+                ]
+            };
+            for ((n, m), (_, r)) in f(mz.req[p]).into_iter().zip(f(rz.req[p])) {
+                if m != r {
+                    return d(Block::Zbuf, &format!("req{p}_{n}"), m, r);
+                }
+            }
+            let g = |w: Option<model::sim::ZWrite>| {
+                let x = w.unwrap_or_default();
+                [
+                    ("en", w.is_some() as u64),
+                    ("addr", x.addr as u64),
+                    ("depth", x.depth as u64),
+                    ("colour", x.colour as u64),
+                ]
+            };
+            for ((n, m), (_, r)) in g(mz.writes[p]).into_iter().zip(g(rz.writes[p])) {
+                if m != r {
+                    return d(Block::Zbuf, &format!("w{p}_{n}"), m, r);
+                }
+            }
+        }
+        let z = self.model.zbuf();
+        let zentry = |a: usize| -> Option<(Block, Option<(u8, u8)>, String, u64, u64)> {
+            let (rd, rc) = self.rtl.zbuf_entry(a);
+            let (md, mc) = (z.depths()[a], z.colours()[a]);
+            if md != rd {
+                return d(Block::Zmem, &format!("depth[{a}]"), md as u64, rd as u64);
+            }
+            if mc != rc {
+                return d(Block::Zmem, &format!("colour[{a}]"), mc as u64, rc as u64);
+            }
+            None
+        };
+        if zfull {
+            for a in 0..z.len() {
+                if let Some(x) = zentry(a) {
+                    return Some(x);
+                }
+            }
+        } else {
+            for w in mz.writes.iter().chain(&rz.writes).flatten() {
+                if (w.addr as usize) < z.len() {
+                    if let Some(x) = zentry(w.addr as usize) {
+                        return Some(x);
+                    }
+                }
+            }
+        }
+        if cm {
+            let c = self.model.cm();
+            for block in 0..2 {
+                for set in 0..8 {
+                    for ctx in 0..c.depth() {
+                        let (m, r) = (c.word(block, set, ctx), self.rtl.cm_word(block, set, ctx));
+                        if m != r {
+                            return d(
+                                Block::Cm,
+                                &format!("cm[{block}][{set}][{ctx}]"),
+                                m as u64,
+                                r as u64,
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        if fb {
+            let f = self.model.fb();
+            for set in 0..2 {
+                for bank in 0..2 {
+                    for (e, m) in f.bank(set, bank).iter().enumerate() {
+                        let r = self.rtl.fb_entry(set, bank, e);
+                        if *m != r {
+                            return d(
+                                Block::Fb,
+                                &format!("fb[{set}][{bank}][{e}]"),
+                                *m as u64,
+                                r as u64,
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        None
+    }
+
+    /// Run until halt, `max_cycles` or the first divergence.
+    pub fn run(&mut self, max_cycles: u64) -> Result<Verdict, LockstepError> {
+        while !self.risc.halted() && self.cycle < max_cycles {
+            if let Some(d) = self.step(true)? {
+                return Ok(Verdict::Diverged(Box::new(d)));
+            }
+        }
+        Ok(Verdict::Agree(self.report(max_cycles)))
+    }
+}
+
+/// The first difference between two cell states: (§6 name, model, RTL).
+fn cell_diff(m: &CellState, r: &CellState) -> (String, u64, u64) {
+    for k in 0..16 {
+        if m.regs[k] != r.regs[k] {
+            return (format!("r{k}"), m.regs[k] as u64, r.regs[k] as u64);
+        }
+    }
+    let f = |c: &CellState| {
+        [
+            ("out", c.out as u64),
+            ("z", c.z as u64),
+            ("n", c.n as u64),
+            ("awake", c.awake as u64),
+            ("tag", c.tag as u64),
+            ("ctx", c.ctx as u64),
+            ("fba", c.fba as u64),
+            ("fbb", c.fbb as u64),
+            ("dir", c.dir as u64),
+        ]
+    };
+    for ((n, a), (_, b)) in f(m).into_iter().zip(f(r)) {
+        if a != b {
+            return (n.to_string(), a, b);
+        }
+    }
+    ("?".to_string(), 0, 0)
+}
+
+fn risc_error(e: RiscError) -> String {
+    match e {
+        RiscError::Fetch { pc } => format!("fetch at address {pc:#x} outside memory"),
+        RiscError::Load { pc, addr } => {
+            format!("pc {pc:#x}: lw at address {addr:#x} outside memory")
+        }
+        RiscError::Store { pc, addr } => {
+            format!("pc {pc:#x}: sw at address {addr:#x} outside memory")
+        }
+        RiscError::Decode { pc, word, reason } => {
+            format!("pc {pc:#x}: invalid instruction word {word:#010x}: {reason}")
+        }
+    }
+}
+
+fn module_error(e: ModuleError) -> String {
+    match e {
+        ModuleError::Memory { addr, write, .. } => format!(
+            "{} at address {addr:#x} outside memory",
+            if write { "DMA write" } else { "DMA read" }
+        ),
+        ModuleError::InvalidContext {
+            row,
+            col,
+            word,
+            reason,
+            ..
+        } => format!("cell ({row},{col}) executes invalid context word {word:#010x}: {reason}"),
+        ModuleError::InvalidCommand { word, .. } => {
+            format!("command word {word:#010x} is not a MorphoSys instruction")
+        }
+    }
+}
+
+/// Where to write the waves of a divergence and how wide a window.
+#[derive(Clone, Debug)]
+pub struct WaveOptions {
+    pub dir: PathBuf,
+    /// Base file name: `NAME.model.vcd`, `NAME.rtl.vcd`.
+    pub name: String,
+    /// Cycles before the divergence to include.
+    pub window: u64,
+}
+
+/// Replay the run deterministically from reset and write VCDs of both engines for cycles
+/// `max(0, c − window) ..= c + 1` around the divergence at cycle `c`. Returns the paths.
+pub fn write_divergence_waves(
+    image: &MemoryImage,
+    cfg: &Config,
+    setup: Option<&RtlSetup>,
+    cycle: u64,
+    opts: &WaveOptions,
+) -> Result<Vec<PathBuf>, LockstepError> {
+    std::fs::create_dir_all(&opts.dir)
+        .map_err(|e| LockstepError::Vcd(format!("{}: {e}", opts.dir.display())))?;
+    let mp = opts.dir.join(format!("{}.model.vcd", opts.name));
+    let rp = opts.dir.join(format!("{}.rtl.vcd", opts.name));
+    let mut ls = Lockstep::new(image, cfg, setup)?;
+    let start = cycle.saturating_sub(opts.window);
+    while ls.cycle() < start && !ls.halted() {
+        ls.step(false)?;
+    }
+    ls.trace_to(&mp, &rp)?;
+    while ls.cycle() < cycle + 2 && !ls.halted() {
+        ls.step(false)?;
+    }
+    ls.finish()?;
+    Ok(vec![mp, rp])
+}
+
+/// Run `image` in lockstep; on a divergence, write waves (when `waves` is given) and attach
+/// their paths to the divergence.
+pub fn run_lockstep(
+    image: &MemoryImage,
+    cfg: &Config,
+    setup: Option<&RtlSetup>,
+    waves: Option<&WaveOptions>,
+) -> Result<Verdict, LockstepError> {
+    let mut ls = Lockstep::new(image, cfg, setup)?;
+    let v = ls.run(cfg.max_cycles)?;
+    ls.finish()?;
+    match v {
+        Verdict::Diverged(mut d) => {
+            if let Some(o) = waves {
+                d.waves = write_divergence_waves(image, cfg, setup, d.cycle, o)?;
+            }
+            Ok(Verdict::Diverged(d))
+        }
+        a => Ok(a),
+    }
+}

@@ -1,0 +1,797 @@
+//! Random *valid* programs for lockstep: proptest strategies for contexts (every RcOp, mux
+//! source, shift, constant, predicate, PBRAN/PTARG sleep and wake, ZSTOR) in both blocks,
+//! and TinyRISC sequences of broadcasts in all modes, DMA transfers, FB writes, read-backs,
+//! Z-buffer clears and bounded loops. Every program halts.
+//!
+//! A [`RandProgram`] renders to assembly (`.s` + `.ctx`) that the project's assembler
+//! accepts; [`RandProgram::image`] assembles exactly that text, so a failing case written
+//! out is the program that failed. Shrinking removes body operations and simplifies
+//! contexts towards KEEPP.
+//!
+//! Memory layout (default assembler placement): contexts at 0x64 (row, then column),
+//! FB source data at [`DATA`], `stfb`/`sw` scratch at [`SCRATCH`], program at [`PROGRAM`].
+
+use model::asm::{build_kernel, KernelOptions, Source};
+use model::image::MemoryImage;
+use model::isa::context::Shape;
+use model::isa::{
+    Cond, Context, Dist, FbRef, Instr, Lines, Opc, OperandB, RcOp, RowCol, Shift, SrcA, SrcB,
+};
+use model::sim::Config;
+use proptest::prelude::*;
+use std::fmt::Write as _;
+
+pub const DATA: u32 = 0x200;
+pub const SCRATCH: u32 = 0x300;
+pub const PROGRAM: u32 = 0x400;
+/// Words of FB source data.
+pub const DATA_WORDS: usize = 32;
+/// Contexts per block at most (8 sets each: 64 words per image).
+pub const MAX_CONTEXTS: usize = 8;
+
+/// The machine the programs are made for: small memories keep the RTL fast and make
+/// Z-buffer hits (and same-pixel pairs) likely.
+pub fn config() -> Config {
+    Config {
+        fb_depth: 64,
+        z_width: 8,
+        z_height: 8,
+        mem_words: 1 << 12,
+        max_cycles: 20_000,
+        ..Config::default()
+    }
+}
+
+/// One step of the program body (a few TinyRISC instructions each).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Op {
+    Nop,
+    Cbcast {
+        lines: Lines,
+        ctx: u8,
+    },
+    Sbcb {
+        lines: Lines,
+        ctx: u8,
+        fb: FbRef,
+        bank: u8,
+    },
+    Dbcb {
+        lines: Lines,
+        ctx: u8,
+        fb: FbRef,
+    },
+    Wfbi {
+        line: u8,
+        rc: RowCol,
+        set: u8,
+        bank: u8,
+        addr: u16,
+    },
+    /// `wfb` with the address in `$5`.
+    Wfb {
+        line: u8,
+        rc: RowCol,
+        set: u8,
+        bank: u8,
+        addr: u16,
+    },
+    /// Reload `count` context words from the images (word `start` of row+column) into
+    /// (block, set, ctx).
+    Ldctx {
+        block: RowCol,
+        set: u8,
+        ctx: u8,
+        start: u16,
+        count: u16,
+    },
+    Ldfb {
+        set: u8,
+        bank: u8,
+        entry: u16,
+        off: u16,
+        words: u16,
+    },
+    Stfb {
+        set: u8,
+        bank: u8,
+        entry: u16,
+        off: u16,
+        words: u16,
+    },
+    Dwait,
+    Rcrisc {
+        rd: u8,
+        row: u8,
+        col: u8,
+    },
+    Rcawk {
+        rd: u8,
+    },
+    Zclr {
+        colour: u16,
+    },
+    /// zrdz (`colour` false) or zrdc at linear address `addr`.
+    Zrd {
+        colour: bool,
+        rd: u8,
+        addr: u16,
+    },
+    Sw {
+        rt: u8,
+        off: u16,
+    },
+    Lw {
+        rt: u8,
+        off: u16,
+    },
+    /// The body `n` times (a counted loop on `$4`; bodies hold no loops).
+    Loop {
+        n: u8,
+        body: Vec<Op>,
+    },
+}
+
+/// A random program: context images, FB source data and the body.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RandProgram {
+    /// `row[k][s]`: context k of set (row) s.
+    pub row: Vec<[Context; 8]>,
+    pub col: Vec<[Context; 8]>,
+    pub data: Vec<u32>,
+    pub body: Vec<Op>,
+}
+
+/// Build a context from raw choices; shrinking the choices towards 0 gives KEEPP.
+#[allow(clippy::too_many_arguments)]
+fn build_context(
+    kind: u8,
+    op: u8,
+    a: u8,
+    b: u8,
+    rd: u8,
+    sh: (u8, u8),
+    imm: i16,
+    cond: u8,
+    dest: u8,
+    label: u8,
+    mask: u8,
+) -> Context {
+    let cond = Cond::from_code(cond as u32 % 8).unwrap_or(Cond::Al);
+    let c = match kind {
+        0..=9 => Context::KEEPP,
+        // Small constants into the pixel registers r10..r15 (x, y inside the 8 x 8 Z-buffer).
+        10..=29 => Context::db(
+            RcOp::Bypsb,
+            10 + rd % 6,
+            OperandB::Imm(imm.rem_euclid(11) - 1),
+        ),
+        30..=74 => {
+            let a = SrcA::from_code(a as u32 % 32).unwrap_or(SrcA::Reg(0));
+            let b = if imm % 3 == 0 {
+                OperandB::Imm(imm)
+            } else {
+                let s = SrcB::from_code(b as u32 % 23).unwrap_or(SrcB::Reg(0));
+                let shift = match sh.0 % 4 {
+                    1 => Shift::Left(1 + sh.1 % 15),
+                    2 => Shift::Right(1 + sh.1 % 15),
+                    _ => Shift::None,
+                };
+                OperandB::Src(s, shift)
+            };
+            let opc = RcOp::ALL[op as usize % RcOp::ALL.len()];
+            let mut c = match opc.shape() {
+                Shape::DA => Context::da(opc, rd, a),
+                Shape::DB => Context::db(opc, rd, b),
+                Shape::DAB => Context::dab(opc, rd, a, b),
+                Shape::AB => Context::cmp(a, b),
+                Shape::Branch => Context::pbran(cond, label % 4),
+                Shape::Target => Context::ptarg(label % 4),
+                Shape::Zport => Context::zstor(rd, mask),
+                Shape::None => Context::KEEPP,
+            };
+            if opc.shape().predicable() && dest % 2 == 1 {
+                c = c.when(cond);
+            }
+            if opc.shape().has_dest() && opc != RcOp::Divst {
+                match dest / 2 % 4 {
+                    1 => {
+                        c.wr = false;
+                        c.rd = 0;
+                    }
+                    2 => c.wo = false,
+                    _ => {}
+                }
+            }
+            c
+        }
+        // ZSTOR from the pixel registers; masks with both ports of a line, so the two
+        // ports often hit the same pixel in one cycle.
+        75..=86 => {
+            let m = match mask % 4 {
+                0 => 0x03,
+                1 => 0xff,
+                2 => 0x0c,
+                _ => mask,
+            };
+            let c = Context::zstor(10, m);
+            if dest % 3 == 1 {
+                c.when(cond)
+            } else {
+                c
+            }
+        }
+        87..=93 => Context::pbran(cond, label % 4),
+        _ => Context::ptarg(label % 4),
+    };
+    if c.validate().is_ok() {
+        c
+    } else {
+        Context::KEEPP
+    }
+}
+
+/// A valid context.
+pub fn context() -> impl Strategy<Value = Context> {
+    (
+        (0u8..100, any::<u8>(), 0u8..32, 0u8..23, 0u8..16),
+        (
+            (0u8..4, 0u8..15),
+            -2048i16..2048,
+            0u8..8,
+            any::<u8>(),
+            0u8..16,
+        ),
+        any::<u8>(),
+    )
+        .prop_map(
+            |((kind, op, a, b, rd), (sh, imm, cond, dest, label), mask)| {
+                build_context(kind, op, a, b, rd, sh, imm, cond, dest, label, mask)
+            },
+        )
+}
+
+fn block_contexts() -> impl Strategy<Value = Vec<[Context; 8]>> {
+    prop::collection::vec(prop::array::uniform8(context()), 1..=MAX_CONTEXTS)
+}
+
+fn rowcol() -> impl Strategy<Value = RowCol> {
+    prop_oneof![Just(RowCol::Row), Just(RowCol::Col)]
+}
+
+fn lines() -> impl Strategy<Value = Lines> {
+    (rowcol(), prop::option::of(0u8..8)).prop_map(|(rc, only)| Lines { rc, only })
+}
+
+fn dist() -> impl Strategy<Value = Dist> {
+    prop_oneof![Just(Dist::All), Just(Dist::PerLine), Just(Dist::PerCell)]
+}
+
+fn fbref() -> impl Strategy<Value = FbRef> {
+    (0u8..2, 0u16..2048, dist()).prop_map(|(set, addr, dist)| FbRef { set, addr, dist })
+}
+
+/// Registers the body may overwrite with read-backs: not $1..$5, $13, $14.
+fn result_reg() -> impl Strategy<Value = u8> {
+    prop_oneof![6u8..13, Just(15u8)]
+}
+
+/// A body operation without loops.
+pub fn leaf_op() -> impl Strategy<Value = Op> {
+    prop_oneof![
+        1 => Just(Op::Nop),
+        12 => (lines(), 0u8..10).prop_map(|(lines, ctx)| Op::Cbcast { lines, ctx }),
+        4 => (lines(), 0u8..10, fbref(), 0u8..2)
+            .prop_map(|(lines, ctx, fb, bank)| Op::Sbcb { lines, ctx, fb, bank }),
+        2 => (lines(), 0u8..10, fbref()).prop_map(|(lines, ctx, fb)| Op::Dbcb { lines, ctx, fb }),
+        2 => (0u8..8, rowcol(), 0u8..2, 0u8..2, 0u16..2048)
+            .prop_map(|(line, rc, set, bank, addr)| Op::Wfbi { line, rc, set, bank, addr }),
+        2 => (0u8..8, rowcol(), 0u8..2, 0u8..2, 0u16..2048)
+            .prop_map(|(line, rc, set, bank, addr)| Op::Wfb { line, rc, set, bank, addr }),
+        1 => (rowcol(), 0u8..8, 0u8..MAX_CONTEXTS as u8, 0u16..128, 0u16..24).prop_map(
+            |(block, set, ctx, start, count)| Op::Ldctx { block, set, ctx, start, count }
+        ),
+        2 => (0u8..2, 0u8..2, 0u16..128, 0u16..DATA_WORDS as u16, 0u16..12)
+            .prop_map(|(set, bank, entry, off, words)| Op::Ldfb { set, bank, entry, off, words }),
+        2 => (0u8..2, 0u8..2, 0u16..128, 0u16..32, 0u16..12)
+            .prop_map(|(set, bank, entry, off, words)| Op::Stfb { set, bank, entry, off, words }),
+        1 => Just(Op::Dwait),
+        1 => (result_reg(), 0u8..8, 0u8..8).prop_map(|(rd, row, col)| Op::Rcrisc { rd, row, col }),
+        1 => result_reg().prop_map(|rd| Op::Rcawk { rd }),
+        1 => any::<u16>().prop_map(|c| Op::Zclr { colour: c & 0x7fff }),
+        1 => (any::<bool>(), result_reg(), 0u16..72)
+            .prop_map(|(colour, rd, addr)| Op::Zrd { colour, rd, addr }),
+        1 => (result_reg(), 0u16..48).prop_map(|(rt, off)| Op::Sw { rt, off }),
+        1 => (result_reg(), 0u16..48).prop_map(|(rt, off)| Op::Lw { rt, off }),
+    ]
+}
+
+/// A body operation: mostly leaves, sometimes a short counted loop.
+pub fn op() -> impl Strategy<Value = Op> {
+    prop_oneof![
+        10 => leaf_op(),
+        1 => (1u8..6, prop::collection::vec(leaf_op(), 1..8))
+            .prop_map(|(n, body)| Op::Loop { n, body }),
+    ]
+}
+
+/// A whole program with a body of `ops` operations (before loops expand).
+pub fn program(ops: std::ops::Range<usize>) -> impl Strategy<Value = RandProgram> {
+    // The body first: proptest shrinks a tuple in order, so operations go before contexts.
+    (
+        prop::collection::vec(op(), ops),
+        block_contexts(),
+        block_contexts(),
+        any::<u64>(),
+    )
+        .prop_map(|(body, row, col, seed)| RandProgram {
+            row,
+            col,
+            data: data_words(seed),
+            body,
+        })
+}
+
+/// FB source data from one seed (splitmix64), so shrinking it is one number.
+fn data_words(seed: u64) -> Vec<u32> {
+    let mut x = seed;
+    (0..DATA_WORDS)
+        .map(|_| {
+            if seed == 0 {
+                return 0;
+            }
+            x = x.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = x;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            (z ^ (z >> 31)) as u32
+        })
+        .collect()
+}
+
+fn addi(rt: u8, rs: u8, k: i32) -> Instr {
+    Instr::AluI {
+        op: Opc::Add,
+        rt,
+        rs,
+        imm: k as i16 as u16,
+    }
+}
+
+impl RandProgram {
+    pub fn row_base(&self) -> u32 {
+        model::asm::DEFAULT_CTX_BASE
+    }
+    pub fn col_base(&self) -> u32 {
+        self.row_base() + 8 * self.row.len() as u32
+    }
+    fn image_words(&self) -> u32 {
+        8 * (self.row.len() + self.col.len()) as u32
+    }
+
+    fn leaf(&self, op: &Op, out: &mut Vec<Instr>) {
+        match *op {
+            Op::Nop => out.push(addi(0, 0, 0)),
+            Op::Cbcast { lines, ctx } => out.push(Instr::Cbcast { lines, ctx }),
+            Op::Sbcb {
+                lines,
+                ctx,
+                fb,
+                bank,
+            } => out.push(Instr::Sbcb {
+                lines,
+                ctx,
+                fb,
+                bank,
+            }),
+            Op::Dbcb { lines, ctx, fb } => out.push(Instr::Dbcb { lines, ctx, fb }),
+            Op::Wfbi {
+                line,
+                rc,
+                set,
+                bank,
+                addr,
+            } => out.push(Instr::Wfbi {
+                line,
+                rc,
+                set,
+                bank,
+                addr,
+            }),
+            Op::Wfb {
+                line,
+                rc,
+                set,
+                bank,
+                addr,
+            } => {
+                out.push(addi(5, 0, addr as i32));
+                out.push(Instr::Wfb {
+                    line,
+                    rc,
+                    set,
+                    bank,
+                    ra: 5,
+                });
+            }
+            Op::Ldctx {
+                block,
+                set,
+                ctx,
+                start,
+                count,
+            } => {
+                // Only context words from the images, so every CM word stays valid.
+                let total = self.image_words() as u16;
+                let start = start % total;
+                let count = count.min(total - start);
+                out.push(addi(3, 13, start as i32));
+                out.push(Instr::Ldctx {
+                    rs: 3,
+                    set,
+                    block,
+                    ctx,
+                    count,
+                });
+            }
+            Op::Ldfb {
+                set,
+                bank,
+                entry,
+                off,
+                words,
+            } => {
+                let off = off % DATA_WORDS as u16;
+                let words = words.min(DATA_WORDS as u16 - off);
+                out.push(addi(3, 1, off as i32));
+                out.push(addi(5, 0, entry as i32));
+                out.push(Instr::Ldfb {
+                    rs: 3,
+                    set,
+                    bank,
+                    rfb: 5,
+                    words,
+                });
+            }
+            Op::Stfb {
+                set,
+                bank,
+                entry,
+                off,
+                words,
+            } => {
+                out.push(addi(3, 2, off as i32));
+                out.push(addi(5, 0, entry as i32));
+                out.push(Instr::Stfb {
+                    rs: 3,
+                    set,
+                    bank,
+                    rfb: 5,
+                    words,
+                });
+            }
+            Op::Dwait => out.push(Instr::Dwait),
+            Op::Rcrisc { rd, row, col } => out.push(Instr::Rcrisc { rd, row, col }),
+            Op::Rcawk { rd } => out.push(Instr::Rcawk { rd }),
+            Op::Zclr { colour } => {
+                out.push(addi(5, 0, colour as i32));
+                out.push(Instr::Zclr { rs: 5 });
+            }
+            Op::Zrd { colour, rd, addr } => {
+                out.push(addi(5, 0, addr as i32));
+                out.push(if colour {
+                    Instr::Zrdc { rd, rs: 5 }
+                } else {
+                    Instr::Zrdz { rd, rs: 5 }
+                });
+            }
+            Op::Sw { rt, off } => out.push(Instr::Sw {
+                rt,
+                rs: 2,
+                imm: off as i16,
+            }),
+            Op::Lw { rt, off } => out.push(Instr::Lw {
+                rt,
+                rs: 2,
+                imm: off as i16,
+            }),
+            Op::Loop { .. } => {}
+        }
+    }
+
+    /// The TinyRISC program, from [`PROGRAM`] on.
+    pub fn instructions(&self) -> Vec<Instr> {
+        let mut v = vec![
+            addi(13, 0, self.row_base() as i32),
+            addi(14, 0, self.col_base() as i32),
+            addi(1, 0, DATA as i32),
+            addi(2, 0, SCRATCH as i32),
+            Instr::Ldctx {
+                rs: 13,
+                set: 0,
+                block: RowCol::Row,
+                ctx: 0,
+                count: 8 * self.row.len() as u16,
+            },
+            Instr::Ldctx {
+                rs: 14,
+                set: 0,
+                block: RowCol::Col,
+                ctx: 0,
+                count: 8 * self.col.len() as u16,
+            },
+        ];
+        for op in &self.body {
+            match op {
+                Op::Loop { n, body } => {
+                    v.push(addi(4, 0, *n as i32));
+                    let top = v.len();
+                    for o in body {
+                        self.leaf(o, &mut v);
+                    }
+                    v.push(addi(4, 4, -1));
+                    // Branch offsets are relative to pc + 1.
+                    let off = top as i32 - (v.len() as i32 + 1);
+                    v.push(Instr::Branch {
+                        op: Opc::Bne,
+                        rs: 4,
+                        rt: 0,
+                        off: off as i16,
+                    });
+                }
+                o => self.leaf(o, &mut v),
+            }
+        }
+        v.push(Instr::Halt);
+        v
+    }
+
+    /// The `.s` text (assemble with the `.ctx` text: `morpho asm P.s --contexts P.ctx`).
+    pub fn program_text(&self) -> String {
+        let mut s = String::from(
+            "// morpho random program (testbench/src/randprog.rs); assemble with its .ctx:\n\
+             //   morpho asm P.s --contexts P.ctx -o P.hex\n",
+        );
+        let _ = writeln!(s, "        .org {:#x}", DATA);
+        for chunk in self.data.chunks(8) {
+            let words: Vec<String> = chunk.iter().map(|w| format!("{w:#010x}")).collect();
+            let _ = writeln!(s, "        .word {}", words.join(", "));
+        }
+        let _ = writeln!(s, "        .org {:#x}\n        .entry main\nmain:", PROGRAM);
+        for i in self.instructions() {
+            let _ = writeln!(s, "        {i}");
+        }
+        s
+    }
+
+    /// The `.ctx` text: every slot written, so each image is 8 words per context.
+    pub fn context_text(&self) -> String {
+        let mut s = String::new();
+        for (name, blk) in [("row", &self.row), ("col", &self.col)] {
+            let _ = writeln!(s, ".block {name}");
+            for (k, sets) in blk.iter().enumerate() {
+                for (l, c) in sets.iter().enumerate() {
+                    let _ = writeln!(s, "set {k},{l} {c};");
+                }
+            }
+        }
+        s
+    }
+
+    /// Assemble the rendered text.
+    pub fn image(&self) -> Result<MemoryImage, String> {
+        let (p, c) = (self.program_text(), self.context_text());
+        build_kernel(
+            Some(Source::new("random.s", &p)),
+            Some(Source::new("random.ctx", &c)),
+            &KernelOptions::default(),
+        )
+        .map(|k| k.image)
+        .map_err(|e| e.to_string())
+    }
+
+    /// Write `DIR/NAME.s` and `DIR/NAME.ctx`; returns the `.s` path.
+    pub fn write(&self, dir: &std::path::Path, name: &str) -> std::io::Result<std::path::PathBuf> {
+        std::fs::create_dir_all(dir)?;
+        let s = dir.join(format!("{name}.s"));
+        std::fs::write(&s, self.program_text())?;
+        std::fs::write(dir.join(format!("{name}.ctx")), self.context_text())?;
+        Ok(s)
+    }
+}
+
+// ------------------------------------------------------------------------------------------
+// Campaigns
+// ------------------------------------------------------------------------------------------
+
+use crate::lockstep::{
+    write_divergence_waves, Divergence, Lockstep, RtlSetup, Verdict, WaveOptions,
+};
+use proptest::test_runner::{Config as PtConfig, RngAlgorithm, TestError, TestRng, TestRunner};
+use std::cell::Cell;
+use std::path::{Path, PathBuf};
+
+/// Why a program failed.
+#[derive(Clone, Debug)]
+pub enum CaseFailure {
+    Diverged(Box<Divergence>),
+    /// Assembler, model or RTL error: the generator made an invalid program, or a simulator
+    /// failed.
+    Error(String),
+}
+
+impl std::fmt::Display for CaseFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CaseFailure::Diverged(d) => write!(f, "{d}"),
+            CaseFailure::Error(e) => write!(f, "error: {e}"),
+        }
+    }
+}
+
+/// One program in lockstep: the cycles run, or why it failed.
+pub fn check(
+    prog: &RandProgram,
+    max_cycles: u64,
+    setup: Option<&RtlSetup>,
+) -> Result<u64, CaseFailure> {
+    let err = |e: String| CaseFailure::Error(e);
+    let image = prog.image().map_err(|e| err(format!("assembler: {e}")))?;
+    let cfg = config();
+    let mut ls = Lockstep::new(&image, &cfg, setup).map_err(|e| err(e.to_string()))?;
+    match ls.run(max_cycles).map_err(|e| err(e.to_string()))? {
+        Verdict::Agree(r) => Ok(r.cycles),
+        Verdict::Diverged(d) => Err(CaseFailure::Diverged(d)),
+    }
+}
+
+/// Options of a campaign.
+#[derive(Clone, Debug)]
+pub struct CampaignOptions {
+    pub cases: u32,
+    pub seed: u64,
+    pub max_cycles: u64,
+    /// Body operations per program.
+    pub ops: std::ops::Range<usize>,
+    /// Where the minimal failing program goes.
+    pub out: PathBuf,
+    /// Shrinking steps at most (each one is a lockstep run).
+    pub max_shrink_iters: u32,
+}
+
+impl Default for CampaignOptions {
+    fn default() -> Self {
+        CampaignOptions {
+            cases: 200,
+            seed: 1,
+            max_cycles: 20_000,
+            ops: 12..80,
+            out: PathBuf::from("waves"),
+            max_shrink_iters: 256,
+        }
+    }
+}
+
+/// A failing case after shrinking.
+#[derive(Clone, Debug)]
+pub struct Failure {
+    /// The divergence (or error) report of the minimal program.
+    pub report: String,
+    pub program: RandProgram,
+    /// `.s` file written (its `.ctx` is next to it).
+    pub file: Option<PathBuf>,
+}
+
+/// Counts of a campaign: programs and lockstep cycles (shrinking runs included).
+#[derive(Clone, Debug, Default)]
+pub struct Campaign {
+    pub programs: u64,
+    pub cycles: u64,
+    pub failure: Option<Failure>,
+    /// Stopped early (`should_stop` returned true).
+    pub stopped: bool,
+}
+
+/// Run `opts.cases` random programs in lockstep with proptest (seeded, shrinking on
+/// failure). `progress(programs, cycles)` is called after each program; `should_stop`
+/// ends the campaign early (Ctrl-C).
+pub fn campaign(
+    opts: &CampaignOptions,
+    setup: Option<&RtlSetup>,
+    progress: &dyn Fn(u64, u64),
+    should_stop: &dyn Fn() -> bool,
+) -> Campaign {
+    let mut seed = [0u8; 32];
+    seed[..8].copy_from_slice(&opts.seed.to_le_bytes());
+    let cfg = PtConfig {
+        cases: opts.cases,
+        max_shrink_iters: opts.max_shrink_iters,
+        failure_persistence: None,
+        ..PtConfig::default()
+    };
+    let mut runner = TestRunner::new_with_rng(cfg, TestRng::from_seed(RngAlgorithm::ChaCha, &seed));
+    let (programs, cycles, stopped) = (Cell::new(0u64), Cell::new(0u64), Cell::new(false));
+    let max_cycles = opts.max_cycles;
+    let result = runner.run(&program(opts.ops.clone()), |p| {
+        if should_stop() {
+            stopped.set(true);
+            return Ok(());
+        }
+        let r = check(&p, max_cycles, setup);
+        programs.set(programs.get() + 1);
+        if let Ok(c) = r {
+            cycles.set(cycles.get() + c);
+        }
+        progress(programs.get(), cycles.get());
+        r.map(|_| ())
+            .map_err(|e| TestCaseError::fail(e.to_string()))
+    });
+    let mut out = Campaign {
+        programs: programs.get(),
+        cycles: cycles.get(),
+        failure: None,
+        stopped: stopped.get(),
+    };
+    match result {
+        Ok(()) => {}
+        Err(TestError::Fail(_, prog)) => {
+            let name = format!("fuzz-equiv-seed{}", opts.seed);
+            let file = prog.write(&opts.out, &name).ok();
+            let report = match check(&prog, max_cycles, setup) {
+                Err(CaseFailure::Diverged(mut d)) => {
+                    let w = WaveOptions {
+                        dir: opts.out.clone(),
+                        name: name.clone(),
+                        window: 64,
+                    };
+                    if let Ok(img) = prog.image() {
+                        match write_divergence_waves(&img, &config(), setup, d.cycle, &w) {
+                            Ok(p) => d.waves = p,
+                            Err(e) => return failed(out, format!("{d}waves: {e}"), prog, file),
+                        }
+                    }
+                    d.to_string()
+                }
+                Err(e) => e.to_string(),
+                Ok(_) => "the failure did not reproduce on the minimal program".into(),
+            };
+            out.failure = Some(Failure {
+                report,
+                program: prog,
+                file,
+            });
+        }
+        Err(TestError::Abort(why)) => {
+            out.failure = Some(Failure {
+                report: format!("campaign aborted: {why}"),
+                program: RandProgram {
+                    row: vec![],
+                    col: vec![],
+                    data: vec![],
+                    body: vec![],
+                },
+                file: None,
+            });
+        }
+    }
+    out
+}
+
+fn failed(
+    mut c: Campaign,
+    report: String,
+    program: RandProgram,
+    file: Option<PathBuf>,
+) -> Campaign {
+    c.failure = Some(Failure {
+        report,
+        program,
+        file,
+    });
+    c
+}
+
+/// Write `prog` as `DIR/NAME.s` + `.ctx` (for reproducing a failure by hand).
+pub fn write_program(prog: &RandProgram, dir: &Path, name: &str) -> std::io::Result<PathBuf> {
+    prog.write(dir, name)
+}
