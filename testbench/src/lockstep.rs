@@ -202,6 +202,7 @@ pub struct Lockstep {
     /// Last cycle's command (a wfb/wfbi commits in its second cycle).
     last_cmd: Command,
     wave: Option<Wave>,
+    same_pixel: u64,
 }
 
 fn mop(cmd: &Command) -> Option<Mop> {
@@ -242,6 +243,7 @@ impl Lockstep {
             history: VecDeque::with_capacity(HISTORY + 1),
             last_cmd: Command::default(),
             wave: None,
+            same_pixel: 0,
         })
     }
 
@@ -250,6 +252,11 @@ impl Lockstep {
     }
     pub fn config(&self) -> &Config {
         &self.cfg
+    }
+    /// Cycles in which both Z ports held a request for the same pixel (§4.7: port 1 is
+    /// tested against port 0's result), a case the generators aim for.
+    pub fn same_pixel_pairs(&self) -> u64 {
+        self.same_pixel
     }
     pub fn halted(&self) -> bool {
         self.risc.halted()
@@ -360,6 +367,9 @@ impl Lockstep {
                 .map_err(|e| LockstepError::Vcd(e.to_string()))?;
         }
 
+        if let [Some(a), Some(b)] = self.model.last_zcycle().req {
+            self.same_pixel += ((a.x, a.y) == (b.x, b.y)) as u64;
+        }
         let mut div = None;
         if compare {
             let full = self.cycle % FULL_EVERY == FULL_EVERY - 1 || self.risc.halted();

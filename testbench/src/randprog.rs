@@ -629,18 +629,101 @@ impl std::fmt::Display for CaseFailure {
     }
 }
 
-/// One program in lockstep: the cycles run, or why it failed.
+/// What a passing program exercised (summed over a campaign): the model's counters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Coverage {
+    pub broadcasts: u64,
+    pub fb_broadcasts: u64,
+    pub fb_line_writes: u64,
+    pub executed: u64,
+    pub predicated_off: u64,
+    pub slept: u64,
+    pub woken: u64,
+    pub dma_words: u64,
+    pub z_writes: u64,
+    pub z_rejects: u64,
+    pub z_clears: u64,
+    /// Cycles with both Z ports on the same pixel.
+    pub z_same_pixel: u64,
+    pub fb_interlock_stalls: u64,
+}
+
+impl Coverage {
+    fn add(&mut self, r: &model::sim::RunReport, same_pixel: u64) {
+        let m = &r.counters.module;
+        self.broadcasts += m.broadcasts;
+        self.fb_broadcasts += m.fb_broadcasts;
+        self.fb_line_writes += m.fb_line_writes;
+        self.executed += m.cells.executed;
+        self.predicated_off += m.cells.predicated_off;
+        self.slept += m.cells.slept;
+        self.woken += m.cells.woken;
+        self.dma_words += m.dma.ldctx_words + m.dma.ldfb_words + m.dma.stfb_words;
+        self.z_writes += m.z.writes[0] + m.z.writes[1];
+        self.z_rejects += m.z.rejects[0] + m.z.rejects[1];
+        self.z_clears += m.z.clears;
+        self.z_same_pixel += same_pixel;
+        self.fb_interlock_stalls += r.counters.risc.stalls.fb_interlock;
+    }
+}
+
+impl Coverage {
+    fn add_all(&mut self, o: &Coverage) {
+        self.broadcasts += o.broadcasts;
+        self.fb_broadcasts += o.fb_broadcasts;
+        self.fb_line_writes += o.fb_line_writes;
+        self.executed += o.executed;
+        self.predicated_off += o.predicated_off;
+        self.slept += o.slept;
+        self.woken += o.woken;
+        self.dma_words += o.dma_words;
+        self.z_writes += o.z_writes;
+        self.z_rejects += o.z_rejects;
+        self.z_clears += o.z_clears;
+        self.z_same_pixel += o.z_same_pixel;
+        self.fb_interlock_stalls += o.fb_interlock_stalls;
+    }
+}
+
+impl std::fmt::Display for Coverage {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "broadcasts {} ({} FB), wfb {}, cell ops {} (+{} predicated off), slept {}, woken {}, \
+             DMA words {}, Z writes {} (rejects {}, same-pixel pairs {}), zclr {}, FB interlock stalls {}",
+            self.broadcasts,
+            self.fb_broadcasts,
+            self.fb_line_writes,
+            self.executed,
+            self.predicated_off,
+            self.slept,
+            self.woken,
+            self.dma_words,
+            self.z_writes,
+            self.z_rejects,
+            self.z_same_pixel,
+            self.z_clears,
+            self.fb_interlock_stalls
+        )
+    }
+}
+
+/// One program in lockstep: the cycles run and what they exercised, or why it failed.
 pub fn check(
     prog: &RandProgram,
     max_cycles: u64,
     setup: Option<&RtlSetup>,
-) -> Result<u64, CaseFailure> {
+) -> Result<(u64, Coverage), CaseFailure> {
     let err = |e: String| CaseFailure::Error(e);
     let image = prog.image().map_err(|e| err(format!("assembler: {e}")))?;
     let cfg = config();
     let mut ls = Lockstep::new(&image, &cfg, setup).map_err(|e| err(e.to_string()))?;
     match ls.run(max_cycles).map_err(|e| err(e.to_string()))? {
-        Verdict::Agree(r) => Ok(r.cycles),
+        Verdict::Agree(r) => {
+            let mut c = Coverage::default();
+            c.add(&r, ls.same_pixel_pairs());
+            Ok((r.cycles, c))
+        }
         Verdict::Diverged(d) => Err(CaseFailure::Diverged(d)),
     }
 }
@@ -665,7 +748,8 @@ impl Default for CampaignOptions {
             cases: 200,
             seed: 1,
             max_cycles: 20_000,
-            ops: 12..80,
+            // Minimum 1: proptest never shrinks a vec below its minimum length.
+            ops: 1..90,
             out: PathBuf::from("waves"),
             max_shrink_iters: 256,
         }
@@ -687,6 +771,8 @@ pub struct Failure {
 pub struct Campaign {
     pub programs: u64,
     pub cycles: u64,
+    /// Summed over the passing programs.
+    pub coverage: Coverage,
     pub failure: Option<Failure>,
     /// Stopped early (`should_stop` returned true).
     pub stopped: bool,
@@ -711,6 +797,7 @@ pub fn campaign(
     };
     let mut runner = TestRunner::new_with_rng(cfg, TestRng::from_seed(RngAlgorithm::ChaCha, &seed));
     let (programs, cycles, stopped) = (Cell::new(0u64), Cell::new(0u64), Cell::new(false));
+    let coverage = Cell::new(Coverage::default());
     let max_cycles = opts.max_cycles;
     let result = runner.run(&program(opts.ops.clone()), |p| {
         if should_stop() {
@@ -719,8 +806,11 @@ pub fn campaign(
         }
         let r = check(&p, max_cycles, setup);
         programs.set(programs.get() + 1);
-        if let Ok(c) = r {
+        if let Ok((c, cov)) = &r {
             cycles.set(cycles.get() + c);
+            let mut t = coverage.get();
+            t.add_all(cov);
+            coverage.set(t);
         }
         progress(programs.get(), cycles.get());
         r.map(|_| ())
@@ -729,6 +819,7 @@ pub fn campaign(
     let mut out = Campaign {
         programs: programs.get(),
         cycles: cycles.get(),
+        coverage: coverage.get(),
         failure: None,
         stopped: stopped.get(),
     };

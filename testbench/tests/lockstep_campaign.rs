@@ -12,7 +12,7 @@ use testbench::randprog::{self, campaign, CampaignOptions, Op, RandProgram};
 fn lockstep_campaign_random_programs() {
     let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("lockstep-campaign");
     let opts = CampaignOptions {
-        cases: 250,
+        cases: 260,
         seed: 0x6d6f_7270_686f,
         out: out.clone(),
         ..CampaignOptions::default()
@@ -34,8 +34,27 @@ fn lockstep_campaign_random_programs() {
             f.file, f.report
         );
     }
+    eprintln!("lockstep campaign coverage: {}", c.coverage);
     assert!(c.programs >= 200, "{line}: too few programs");
     assert!(c.cycles >= 100_000, "{line}: too few cycles");
+    // The generator reaches every part of the machine.
+    let v = &c.coverage;
+    let reached = [
+        ("FB broadcasts", v.fb_broadcasts),
+        ("wfb/wfbi", v.fb_line_writes),
+        ("predicated-off ops", v.predicated_off),
+        ("PBRAN sleeps", v.slept),
+        ("PTARG wake-ups", v.woken),
+        ("DMA words", v.dma_words),
+        ("Z writes", v.z_writes),
+        ("Z depth rejects", v.z_rejects),
+        ("same-pixel Z pairs", v.z_same_pixel),
+        ("zclr", v.z_clears),
+        ("FB interlock stalls", v.fb_interlock_stalls),
+    ];
+    for (what, n) in reached {
+        assert!(n > 0, "{line}: no {what} ({v})");
+    }
 }
 
 fn mop_count(p: &RandProgram, m: Mop) -> usize {

@@ -119,3 +119,50 @@ fn injected_mux_fault_is_caught_at_the_right_cycle_cell_and_signal() {
         );
     }
 }
+
+/// The same fault found by the random campaign: shrinking ends in a small program, written
+/// as `.s` + `.ctx` that assemble again, with waves of both engines.
+#[test]
+fn random_campaign_finds_and_shrinks_the_injected_fault() {
+    use testbench::randprog::{campaign, CampaignOptions};
+    let dir = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("lockstep-mutation-fuzz");
+    let _ = std::fs::remove_dir_all(&dir);
+    let cell = 8 * 2 + 6;
+    let setup: RtlSetup = Arc::new(move |rtl| rtl.inject_decode_fault(0, cell, 1 << 22));
+    let opts = CampaignOptions {
+        cases: 50,
+        seed: 11,
+        out: dir.clone(),
+        max_shrink_iters: 400,
+        ..CampaignOptions::default()
+    };
+    let c = campaign(&opts, Some(&setup), &|_, _| {}, &|| false);
+    let f = c.failure.expect("the campaign missed the injected fault");
+    assert!(f.report.contains("rc_2_6"), "{}", f.report);
+    let ops: usize = f
+        .program
+        .body
+        .iter()
+        .map(|o| match o {
+            testbench::randprog::Op::Loop { body, .. } => body.len() + 1,
+            _ => 1,
+        })
+        .sum();
+    assert!(
+        ops <= 4,
+        "shrunk program still has {ops} operations:\n{}",
+        f.program.program_text()
+    );
+    let s = f.file.expect("program file");
+    let text = std::fs::read_to_string(&s).unwrap();
+    let ctx = std::fs::read_to_string(s.with_extension("ctx")).unwrap();
+    assert_eq!(
+        assemble_kernel(&text, "min.s", Some(Source::new("min.ctx", &ctx))).unwrap(),
+        f.program.image().unwrap()
+    );
+    assert!(f.report.contains("wave: "), "{}", f.report);
+    eprintln!(
+        "minimal program ({ops} body ops):\n{text}{ctx}\n{}",
+        f.report
+    );
+}

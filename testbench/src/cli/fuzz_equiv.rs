@@ -65,6 +65,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         args.seed,
         if c.stopped { ", interrupted" } else { "" }
     );
+    println!("coverage: {}", c.coverage);
     match c.failure {
         None => Ok(()),
         Some(f) => {
