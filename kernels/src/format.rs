@@ -12,6 +12,39 @@
 /// below 2^15 while `(L−1)·2^e ≤ 2047`, i.e. `65 280·2^F / 2^15 ≤ 2047·…` → F ≤ 10.
 pub const F: u32 = 10;
 
+/// Smallest F: the assembler's output shifts are 1..15. Any F in `MIN_F..=F` keeps every
+/// quantity in range (smaller F only means coarser mantissas: less precision, never
+/// overflow, since the exponent search of `setup::fit` then needs a smaller e).
+pub const MIN_F: u32 = 1;
+
+/// F outside `MIN_F..=F` is rejected: above 10 a full-range gradient over a long span
+/// would need a mantissa beyond 16 bits (see [`F`]).
+pub fn check_frac_bits(f: u32) -> Result<(), String> {
+    if (MIN_F..=F).contains(&f) {
+        Ok(())
+    } else {
+        Err(format!(
+            "interpolant fraction bits F = {f} is outside the safe range {MIN_F}..={F} \
+             (docs/kernels.md §2: F > {F} lets a full-range gradient overflow a 16-bit mantissa)"
+        ))
+    }
+}
+
+/// Sub-pixel bits S for a `width`×`height` screen: `None` picks the largest safe value
+/// ([`subpixel_bits`]); an explicit S must lie in 1..=that (larger S lets an edge's D = ΔY
+/// overflow 16 bits, docs/kernels.md §2).
+pub fn check_subpixel_bits(s: Option<u32>, width: u32, height: u32) -> Result<u32, String> {
+    let max = subpixel_bits(width, height);
+    match s {
+        None => Ok(max),
+        Some(s) if (1..=max).contains(&s) => Ok(s),
+        Some(s) => Err(format!(
+            "sub-pixel bits S = {s} is outside the safe range 1..={max} for {width}x{height} \
+             (docs/kernels.md §2: (larger side + 1)·2^S must stay ≤ 32767)"
+        )),
+    }
+}
+
 /// Largest magnitude of a 12-bit multiplier operand (kk, xrk, jj): B is sign-extended from
 /// 12 bits, so −2048..=2047; we keep to ±2047.
 pub const K12: i64 = 2047;
@@ -95,5 +128,16 @@ mod tests {
         assert_eq!(subpixel_bits(2046, 100), 4);
         assert_eq!(subpixel_bits(2300, 2300), 3);
         assert_eq!(subpixel_bits(4096, 4096), 2);
+    }
+
+    #[test]
+    fn unsafe_parameters_are_rejected() {
+        assert_eq!(check_subpixel_bits(None, 256, 256), Ok(4));
+        assert_eq!(check_subpixel_bits(Some(2), 256, 256), Ok(2));
+        assert!(check_subpixel_bits(Some(4), 2300, 2300).is_err());
+        assert!(check_subpixel_bits(Some(0), 64, 64).is_err());
+        assert!(check_frac_bits(10).is_ok() && check_frac_bits(1).is_ok());
+        assert!(check_frac_bits(11).unwrap_err().contains("1..=10"));
+        assert!(check_frac_bits(0).is_err());
     }
 }

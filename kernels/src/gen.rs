@@ -6,7 +6,7 @@
 //! schedule in one place; `morpho render --dump-kernel DIR` (and [`KernelSource`]) writes
 //! the exact text that was assembled.
 
-use crate::format::F;
+use crate::format;
 use crate::setup::{slot, CHANNELS};
 use model::asm::{build_kernel, AsmError, KernelOptions, Source};
 use model::image::MemoryImage;
@@ -104,6 +104,14 @@ pub struct KernelParams {
     /// Span-loop unrolling: iterations between `rcawk` checks (1 or 2).
     pub unroll: u32,
     pub refill: Refill,
+    /// Interpolation fraction bits F (the shift of every interpolation product); must equal
+    /// the setup's `SetupOptions::frac_bits` (`format::check_frac_bits`).
+    pub frac_bits: u32,
+    /// Per channel (z, R, G, B): interpolate it (the general kernel), or, when every piece
+    /// of the scene has zero mantissas for it (`kernels::specialise`), load its constant
+    /// value `hi` once per row step instead: the pixel loop drops the channel's two ops and
+    /// the row step its base computation (docs/kernels.md §10).
+    pub interpolate: [bool; CHANNELS],
 }
 
 impl Default for KernelParams {
@@ -112,7 +120,16 @@ impl Default for KernelParams {
             data_base: 0,
             unroll: 2,
             refill: Refill::Sync,
+            frac_bits: format::F,
+            interpolate: [true; CHANNELS],
         }
+    }
+}
+
+impl KernelParams {
+    /// The general kernel: every channel interpolated.
+    pub fn is_general(&self) -> bool {
+        self.interpolate.iter().all(|&i| i)
     }
 }
 
@@ -136,16 +153,24 @@ pub struct KernelSource {
 /// the scaled coordinate kk, sleep past the span's end, recompute z, R, G, B from kk.
 /// Only `ADDAB r6` writes OUT/flags before the PBRAN; the value ops reload OUT per channel.
 pub fn pixel_ops() -> [String; PIXEL_OPS] {
+    pixel_ops_for(&KernelParams::default())
+        .try_into()
+        .expect("11 ops")
+}
+
+/// [`pixel_ops`] of a (possibly specialised) kernel: only the interpolated channels.
+pub fn pixel_ops_for(p: &KernelParams) -> Vec<String> {
+    let f = p.frac_bits;
     let mut v: Vec<String> = vec![
         "INCMT r0 r0 nout".into(),
         "ADDAB r6 r6 r7".into(),
         "PBRANGT L1".into(),
     ];
-    for c in 0..CHANNELS {
-        v.push(format!("BYPAS out r{} <<{F}", 12 + c));
-        v.push(format!("MACAB r{} r{} r6 >>{F} nout", 2 + c, 8 + c));
+    for c in (0..CHANNELS).filter(|&c| p.interpolate[c]) {
+        v.push(format!("BYPAS out r{} <<{f}", 12 + c));
+        v.push(format!("MACAB r{} r{} r6 >>{f} nout", 2 + c, 8 + c));
     }
-    v.try_into().expect("11 ops")
+    v
 }
 
 /// Row `r`'s context at pixel-loop cycle `t` (0..32), and whether it is a wrapped op (one
@@ -153,15 +178,20 @@ pub fn pixel_ops() -> [String; PIXEL_OPS] {
 /// stagger: one row owns both ports for 4 cycles, so no two requests ever meet on a port)
 /// and runs its 11 ops right after, wrapping into the next iteration for rows 5..7.
 pub fn pixel_context(r: usize, t: usize) -> (Option<String>, bool) {
+    pixel_context_for(&pixel_ops_for(&KernelParams::default()), r, t)
+}
+
+/// [`pixel_context`] for the pixel-loop ops `ops` ([`pixel_ops_for`]).
+pub fn pixel_context_for(ops: &[String], r: usize, t: usize) -> (Option<String>, bool) {
     let start = 4 * r;
     if (start..start + 4).contains(&t) {
         let p = t - start;
         return (Some(format!("ZSTOR r0 #0x{:02x}", 3u32 << (2 * p))), false);
     }
     let i = (t + PERIOD - start - 4) % PERIOD;
-    if i < PIXEL_OPS {
+    if i < ops.len() {
         let wrapped = start + 4 + i >= PERIOD;
-        (Some(pixel_ops()[i].clone()), wrapped)
+        (Some(ops[i].clone()), wrapped)
     } else {
         (None, false)
     }
@@ -173,12 +203,31 @@ pub fn pixel_context(r: usize, t: usize) -> (Option<String>, bool) {
 /// row 6 into `MACAB r2` (needs OUT = z base·2^F), row 7 into its whole advance (needs to
 /// start one pixel early: x − 1, kk − step). Rows 0..4 do not wrap.
 pub fn fixup_contexts() -> [[Option<String>; 8]; 2] {
+    fixup_contexts_for(&KernelParams::default())
+}
+
+/// [`fixup_contexts`] of a (possibly specialised) kernel, derived from where its pixel
+/// ops wrap: a row whose whole advance wraps starts one pixel early; a row whose first
+/// wrapped op is a channel's MACAB needs OUT = that channel's base·2^F.
+pub fn fixup_contexts_for(p: &KernelParams) -> [[Option<String>; 8]; 2] {
+    let ops = pixel_ops_for(p);
     let mut a: [Option<String>; 8] = Default::default();
     let mut b: [Option<String>; 8] = Default::default();
-    a[5] = Some(format!("BYPAS out r14 <<{F}"));
-    a[6] = Some(format!("BYPAS out r12 <<{F}"));
-    a[7] = Some("DECMT r0 r0 nout".into());
-    b[7] = Some("SUBAB r6 r6 r7 nout".into());
+    for r in 0..8 {
+        let i0 = PERIOD - (4 * r + 4);
+        if i0 == 0 {
+            a[r] = Some("DECMT r0 r0 nout".into());
+            b[r] = Some("SUBAB r6 r6 r7 nout".into());
+        } else if let Some(op) = ops.get(i0).filter(|o| o.starts_with("MACAB")) {
+            // "MACAB r{2+c} …": the channel's base register is r{12+c}.
+            let reg: usize = op[7..]
+                .split(' ')
+                .next()
+                .and_then(|n| n.parse().ok())
+                .unwrap_or(2);
+            a[r] = Some(format!("BYPAS out r{} <<{}", reg + 10, p.frac_bits));
+        }
+    }
     [a, b]
 }
 
@@ -217,7 +266,9 @@ enum Bus {
 /// The column block: batch init and the row step. Register map (docs/kernels.md §4):
 /// r0 x, r1 y, r2 z, r3..r5 R G B (the ZSTOR block), r6 kk, r7 step, r8..r11 x-mantissas,
 /// r12..r15 row bases; during the row step r2..r6 are scratch.
-fn col_table() -> ColTable {
+fn col_table(p: &KernelParams) -> ColTable {
+    let f = p.frac_bits;
+    let interp = p.interpolate;
     let mut t = ColTable::new();
     t.add("PT1", "PTARG L1");
     t.add("PT2", "PTARG L2");
@@ -227,10 +278,16 @@ fn col_table() -> ColTable {
     // Batch init: y, step and the x-mantissas stay in registers for the whole batch.
     t.add("I_Y", "BYPSB r1 FBB nout");
     t.add("I_STEP", "BYPSB r7 FBB nout");
-    t.add("I_MZ", "BYPAS r8 FBA nout");
-    t.add("I_MR", "BYPAS r9 FBA nout");
-    t.add("I_MG", "BYPAS r10 FBA nout");
-    t.add("I_MB", "BYPSB r11 FBB nout");
+    for (c, name, text) in [
+        (0, "I_MZ", "BYPAS r8 FBA nout"),
+        (1, "I_MR", "BYPAS r9 FBA nout"),
+        (2, "I_MG", "BYPAS r10 FBA nout"),
+        (3, "I_MB", "BYPSB r11 FBB nout"),
+    ] {
+        if interp[c] {
+            t.add(name, text);
+        }
+    }
     // Row step: next row, finished trapezoids sleep on L2.
     t.add("YINC", "INCMT r1 r1 nout");
     t.add("CMPJ", "CMPAB r1 FBB");
@@ -255,10 +312,12 @@ fn col_table() -> ColTable {
     t.add("KK", "SUBAB r6 r2 r0");
     t.add("PBE", "PBRANGT L1");
     t.add("KKM", "MULAB r6 r6 r7 nout");
-    t.add("XR", "SUBAB r5 r0 FBB nout");
-    t.add("XRM", "MULAB r5 r5 r7 nout");
-    t.add("YR", "SUBAB r4 r1 FBB nout");
-    t.add("YRM", "MULAB r4 r4 r7 nout");
+    if interp.iter().any(|&i| i) {
+        t.add("XR", "SUBAB r5 r0 FBB nout");
+        t.add("XRM", "MULAB r5 r5 r7 nout");
+        t.add("YR", "SUBAB r4 r1 FBB nout");
+        t.add("YRM", "MULAB r4 r4 r7 nout");
+    }
     // Row bases at x_last: OUT = B0·2^F (+ lo) + m·xrk, then base = (OUT + my·jj) >> F.
     const BHI: [&str; 4] = ["BHI0", "BHI1", "BHI2", "BHI3"];
     const BLO: [&str; 4] = ["BLO0", "BLO1", "BLO2", "BLO3"];
@@ -266,24 +325,31 @@ fn col_table() -> ColTable {
     const BY: [&str; 4] = ["BY0", "BY1", "BY2", "BY3"];
     const V0: [&str; 4] = ["V00", "V01", "V02", "V03"];
     const V1: [&str; 4] = ["V10", "V11", "V12", "V13"];
-    for c in 0..CHANNELS {
-        t.add(BHI[c], format!("BYPSB out FBB <<{F}"));
+    const LC: [&str; 4] = ["LC0", "LC1", "LC2", "LC3"];
+    for c in (0..CHANNELS).filter(|&c| interp[c]) {
+        t.add(BHI[c], format!("BYPSB out FBB <<{f}"));
         if c > 0 {
             t.add(BLO[c], "MACAB out FBA #1");
         }
         t.add(BX[c], format!("MACAB out r{} r5", 8 + c));
-        t.add(BY[c], format!("MACAB r{} FBA r4 >>{F} nout", 12 + c));
+        t.add(BY[c], format!("MACAB r{} FBA r4 >>{f} nout", 12 + c));
     }
     t.add("X0", "BYPAS r0 r2 nout");
-    for c in [1, 2, 3, 0] {
-        t.add(V0[c], format!("BYPAS out r{} <<{F}", 12 + c));
-        t.add(V1[c], format!("MACAB r{} r{} r6 >>{F} nout", 2 + c, 8 + c));
+    // A constant channel: its value is `hi` on every pixel of the piece (zero mantissas,
+    // lo < 2^F), reloaded each row step because the row step uses r2, r4, r5 as scratch.
+    for c in (0..CHANNELS).filter(|&c| !interp[c]) {
+        t.add(LC[c], format!("BYPSB r{} FBB nout", 2 + c));
+    }
+    for c in [1, 2, 3, 0].into_iter().filter(|&c| interp[c]) {
+        t.add(V0[c], format!("BYPAS out r{} <<{f}", 12 + c));
+        t.add(V1[c], format!("MACAB r{} r{} r6 >>{f} nout", 2 + c, 8 + c));
     }
     t
 }
 
 /// The context file.
-fn contexts_text(col: &ColTable) -> String {
+fn contexts_text(col: &ColTable, p: &KernelParams) -> String {
+    let ops = pixel_ops_for(p);
     let mut s = String::new();
     let _ = writeln!(
         s,
@@ -294,12 +360,12 @@ fn contexts_text(col: &ColTable) -> String {
     );
     for t in 0..PERIOD {
         for r in 0..8 {
-            if let (Some(text), _) = pixel_context(r, t) {
+            if let (Some(text), _) = pixel_context_for(&ops, r, t) {
                 let _ = writeln!(s, "set {t},{r} {text};");
             }
         }
     }
-    for (k, row) in fixup_contexts().iter().enumerate() {
+    for (k, row) in fixup_contexts_for(p).iter().enumerate() {
         for (r, text) in row.iter().enumerate() {
             if let Some(text) = text {
                 let _ = writeln!(s, "set {},{r} {text};", FIXUP + k);
@@ -496,10 +562,16 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
         g.label(format!("_sorted_{s}"));
         g.fb("I_Y", slot::KR_YPRE, Bus::B, s);
         g.fb("I_STEP", slot::MR_STEP, Bus::B, s);
-        g.fb("I_MZ", slot::MZ_HIZ, Bus::A, s);
-        g.fb("I_MR", slot::MR_STEP, Bus::A, s);
-        g.fb("I_MG", slot::MG_MB, Bus::A, s);
-        g.fb("I_MB", slot::MG_MB, Bus::B, s);
+        for (c, name, sl, bus) in [
+            (0, "I_MZ", slot::MZ_HIZ, Bus::A),
+            (1, "I_MR", slot::MR_STEP, Bus::A),
+            (2, "I_MG", slot::MG_MB, Bus::A),
+            (3, "I_MB", slot::MG_MB, Bus::B),
+        ] {
+            if p.interpolate[c] {
+                g.fb(name, sl, bus, s);
+            }
+        }
         g.cb("PB1");
         g.line("addi $11, $0, 0");
         // Refill: park the active cells (L3), wake the ones that need a row (L1), step them.
@@ -557,18 +629,21 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
         g.cb("PBE");
         g.dma_step(o);
         g.cb("KKM");
-        g.fb("XR", slot::MYG_XREF, Bus::B, s);
-        g.cb("XRM");
-        g.fb("YR", slot::MYB_YREF, Bus::B, s);
-        g.cb("YRM");
+        if p.interpolate.iter().any(|&i| i) {
+            g.fb("XR", slot::MYG_XREF, Bus::B, s);
+            g.cb("XRM");
+            g.fb("YR", slot::MYB_YREF, Bus::B, s);
+            g.cb("YRM");
+        }
         const BHI: [&str; 4] = ["BHI0", "BHI1", "BHI2", "BHI3"];
         const BLO: [&str; 4] = ["BLO0", "BLO1", "BLO2", "BLO3"];
         const BX: [&str; 4] = ["BX0", "BX1", "BX2", "BX3"];
         const BY: [&str; 4] = ["BY0", "BY1", "BY2", "BY3"];
         const V0: [&str; 4] = ["V00", "V01", "V02", "V03"];
         const V1: [&str; 4] = ["V10", "V11", "V12", "V13"];
-        for c in 0..CHANNELS {
-            let hs = if c == 0 { slot::MZ_HIZ } else { slot::lohi(c) };
+        let hi_slot = |c: usize| if c == 0 { slot::MZ_HIZ } else { slot::lohi(c) };
+        for c in (0..CHANNELS).filter(|&c| p.interpolate[c]) {
+            let hs = hi_slot(c);
             g.fb(BHI[c], hs, Bus::B, s);
             if c > 0 {
                 g.fb(BLO[c], slot::lohi(c), Bus::A, s);
@@ -577,8 +652,12 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
             g.fb(BY[c], slot::my(c), Bus::A, s);
         }
         g.cb("X0");
+        const LC: [&str; 4] = ["LC0", "LC1", "LC2", "LC3"];
+        for c in (0..CHANNELS).filter(|&c| !p.interpolate[c]) {
+            g.fb(LC[c], hi_slot(c), Bus::B, s);
+        }
         // First pixel's values; z last, so OUT ends as z base·2^F (row 6's fix-up need).
-        for c in [1, 2, 3, 0] {
+        for c in [1, 2, 3, 0].into_iter().filter(|&c| p.interpolate[c]) {
             g.cb(V0[c]);
             g.cb(V1[c]);
         }
@@ -623,8 +702,8 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
 /// Generate and assemble the kernel. The program goes at word 0, the context images right
 /// after it; `params.data_base` must lie beyond [`KernelSource::end`] (see [`build`]).
 pub fn generate(params: &KernelParams) -> Result<KernelSource, AsmError> {
-    let col = col_table();
-    let contexts = contexts_text(&col);
+    let col = col_table(params);
+    let contexts = contexts_text(&col, params);
     let program = program_text(&col, params);
     // Pass 1 places the contexts far away to learn the program's length (`li` is always
     // two words, so the length does not depend on the addresses).

@@ -15,6 +15,7 @@ pub mod gen;
 pub mod pack;
 pub mod render;
 pub mod setup;
+pub mod specialise;
 pub mod stats;
 
 pub use pack::Strategy;

@@ -80,6 +80,15 @@ pub struct RenderOptions {
     /// have spans of similar length. Host work per triangle, O(n log n); off = the
     /// source's order (it rejected sorting as too costly for its host).
     pub sort: bool,
+    /// Sub-pixel bits S of the snapping grid (default: the largest safe for the size,
+    /// `format::check_subpixel_bits`). The fraction bits F are `setup.frac_bits`.
+    pub subpixel_bits: Option<u32>,
+    /// S of the reference the error is measured against (default: the kernel's S, so the
+    /// coverage is exactly comparable; `kernels::accuracy` uses the finest safe S).
+    pub reference_subpixel_bits: Option<u32>,
+    /// Run the general kernel even where the scene analysis (`kernels::specialise`) would
+    /// switch parts off (`--full-kernel`).
+    pub full_kernel: bool,
 }
 
 /// Triangles sorted together (bounds host memory for huge meshes).
@@ -105,6 +114,9 @@ impl Default for RenderOptions {
             profile: false,
             allow_experimental: false,
             sort: true,
+            subpixel_bits: None,
+            reference_subpixel_bits: None,
+            full_kernel: false,
         }
     }
 }
@@ -133,6 +145,11 @@ pub struct ImageError {
     /// Pixels covered in one image and not in the other.
     pub coverage_mismatches: u64,
     pub reference_fragments: u64,
+    /// Depth error in kernel depth units (`1 + d·32765`) over the pixels both cover.
+    pub depth_max_error: f64,
+    pub depth_mean_error: f64,
+    /// Max abs error per channel R, G, B.
+    pub max_abs_error_rgb: [u32; 3],
 }
 
 /// What a kernel run measured.
@@ -181,12 +198,16 @@ pub struct RenderReport {
     pub width: u32,
     pub height: u32,
     pub subpixel_bits: u32,
+    /// Interpolation fraction bits F.
+    pub frac_bits: u32,
     pub triangles: u64,
     pub triangles_rasterized: u64,
     pub kernel: Option<KernelStats>,
     pub error: Option<ImageError>,
     /// Reference render time on the host, for scale.
     pub reference_seconds: Option<f64>,
+    /// The scene-specialised kernel's switches (kernel engines only).
+    pub specialisation: Option<crate::specialise::Specialisation>,
 }
 
 /// The images and the report.
@@ -271,7 +292,12 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
     }
     let (mut stream, camera, lighting) = camera_and_lighting(spec, opts)?;
     let (w, h) = (camera.width(), camera.height());
-    let bits = format::subpixel_bits(w, h);
+    let bits =
+        format::check_subpixel_bits(opts.subpixel_bits, w, h).map_err(KernelError::Unsupported)?;
+    let ref_bits =
+        format::check_subpixel_bits(Some(opts.reference_subpixel_bits.unwrap_or(bits)), w, h)
+            .map_err(KernelError::Unsupported)?;
+    format::check_frac_bits(opts.setup.frac_bits).map_err(KernelError::Unsupported)?;
     let sopts = SceneOptions {
         subpixel_bits: bits,
         background: opts.background,
@@ -286,7 +312,10 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
             size: Some((w, h)),
             shading: opts.shading,
             lighting: Some(lighting.clone()),
-            options: sopts,
+            options: SceneOptions {
+                subpixel_bits: ref_bits,
+                ..sopts
+            },
             ..RenderSettings::default()
         };
         let out = scene::render_scene(spec, &settings)?;
@@ -301,12 +330,14 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
                 strategy: opts.strategy,
                 width: w,
                 height: h,
-                subpixel_bits: bits,
+                subpixel_bits: ref_bits,
+                frac_bits: opts.setup.frac_bits,
                 triangles: stats.triangles_in,
                 triangles_rasterized: stats.triangles_rasterized,
                 kernel: None,
                 error: None,
                 reference_seconds: Some(stats.render_seconds),
+                specialisation: None,
             },
             framebuffer: fb,
             reference: None,
@@ -325,6 +356,7 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
     let renderer = Renderer::new(&camera, &lighting, sopts)?;
     let mut packer = Packer::new(opts.strategy);
     let mut rstats = RenderStats::default();
+    let mut analysis = crate::specialise::Analysis::default();
     let mut tris = Vec::new();
     let mut screen = Vec::new();
     // (shape key, pieces) of the current sort window.
@@ -349,6 +381,7 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
             for st in &screen {
                 rstats.triangles_rasterized += 1;
                 let pieces = setup_triangle(st, w, h, &opts.setup)?;
+                analysis.add(&pieces);
                 window.push((shape_key(&pieces, opts.strategy), pieces));
                 if window.len() >= SORT_WINDOW {
                     flush(&mut window, &mut packer);
@@ -360,13 +393,38 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
     let (batches, pieces) = packer.finish();
 
     // The kernel image and the scene data.
-    let params = gen::KernelParams {
+    let general = gen::KernelParams {
         data_base: 0,
         unroll: opts.unroll,
         refill: opts.refill,
+        frac_bits: opts.setup.frac_bits,
+        ..gen::KernelParams::default()
+    };
+    let params = if opts.full_kernel {
+        general
+    } else {
+        analysis.params(&general)
     };
     let kernel =
         gen::build(opts.data_base, &params).map_err(|e| KernelError::Asm(e.to_string()))?;
+    let specialisation = {
+        let g = if params == general {
+            kernel.clone()
+        } else {
+            gen::build(opts.data_base, &general).map_err(|e| KernelError::Asm(e.to_string()))?
+        };
+        crate::specialise::Specialisation {
+            specialised: !params.is_general(),
+            interpolate: params.interpolate,
+            features: if params.is_general() {
+                Vec::new()
+            } else {
+                analysis.features()
+            },
+            general_contexts: g.contexts_used,
+            general_program_words: g.image.segments.first().map_or(0, |s| s.words.len() as u32),
+        }
+    };
     let data = pack::data_words(&batches, format::clear_word(opts.background));
     let mut image = kernel.image.clone();
     let data_end = kernel.data_base as u64 + data.len() as u64;
@@ -473,11 +531,13 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
             width: w,
             height: h,
             subpixel_bits: bits,
+            frac_bits: opts.setup.frac_bits,
             triangles: rstats.triangles_in,
             triangles_rasterized: rstats.triangles_rasterized,
             kernel: Some(stats),
             error,
             reference_seconds: reference.as_ref().map(|r| r.1.render_seconds),
+            specialisation: Some(specialisation),
         },
         framebuffer: fb,
         reference: reference.map(|r| r.0),
@@ -562,6 +622,8 @@ fn kernel_stats(
 pub fn compare(fb: &Framebuffer, depth: &[u16], r: &Framebuffer, rs: &RenderStats) -> ImageError {
     let n = (fb.width as usize) * (fb.height as usize);
     let (mut sq, mut maxe, mut differ, mut cover_mis, mut covered) = (0u64, 0u32, 0u64, 0u64, 0u64);
+    let mut max_rgb = [0u32; 3];
+    let (mut dmax, mut dsum, mut both) = (0f64, 0f64, 0u64);
     for i in 0..n {
         let (a, b) = (&fb.color[3 * i..3 * i + 3], &r.color[3 * i..3 * i + 3]);
         let mut d = false;
@@ -569,12 +631,19 @@ pub fn compare(fb: &Framebuffer, depth: &[u16], r: &Framebuffer, rs: &RenderStat
             let e = (a[c] as i32 - b[c] as i32).unsigned_abs();
             sq += (e * e) as u64;
             maxe = maxe.max(e);
+            max_rgb[c] = max_rgb[c].max(e);
             d |= e != 0;
         }
         differ += d as u64;
         let (ka, kb) = (depth.get(i).is_some_and(|&z| z > 0), r.depth[i] > 0.0);
         cover_mis += (ka != kb) as u64;
         covered += (ka || kb) as u64;
+        if ka && kb {
+            let e = (depth[i] as f64 - format::depth_value(r.depth[i] as f64)).abs();
+            dmax = dmax.max(e);
+            dsum += e;
+            both += 1;
+        }
     }
     let mse = sq as f64 / (3 * n.max(1)) as f64;
     ImageError {
@@ -589,6 +658,9 @@ pub fn compare(fb: &Framebuffer, depth: &[u16], r: &Framebuffer, rs: &RenderStat
         covered_differing_pct: 100.0 * differ as f64 / covered.max(1) as f64,
         coverage_mismatches: cover_mis,
         reference_fragments: rs.fragments,
+        depth_max_error: dmax,
+        depth_mean_error: dsum / both.max(1) as f64,
+        max_abs_error_rgb: max_rgb,
     }
 }
 

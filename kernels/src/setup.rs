@@ -21,7 +21,7 @@
 //! compute `dl`, `dr`, which the host does not send ([`cell_sort`] replicates it; the host
 //! still sorts internally for everything else).
 
-use crate::format::{self, fits16, F, K12, MAX_EXP};
+use crate::format::{self, fits16, K12, MAX_EXP};
 use scene::raster::FixedTriangle;
 use scene::render::ScreenTriangle;
 
@@ -207,6 +207,9 @@ pub struct SetupOptions {
     pub max_rows: u32,
     /// Window width per piece (same argument for x).
     pub max_width: u32,
+    /// Interpolation fraction bits F (docs/kernels.md §2; `format::check_frac_bits`): the
+    /// kernel must be generated with the same F (`gen::KernelParams::frac_bits`).
+    pub frac_bits: u32,
 }
 
 impl Default for SetupOptions {
@@ -214,6 +217,7 @@ impl Default for SetupOptions {
         SetupOptions {
             max_rows: 512,
             max_width: 1024,
+            frac_bits: format::F,
         }
     }
 }
@@ -223,6 +227,8 @@ impl Default for SetupOptions {
 pub enum SetupError {
     #[error("triangle coordinates exceed the 16-bit edge-walker range ({0})")]
     Range(&'static str),
+    #[error("{0}")]
+    Params(String),
 }
 
 /// An edge a → b in grid units with `ya < yb`.
@@ -403,6 +409,8 @@ pub fn setup_triangle(
     opts: &SetupOptions,
 ) -> Result<Vec<(Half, Piece)>, SetupError> {
     let t = &st.fixed;
+    format::check_frac_bits(opts.frac_bits).map_err(SetupError::Params)?;
+    let f = opts.frac_bits;
     let Some(planes) = Planes::of(st) else {
         return Ok(Vec::new());
     };
@@ -421,7 +429,7 @@ pub fn setup_triangle(
             let mut x = xlo;
             while x < xhi {
                 let xe = (x + max_width).min(xhi);
-                cut(&h, &planes, t.bits, ja, jb, x, xe, &mut out)?;
+                cut(&h, &planes, t.bits, f, ja, jb, x, xe, &mut out)?;
                 x = xe;
             }
             ja = jb;
@@ -446,6 +454,7 @@ fn cut(
     h: &HalfSpec,
     planes: &Planes,
     bits: u32,
+    f: u32,
     ja: i128,
     jb: i128,
     xlo: i128,
@@ -464,7 +473,7 @@ fn cut(
             return Ok(());
         }
     }
-    match fit(h, planes, bits, ja, jb, xlo, xhi, lmax) {
+    match fit(h, planes, bits, f, ja, jb, xlo, xhi, lmax) {
         Ok(p) => {
             out.push((h.half, p));
             Ok(())
@@ -473,12 +482,12 @@ fn cut(
             let split_rows = jb - ja > 1 && (prefer_rows || xhi - xlo <= 1);
             if split_rows {
                 let m = ja + (jb - ja) / 2;
-                cut(h, planes, bits, ja, m, xlo, xhi, out)?;
-                cut(h, planes, bits, m, jb, xlo, xhi, out)
+                cut(h, planes, bits, f, ja, m, xlo, xhi, out)?;
+                cut(h, planes, bits, f, m, jb, xlo, xhi, out)
             } else if xhi - xlo > 1 {
                 let m = xlo + (xhi - xlo) / 2;
-                cut(h, planes, bits, ja, jb, xlo, m, out)?;
-                cut(h, planes, bits, ja, jb, m, xhi, out)
+                cut(h, planes, bits, f, ja, jb, xlo, m, out)?;
+                cut(h, planes, bits, f, ja, jb, m, xhi, out)
             } else {
                 Err(SetupError::Range("a one-pixel piece does not fit"))
             }
@@ -492,6 +501,7 @@ fn fit(
     h: &HalfSpec,
     planes: &Planes,
     bits: u32,
+    f: u32,
     ja: i128,
     jb: i128,
     xlo: i128,
@@ -519,7 +529,7 @@ fn fit(
     // Smallest exponent whose mantissas fit 16 bits (smallest = most precise). A mantissa
     // that only ever multiplies 0 (no reach in its direction) is set to 0 and not checked:
     // that is what lets one-pixel-wide slivers with near-infinite gradients through.
-    let mant = |g: f64, e: u32| (g * (1u64 << F) as f64 / (1u64 << e) as f64).round();
+    let mant = |g: f64, e: u32| (g * (1u64 << f) as f64 / (1u64 << e) as f64).round();
     let Some(e) = (0..=MAX_EXP).find(|&e| {
         (0..CHANNELS).all(|c| {
             (reach_x == 0 || mant(planes.ddx[c], e).abs() <= 32767.0)
@@ -578,7 +588,7 @@ fn fit(
     p.jend = jb as i16;
     p.xref = xref as i16;
     p.yref = yref as i16;
-    let one = (1i64 << F) as f64;
+    let one = (1i64 << f) as f64;
     for c in 0..CHANNELS {
         p.m[c] = if reach_x == 0 {
             0
@@ -614,7 +624,7 @@ fn fit(
                 0.5
             };
             let hp = ((t + delta) * one + 0.5).floor() as i64;
-            let (hi, lo) = (hp >> F, hp & ((1 << F) - 1));
+            let (hi, lo) = (hp >> f, hp & ((1 << f) - 1));
             if !fits16(hi) {
                 return no;
             }

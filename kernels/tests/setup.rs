@@ -109,7 +109,7 @@ proptest! {
     ) {
         let pts = pts.map(|p| p.map(|v| (v * 4.0).round() / 4.0));
         if let Some(st) = tri(pts, ds, cols, 4) {
-            let opts = if small { SetupOptions { max_rows: 7, max_width: 9 } } else { SetupOptions::default() };
+            let opts = if small { SetupOptions { max_rows: 7, max_width: 9, ..SetupOptions::default() } } else { SetupOptions::default() };
             let r = check(&st, 80, 64, &opts);
             prop_assert_eq!(r.overflows, 0);
             prop_assert!(r.max_err <= 1);

@@ -1,0 +1,103 @@
+//! Scene-specialised kernels (docs/kernels.md §10): on scenes that trigger each switch,
+//! the specialised kernel's colour and depth buffers are bit-identical to the general
+//! kernel's, and it uses fewer contexts and cycles. ~3 s (test profile).
+
+use kernels::{render, RenderOptions, Strategy};
+use scene::Shading;
+
+struct Run {
+    colour: Vec<u8>,
+    depth: Vec<u16>,
+    cycles: u64,
+    contexts: (usize, usize),
+    interpolate: [bool; 4],
+    overflows: u64,
+}
+
+fn run(spec: &str, shading: Shading, strategy: Strategy, full: bool) -> Run {
+    let out = render(
+        spec,
+        &RenderOptions {
+            size: Some((96, 96)),
+            shading,
+            strategy,
+            full_kernel: full,
+            compare: false,
+            ..Default::default()
+        },
+    )
+    .unwrap_or_else(|e| panic!("{spec}: {e}"));
+    let k = out.report.kernel.expect("kernel stats");
+    let sp = out.report.specialisation.expect("specialisation");
+    if full {
+        assert!(!sp.specialised && sp.interpolate == [true; 4]);
+    }
+    Run {
+        colour: out.framebuffer.color,
+        depth: out.depth.expect("depth"),
+        cycles: k.cycles,
+        contexts: (k.contexts_row, k.contexts_col),
+        interpolate: sp.interpolate,
+        overflows: k.overflow_events,
+    }
+}
+
+/// Specialised vs general on one scene: identical buffers, fewer contexts and cycles; the
+/// channels the specialised kernel interpolates are `want`.
+fn check(spec: &str, shading: Shading, want: [bool; 4]) {
+    for strategy in [Strategy::S1, Strategy::S2] {
+        let g = run(spec, shading, strategy, true);
+        let s = run(spec, shading, strategy, false);
+        assert_eq!(s.interpolate, want, "{spec} {shading:?}: switches");
+        assert!(
+            s.colour == g.colour,
+            "{spec} {shading:?} {strategy:?}: colours differ"
+        );
+        assert!(
+            s.depth == g.depth,
+            "{spec} {shading:?} {strategy:?}: depths differ"
+        );
+        assert!(g.depth.iter().any(|&z| z > 0), "{spec}: nothing drawn");
+        assert!(
+            s.contexts.1 < g.contexts.1,
+            "{spec}: column contexts {:?} vs {:?}",
+            s.contexts,
+            g.contexts
+        );
+        assert!(
+            s.cycles < g.cycles,
+            "{spec}: cycles {} vs {}",
+            s.cycles,
+            g.cycles
+        );
+        assert_eq!(s.overflows + g.overflows, 0);
+    }
+}
+
+#[test]
+fn flat_shading_drops_colour_interpolation() {
+    // One colour per triangle; depth still varies across the sphere.
+    check(
+        "builtin:icosphere:1",
+        Shading::Flat,
+        [true, false, false, false],
+    );
+}
+
+#[test]
+fn screen_parallel_flat_triangle_drops_everything() {
+    // z = 0 plane, one colour per triangle: no channel is interpolated.
+    check("builtin:fan", Shading::Flat, [false, false, false, false]);
+}
+
+#[test]
+fn gouraud_scene_that_needs_everything_keeps_the_general_kernel() {
+    let s = run("builtin:triangle", Shading::Gouraud, Strategy::S2, false);
+    assert_eq!(
+        s.interpolate,
+        [false, true, true, true],
+        "z = 0 plane: depth constant"
+    );
+    let s = run("builtin:icosphere:1", Shading::Gouraud, Strategy::S2, false);
+    assert_eq!(s.interpolate, [true; 4]);
+}
