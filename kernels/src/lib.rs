@@ -9,6 +9,7 @@
 //! - [`pack`]: strategies 1 and 2: pieces → batches of 64 cells → external memory.
 //! - [`render`]: the whole pipeline on the model, with the measurements and the error
 //!   against the reference (`morpho render`).
+pub mod accuracy;
 pub mod emu;
 pub mod format;
 pub mod gen;

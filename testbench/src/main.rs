@@ -16,6 +16,7 @@ cli::commands! {
     Info => info,
     Render => render,
     Stats => stats,
+    Accuracy => accuracy,
 }
 
 fn main() -> std::process::ExitCode {

@@ -1,6 +1,7 @@
 //! Shared plumbing of the `morpho` subcommands: the error type and its exit codes, the
 //! `commands!` macro that builds the top-level parser, and small helpers for files.
 
+pub mod accuracy;
 pub mod asm;
 pub mod bench;
 pub mod convert;
