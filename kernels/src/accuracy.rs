@@ -115,7 +115,7 @@ fn reference(
             projection: base.projection,
             size: Some(size),
             shading,
-            lighting: None,
+            lighting: base.lighting.clone(),
             options: SceneOptions {
                 subpixel_bits: bits,
                 background: base.background,

@@ -497,7 +497,8 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
     g.line("lw $2, 0($10)");
     g.line("lw $9, 1($10)");
     g.line(format!("addi $7, $10, {HEADER_WORDS}"));
-    g.line("beq $2, $0, finish");
+    // An empty scene still clears the Z-buffer (to the background colour).
+    g.line("beq $2, $0, empty");
     g.dma_job();
     // First chunk of batch 0 loads while the Z-buffer clears.
     g.dma_step(0);
@@ -694,6 +695,8 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
         g.line("beq $2, $0, finish");
         g.line(format!("j batch_{o}"));
     }
+    g.label("empty");
+    g.line("zclr $9");
     g.label("finish");
     g.line("halt");
     g.s

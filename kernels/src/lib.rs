@@ -18,6 +18,7 @@ pub mod render;
 pub mod setup;
 pub mod specialise;
 pub mod stats;
+pub mod stiff;
 
 pub use pack::Strategy;
 pub use render::{render, Engine, KernelError, RenderOptions, RenderOutput, RenderReport};

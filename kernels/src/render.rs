@@ -86,6 +86,9 @@ pub struct RenderOptions {
     /// S of the reference the error is measured against (default: the kernel's S, so the
     /// coverage is exactly comparable; `kernels::accuracy` uses the finest safe S).
     pub reference_subpixel_bits: Option<u32>,
+    /// Lights and material (default: `Lighting::default_for` the camera); the shading
+    /// mode is `shading`'s.
+    pub lighting: Option<Lighting>,
     /// Run the general kernel even where the scene analysis (`kernels::specialise`) would
     /// switch parts off (`--full-kernel`).
     pub full_kernel: bool,
@@ -117,6 +120,7 @@ impl Default for RenderOptions {
             subpixel_bits: None,
             reference_subpixel_bits: None,
             full_kernel: false,
+            lighting: None,
         }
     }
 }
@@ -233,7 +237,10 @@ fn camera_and_lighting(
         o.size,
         0.05,
     )?;
-    let mut lighting = Lighting::default_for(&camera);
+    let mut lighting = o
+        .lighting
+        .clone()
+        .unwrap_or_else(|| Lighting::default_for(&camera));
     lighting.shading = o.shading;
     Ok((stream, camera, lighting))
 }

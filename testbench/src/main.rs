@@ -17,6 +17,7 @@ cli::commands! {
     Render => render,
     Stats => stats,
     Accuracy => accuracy,
+    Stiff => stiff,
 }
 
 fn main() -> std::process::ExitCode {

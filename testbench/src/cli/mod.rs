@@ -12,6 +12,7 @@ pub mod render;
 pub mod run;
 pub mod run_rtl;
 pub mod stats;
+pub mod stiff;
 
 use std::io::Write as _;
 use std::path::Path;

@@ -1,0 +1,597 @@
+//! The stiff and extreme suite (`morpho stiff`, `tests/stiff.rs`, docs/kernels.md §12):
+//! degenerate, tiny, huge, off-screen, coincident and badly lit triangles, and non-finite
+//! input, each rendered by the kernel on the model and compared with the f64 reference.
+//!
+//! Cases are data ([`cases`]): triangles in pixel coordinates (x right, y down, z larger =
+//! closer) written as a `.tri` file whose `Coordenadas` window equals the screen, so the
+//! front orthographic camera maps them 1:1 onto pixels.
+
+use crate::render::{render, KernelError, RenderOptions, RenderOutput};
+use crate::Strategy;
+use scene::{Lighting, Shading};
+use serde::Serialize;
+use std::fmt::Write as _;
+
+/// One vertex: pixel position (x, y down, z), normal, RGB reflectance. Any value may be
+/// non-finite (the NaN/inf cases).
+#[derive(Clone, Copy, Debug)]
+pub struct V {
+    pub p: [f64; 3],
+    pub n: [f64; 3],
+    pub c: [f64; 3],
+}
+
+/// A vertex facing the viewer.
+pub fn v(x: f64, y: f64, z: f64, c: [f64; 3]) -> V {
+    V {
+        p: [x, y, z],
+        n: [0.0, 0.0, 1.0],
+        c,
+    }
+}
+
+const RED: [f64; 3] = [0.9, 0.1, 0.1];
+const GREEN: [f64; 3] = [0.1, 0.8, 0.2];
+const BLUE: [f64; 3] = [0.1, 0.2, 0.9];
+const GREY: [f64; 3] = [0.7, 0.7, 0.7];
+
+/// What a case must show.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Expect {
+    /// Same coverage as the reference, colour within 1 LSB, no overflow event.
+    Match,
+    /// As `Match`, and nothing rasterized (degenerate or wholly off-screen: rejected).
+    Empty,
+    /// The scene is rejected at load with an error naming a non-finite value.
+    LoadError,
+}
+
+/// The lighting of a case.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Light {
+    /// `Lighting::default_for` the camera.
+    Default,
+    /// Default, with the material's specular exponent (shininess).
+    Shininess(f64),
+    /// Default with every light's and the ambient intensity scaled.
+    Intensity(f64),
+}
+
+/// One stiff case.
+#[derive(Clone, Debug)]
+pub struct Case {
+    pub name: &'static str,
+    pub checks: &'static str,
+    pub size: (u32, u32),
+    pub tris: Vec<[V; 3]>,
+    pub light: Light,
+    pub expect: Expect,
+}
+
+fn case(
+    name: &'static str,
+    checks: &'static str,
+    size: (u32, u32),
+    tris: Vec<[V; 3]>,
+    expect: Expect,
+) -> Case {
+    Case {
+        name,
+        checks,
+        size,
+        tris,
+        light: Light::Default,
+        expect,
+    }
+}
+
+/// A reference triangle so that an image is never empty by accident.
+fn anchor(w: f64, h: f64) -> [V; 3] {
+    [
+        v(2.0, 2.0, 0.0, GREY),
+        v(w * 0.3, 3.0, 0.0, GREY),
+        v(3.0, h * 0.3, 0.0, GREY),
+    ]
+}
+
+/// The suite.
+pub fn cases() -> Vec<Case> {
+    let (w, h) = (64.0, 64.0);
+    let mut v_ = vec![
+        case(
+            "zero-area",
+            "repeated vertex: zero area, rejected before setup, covers nothing",
+            (64, 64),
+            vec![[
+                v(10.0, 10.0, 0.0, RED),
+                v(10.0, 10.0, 0.0, GREEN),
+                v(40.0, 50.0, 0.0, BLUE),
+            ]],
+            Expect::Empty,
+        ),
+        case(
+            "collinear",
+            "three distinct collinear vertices: zero area, covers nothing",
+            (64, 64),
+            vec![[
+                v(5.0, 5.0, 0.0, RED),
+                v(20.0, 20.0, 0.0, GREEN),
+                v(50.0, 50.0, 0.0, BLUE),
+            ]],
+            Expect::Empty,
+        ),
+        case(
+            "one-pixel",
+            "a triangle covering exactly one pixel centre (30.5, 20.5)",
+            (64, 64),
+            vec![
+                [
+                    v(30.2, 20.2, 0.0, RED),
+                    v(30.9, 20.3, 0.0, GREEN),
+                    v(30.4, 20.9, 0.0, BLUE),
+                ],
+                anchor(w, h),
+            ],
+            Expect::Match,
+        ),
+        case(
+            "sub-pixel",
+            "a triangle inside one pixel that covers no centre: no fragment",
+            (64, 64),
+            vec![
+                [
+                    v(30.0, 20.0, 0.0, RED),
+                    v(30.3, 20.0, 0.0, GREEN),
+                    v(30.0, 20.3, 0.0, BLUE),
+                ],
+                anchor(w, h),
+            ],
+            Expect::Match,
+        ),
+        case(
+            "sliver-vertical",
+            "a 1 × 2000 px sliver (piece cuts by rows, one-pixel spans)",
+            (16, 2000),
+            vec![[
+                v(7.0, 0.0, 0.0, RED),
+                v(8.0, 0.0, 0.0, GREEN),
+                v(7.5, 2000.0, 0.0, BLUE),
+            ]],
+            Expect::Match,
+        ),
+        case(
+            "sliver-horizontal",
+            "a 2000 × 1 px sliver (one-row pieces, window cuts)",
+            (2000, 16),
+            vec![[
+                v(0.0, 7.0, 0.0, RED),
+                v(0.0, 8.0, 0.0, GREEN),
+                v(2000.0, 7.5, 0.0, BLUE),
+            ]],
+            Expect::Match,
+        ),
+        case(
+            "near-horizontal",
+            "an edge rising 1 px over 1000 (q = 0, rr ≪ D)",
+            (1024, 32),
+            vec![[
+                v(0.0, 10.0, 0.0, RED),
+                v(1000.0, 11.0, 0.0, GREEN),
+                v(10.0, 25.0, 0.0, BLUE),
+            ]],
+            Expect::Match,
+        ),
+        case(
+            "near-vertical",
+            "an edge moving 1 px over 1000 rows (|q| large on the other edge)",
+            (32, 1024),
+            vec![[
+                v(10.0, 0.0, 0.0, RED),
+                v(11.0, 1000.0, 0.0, GREEN),
+                v(25.0, 10.0, 0.0, BLUE),
+            ]],
+            Expect::Match,
+        ),
+        case(
+            "max-coordinate",
+            "vertices at 2047, the largest coordinate with S = 4 (D, E in 16 bits)",
+            (2047, 2047),
+            vec![
+                [
+                    v(2047.0, 2047.0, 0.0, RED),
+                    v(2000.0, 2047.0, 0.0, GREEN),
+                    v(2047.0, 1990.0, 0.0, BLUE),
+                ],
+                [
+                    v(0.0, 0.0, 0.0, GREEN),
+                    v(2047.0, 0.0, 0.0, RED),
+                    v(0.0, 6.0, 0.0, BLUE),
+                ],
+            ],
+            Expect::Match,
+        ),
+        case(
+            "partly-off-screen",
+            "vertices beyond every side: clipped by the row range and the x window",
+            (64, 64),
+            vec![[
+                v(-40.0, 30.0, 0.0, RED),
+                v(100.0, -20.0, 0.0, GREEN),
+                v(50.0, 120.0, 0.0, BLUE),
+            ]],
+            Expect::Match,
+        ),
+        case(
+            "far-off-screen",
+            "a vertex 20 000 px off screen: cut into pieces that fit, clipped",
+            (64, 64),
+            vec![[
+                v(-20000.0, 30.0, 0.0, RED),
+                v(60.0, 5.0, 0.0, GREEN),
+                v(50.0, 60.0, 0.0, BLUE),
+            ]],
+            Expect::Match,
+        ),
+        case(
+            "wholly-off-screen",
+            "a triangle entirely right of the screen: rejected on the host (off-screen)",
+            (64, 64),
+            vec![[
+                v(70.0, 10.0, 0.0, RED),
+                v(90.0, 10.0, 0.0, GREEN),
+                v(80.0, 30.0, 0.0, BLUE),
+            ]],
+            Expect::Empty,
+        ),
+        case(
+            "coincident",
+            "two identical triangles, red then green: depth tie, the first drawn (red) wins",
+            (64, 64),
+            vec![
+                [
+                    v(5.0, 5.0, 0.0, RED),
+                    v(60.0, 8.0, 0.0, RED),
+                    v(20.0, 58.0, 0.0, RED),
+                ],
+                [
+                    v(5.0, 5.0, 0.0, GREEN),
+                    v(60.0, 8.0, 0.0, GREEN),
+                    v(20.0, 58.0, 0.0, GREEN),
+                ],
+            ],
+            Expect::Match,
+        ),
+        case(
+            "depth-extremes",
+            "depths 0 and 1 (the scene's far and near limits) and a triangle spanning both",
+            (64, 64),
+            vec![
+                [
+                    v(2.0, 2.0, -1.0, RED),
+                    v(62.0, 2.0, -1.0, RED),
+                    v(2.0, 62.0, -1.0, RED),
+                ],
+                [
+                    v(62.0, 62.0, 1.0, GREEN),
+                    v(2.0, 62.0, 1.0, GREEN),
+                    v(62.0, 2.0, 1.0, GREEN),
+                ],
+                [
+                    v(10.0, 30.0, -1.0, BLUE),
+                    v(54.0, 20.0, 1.0, BLUE),
+                    v(30.0, 50.0, 0.0, BLUE),
+                ],
+            ],
+            Expect::Match,
+        ),
+        Case {
+            light: Light::Shininess(200.0),
+            ..case(
+                "specular-200",
+                "specular exponent 200: a sharp highlight on curved normals",
+                (64, 64),
+                vec![[
+                    V {
+                        p: [2.0, 2.0, 0.0],
+                        n: [-0.6, 0.6, 0.5],
+                        c: GREY,
+                    },
+                    V {
+                        p: [62.0, 4.0, 0.0],
+                        n: [0.6, 0.6, 0.5],
+                        c: GREY,
+                    },
+                    V {
+                        p: [30.0, 62.0, 0.0],
+                        n: [0.0, -0.7, 0.7],
+                        c: GREY,
+                    },
+                ]],
+                Expect::Match,
+            )
+        },
+        Case {
+            light: Light::Intensity(0.0),
+            ..case(
+                "zero-light",
+                "no light and no ambient: black triangles (covered, colour 0)",
+                (64, 64),
+                vec![[
+                    v(5.0, 5.0, 0.0, RED),
+                    v(60.0, 8.0, 0.0, GREEN),
+                    v(20.0, 58.0, 0.0, BLUE),
+                ]],
+                Expect::Match,
+            )
+        },
+        Case {
+            light: Light::Intensity(1000.0),
+            ..case(
+                "huge-light",
+                "light intensity ×1000: every channel saturates at 255 on the host",
+                (64, 64),
+                vec![[
+                    v(5.0, 5.0, 0.0, RED),
+                    v(60.0, 8.0, 0.0, GREEN),
+                    v(20.0, 58.0, 0.0, BLUE),
+                ]],
+                Expect::Match,
+            )
+        },
+        case(
+            "zero-normal",
+            "zero-length normals: replaced by +z (scene crate), lit like a front face",
+            (64, 64),
+            vec![[
+                V {
+                    p: [5.0, 5.0, 0.0],
+                    n: [0.0; 3],
+                    c: RED,
+                },
+                V {
+                    p: [60.0, 8.0, 0.0],
+                    n: [0.0; 3],
+                    c: GREEN,
+                },
+                V {
+                    p: [20.0, 58.0, 0.0],
+                    n: [0.0; 3],
+                    c: BLUE,
+                },
+            ]],
+            Expect::Match,
+        ),
+        case(
+            "nan-position",
+            "a NaN coordinate: rejected at load (non-finite value, with line:column)",
+            (64, 64),
+            vec![[
+                v(f64::NAN, 5.0, 0.0, RED),
+                v(60.0, 8.0, 0.0, GREEN),
+                v(20.0, 58.0, 0.0, BLUE),
+            ]],
+            Expect::LoadError,
+        ),
+        case(
+            "inf-colour",
+            "an infinite colour: rejected at load",
+            (64, 64),
+            vec![[
+                v(5.0, 5.0, 0.0, [f64::INFINITY, 0.0, 0.0]),
+                v(60.0, 8.0, 0.0, GREEN),
+                v(20.0, 58.0, 0.0, BLUE),
+            ]],
+            Expect::LoadError,
+        ),
+        case(
+            "inf-normal",
+            "an infinite normal: rejected at load",
+            (64, 64),
+            vec![[
+                V {
+                    p: [5.0, 5.0, 0.0],
+                    n: [0.0, f64::NEG_INFINITY, 1.0],
+                    c: RED,
+                },
+                v(60.0, 8.0, 0.0, GREEN),
+                v(20.0, 58.0, 0.0, BLUE),
+            ]],
+            Expect::LoadError,
+        ),
+    ];
+    v_.shrink_to_fit();
+    v_
+}
+
+/// The case as a `.tri` file (`Coordenadas` = the screen, world y up).
+pub fn tri_text(c: &Case) -> String {
+    let (w, h) = c.size;
+    let mut s = format!(
+        "Coordenadas 0 {w} 0 {h} {w} {h}\nnumTriangulos {}\n",
+        c.tris.len()
+    );
+    for t in &c.tris {
+        s.push_str("Triangulo");
+        for v in t {
+            let p = [v.p[0], h as f64 - v.p[1], v.p[2]];
+            for x in p.iter().chain(&v.n).chain(&v.c) {
+                let _ = write!(s, " {x:?}");
+            }
+            s.push(' ');
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// A case's result (a `morpho stiff` row).
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub case: String,
+    pub checks: String,
+    pub strategy: u32,
+    pub expect: Expect,
+    pub triangles_in: u64,
+    pub triangles_rasterized: u64,
+    pub fragments: u64,
+    pub coverage_mismatches: u64,
+    pub max_abs_error: u32,
+    pub overflow_events: u64,
+    /// The load error's message (LoadError cases).
+    pub error: Option<String>,
+    pub pass: bool,
+}
+
+/// Render one case with one strategy (through a temporary `.tri` file), compared with
+/// the reference.
+pub fn render_case(c: &Case, strategy: Strategy) -> Result<RenderOutput, KernelError> {
+    // A name unique to the process and call: tests render cases in parallel.
+    static SEQ: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let seq = SEQ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let path = std::env::temp_dir().join(format!(
+        "morpho-stiff-{}-{seq}-{}-{}.tri",
+        std::process::id(),
+        c.name,
+        strategy.number()
+    ));
+    std::fs::write(&path, tri_text(c))
+        .map_err(|e| KernelError::Unsupported(format!("{}: {e}", path.display())))?;
+    let lighting = match c.light {
+        Light::Default => None,
+        Light::Shininess(e) => {
+            let mut l = default_lighting();
+            l.material.shininess = e;
+            Some(l)
+        }
+        Light::Intensity(k) => {
+            let mut l = default_lighting();
+            let sc = |v: [f64; 3]| v.map(|x| x * k);
+            l.global_ambient = sc(l.global_ambient);
+            for li in &mut l.lights {
+                li.diffuse = sc(li.diffuse);
+                li.specular = sc(li.specular);
+                li.ambient = sc(li.ambient);
+            }
+            Some(l)
+        }
+    };
+    let opts = RenderOptions {
+        strategy,
+        lighting,
+        shading: Shading::Gouraud,
+        ..RenderOptions::default()
+    };
+    let out = render(&path.to_string_lossy(), &opts);
+    let _ = std::fs::remove_file(&path);
+    out
+}
+
+/// Render one case with one strategy: its row.
+pub fn run_case(c: &Case, strategy: Strategy) -> Result<Row, KernelError> {
+    let out = render_case(c, strategy);
+    let mut row = Row {
+        case: c.name.into(),
+        checks: c.checks.into(),
+        strategy: strategy.number(),
+        expect: c.expect,
+        triangles_in: c.tris.len() as u64,
+        triangles_rasterized: 0,
+        fragments: 0,
+        coverage_mismatches: 0,
+        max_abs_error: 0,
+        overflow_events: 0,
+        error: None,
+        pass: false,
+    };
+    match out {
+        Err(KernelError::Scene(e)) if c.expect == Expect::LoadError => {
+            let msg = e.to_string();
+            row.pass = msg.contains("non-finite");
+            row.error = Some(msg);
+            Ok(row)
+        }
+        Err(e) => Err(e),
+        Ok(_) if c.expect == Expect::LoadError => Ok(row),
+        Ok(out) => {
+            let r = &out.report;
+            let k = r.kernel.as_ref().expect("kernel stats");
+            let e = r.error.as_ref().expect("compared");
+            row.triangles_in = r.triangles;
+            row.triangles_rasterized = r.triangles_rasterized;
+            row.fragments = k.fragments;
+            row.coverage_mismatches = e.coverage_mismatches;
+            row.max_abs_error = e.max_abs_error;
+            row.overflow_events = k.overflow_events;
+            row.pass = e.coverage_mismatches == 0
+                && e.max_abs_error <= 1
+                && k.overflow_events == 0
+                && k.fragments == e.reference_fragments
+                && (c.expect != Expect::Empty || (r.triangles_rasterized == 0 && k.fragments == 0));
+            Ok(row)
+        }
+    }
+}
+
+/// A directional light toward the viewer, as `Lighting::default_for` the front view.
+fn default_lighting() -> Lighting {
+    let camera = scene::Camera::with_viewport(
+        &scene::Projection::orthographic(scene::View::Front),
+        &scene::Viewport {
+            xmin: 0.0,
+            xmax: 1.0,
+            ymin: 0.0,
+            ymax: 1.0,
+            width: 1,
+            height: 1,
+        },
+        &scene::Aabb {
+            min: [0.0, 0.0, -1.0],
+            max: [1.0, 1.0, 1.0],
+        },
+    );
+    match camera {
+        Ok(c) => Lighting::default_for(&c),
+        Err(_) => Lighting::unlit(),
+    }
+}
+
+/// Every case with both strategies.
+pub fn run_all() -> Result<Vec<Row>, KernelError> {
+    let mut rows = Vec::new();
+    for c in cases() {
+        for s in [Strategy::S1, Strategy::S2] {
+            rows.push(run_case(&c, s)?);
+        }
+    }
+    Ok(rows)
+}
+
+/// The table of `morpho stiff`.
+pub fn table(rows: &[Row]) -> String {
+    let mut s = format!(
+        "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>8} {:<7} {}\n",
+        "case", "st", "in", "rast", "frags", "coverage", "max err", "overflow", "verdict", "checks"
+    );
+    for r in rows {
+        let _ = writeln!(
+            s,
+            "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>8} {:<7} {}{}",
+            r.case,
+            r.strategy,
+            r.triangles_in,
+            r.triangles_rasterized,
+            r.fragments,
+            r.coverage_mismatches,
+            r.max_abs_error,
+            r.overflow_events,
+            if r.pass { "pass" } else { "FAIL" },
+            r.checks,
+            r.error
+                .as_ref()
+                .map(|e| format!(" [{e}]"))
+                .unwrap_or_default()
+        );
+    }
+    s
+}

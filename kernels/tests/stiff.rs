@@ -1,0 +1,95 @@
+//! The stiff and extreme suite (docs/kernels.md §12) on the model, strategies 1 and 2:
+//! per case zero 16-bit overflow events, the reference's coverage, colour within 1 LSB,
+//! non-finite input rejected at load, the depth-tie winner. ~3 s (test profile).
+
+use kernels::stiff::{cases, render_case, run_case, Case, Expect};
+use kernels::Strategy;
+
+fn get(name: &str) -> Case {
+    cases()
+        .into_iter()
+        .find(|c| c.name == name)
+        .unwrap_or_else(|| panic!("no case {name}"))
+}
+
+#[test]
+fn every_case_matches_the_reference_without_overflow() {
+    for c in cases() {
+        for s in [Strategy::S1, Strategy::S2] {
+            let r = run_case(&c, s).unwrap_or_else(|e| panic!("{} {s:?}: {e}", c.name));
+            assert_eq!(r.overflow_events, 0, "{}: overflow events", c.name);
+            assert!(r.pass, "{} {s:?}: {r:?}", c.name);
+            match c.expect {
+                Expect::Match => {
+                    assert_eq!(r.coverage_mismatches, 0, "{}", c.name);
+                    assert!(r.max_abs_error <= 1, "{}: {}", c.name, r.max_abs_error);
+                }
+                Expect::Empty => {
+                    assert_eq!((r.triangles_rasterized, r.fragments), (0, 0), "{}", c.name);
+                    // An empty scene still clears to the background: identical image.
+                    assert_eq!(r.max_abs_error, 0, "{}", c.name);
+                }
+                Expect::LoadError => {
+                    let e = r.error.as_deref().unwrap_or("");
+                    assert!(e.contains("non-finite"), "{}: {e}", c.name);
+                    // file:line:col context.
+                    assert!(e.contains(".tri:3:"), "{}: {e}", c.name);
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn depth_tie_first_drawn_wins_on_both_strategies() {
+    let c = get("coincident");
+    let a = render_case(&c, Strategy::S1).expect("s1");
+    let b = render_case(&c, Strategy::S2).expect("s2");
+    assert!(
+        a.framebuffer.color == b.framebuffer.color,
+        "strategies differ"
+    );
+    assert!(a.depth == b.depth);
+    let r = a.reference.expect("reference");
+    assert!(
+        a.framebuffer.color == r.color,
+        "kernel differs from reference"
+    );
+    // The first triangle (red) wins every tied pixel: no green pixel anywhere.
+    let px = a
+        .framebuffer
+        .color
+        .chunks(3)
+        .filter(|p| p[0] > 0 || p[1] > 0);
+    let (mut red, mut green) = (0, 0);
+    for p in px {
+        if p[0] > p[1] {
+            red += 1;
+        } else {
+            green += 1;
+        }
+    }
+    assert!(red > 1000 && green == 0, "red {red}, green {green}");
+}
+
+#[test]
+fn huge_light_saturates_and_zero_light_is_black() {
+    let out = render_case(&get("huge-light"), Strategy::S2).expect("huge");
+    let depth = out.depth.as_ref().expect("depth");
+    let covered: Vec<&[u8]> = out
+        .framebuffer
+        .color
+        .chunks(3)
+        .zip(depth)
+        .filter(|(_, &z)| z > 0)
+        .map(|(c, _)| c)
+        .collect();
+    assert!(!covered.is_empty());
+    assert!(
+        covered.iter().all(|c| c == &[255, 255, 255]),
+        "not saturated"
+    );
+    let out = render_case(&get("zero-light"), Strategy::S2).expect("zero");
+    assert!(out.framebuffer.color.iter().all(|&c| c == 0));
+    assert!(out.depth.expect("depth").iter().any(|&z| z > 0), "covered");
+}
