@@ -732,6 +732,21 @@ impl RenderReport {
                 "contexts: {} row + {} column; program {} words; DMA {} words; stalls: FB interlock {}, DMA {}, drain {}",
                 k.contexts_row, k.contexts_col, k.program_words, k.dma_words, k.stalls_fb_interlock, k.stalls_dma, k.stalls_drain
             );
+            if let Some(sp) = &self.specialisation {
+                let _ = writeln!(
+                    s,
+                    "kernel: {} (general kernel: {} row + {} column contexts, {} program words); F = {}",
+                    if sp.specialised {
+                        format!("specialised: {}", sp.features.join("; "))
+                    } else {
+                        "general".to_string()
+                    },
+                    sp.general_contexts.0,
+                    sp.general_contexts.1,
+                    sp.general_program_words,
+                    self.frac_bits
+                );
+            }
             if !k.profile.is_empty() {
                 let parts: Vec<String> = k
                     .profile

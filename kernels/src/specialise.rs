@@ -83,3 +83,17 @@ pub struct Specialisation {
     /// Program words of the general kernel.
     pub general_program_words: u32,
 }
+
+/// The image (and so Z-buffer) size the kernel uses for `spec`: the scene's viewport, or
+/// the fitted camera's at `size` — as `render` chooses it (front orthographic view).
+pub fn scene_size(spec: &str, size: Option<(u32, u32)>) -> Result<(u32, u32), crate::KernelError> {
+    let stream = scene::open_scene(spec)?;
+    let camera = scene::Camera::for_scene(
+        &scene::Projection::orthographic(scene::View::Front),
+        &stream.bounds,
+        stream.viewport.as_ref(),
+        size,
+        0.05,
+    )?;
+    Ok((camera.width(), camera.height()))
+}

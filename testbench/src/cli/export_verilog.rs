@@ -16,7 +16,9 @@ use std::path::PathBuf;
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:
   morpho export-verilog -o build/morphosys.v
-  morpho export-verilog --zbuffer 32x32 --fb-depth 256 --check")]
+  morpho export-verilog --zbuffer 32x32 --fb-depth 256 --check
+  morpho export-verilog --scene scene.tri -o build/scene.v     # Z-buffer = the scene's viewport
+  morpho export-verilog --scene builtin:cube --size 48x32 --check")]
 pub struct Args {
     /// Output file
     #[arg(short, long, value_name = "FILE", default_value = "build/morphosys.v")]
@@ -24,12 +26,22 @@ pub struct Args {
 
     /// Z-buffer size WxH (each 1..=4096); Yosys maps every memory bit to a flip-flop, so
     /// large sizes synthesise slowly
-    #[arg(long, value_name = "WxH", default_value = "64x64", value_parser = parse_size)]
-    zbuffer: (u32, u32),
+    #[arg(long, value_name = "WxH", value_parser = parse_size, conflicts_with = "scene")]
+    zbuffer: Option<(u32, u32)>,
 
-    /// Frame-buffer entries per bank (a power of two, 8..=2048)
-    #[arg(long, value_name = "N", default_value_t = 1024)]
-    fb_depth: usize,
+    /// Size the Z-buffer to this scene's viewport (as `morpho render SCENE` would render
+    /// it), and the frame buffer to the rendering kernel's need (2048) unless --fb-depth
+    #[arg(long, value_name = "SCENE")]
+    scene: Option<String>,
+
+    /// With --scene: the image size WxH (default: the scene's viewport, else 1024x1024)
+    #[arg(long, value_name = "WxH", value_parser = parse_size, requires = "scene")]
+    size: Option<(u32, u32)>,
+
+    /// Frame-buffer entries per bank (a power of two, 8..=2048; default 1024, with --scene
+    /// 2048)
+    #[arg(long, value_name = "N")]
+    fb_depth: Option<usize>,
 
     /// Run Yosys, Verilator lint and Icarus on the export
     #[arg(long)]
@@ -37,10 +49,18 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
+    let (zbuffer, fb_default) = match &args.scene {
+        Some(spec) => (
+            kernels::specialise::scene_size(spec, args.size)
+                .map_err(|e| CliError::input(e.to_string()))?,
+            kernels::gen::FB_DEPTH,
+        ),
+        None => (args.zbuffer.unwrap_or((64, 64)), 1024),
+    };
     let cfg = RtlConfig {
-        zbuf_width: args.zbuffer.0 as usize,
-        zbuf_height: args.zbuffer.1 as usize,
-        fb_depth: args.fb_depth,
+        zbuf_width: zbuffer.0 as usize,
+        zbuf_height: zbuffer.1 as usize,
+        fb_depth: args.fb_depth.unwrap_or(fb_default),
     };
     cfg.validate().map_err(|e| CliError::Usage(e.to_string()))?;
     let tool = |e: ExportError| match e {
@@ -56,10 +76,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
         write_output(Some(&args.output), v.as_bytes())?;
         let lines = v.lines().count();
         let msg = format!(
-            "{}: {} bytes, {} lines of Verilog\n",
+            "{}: {} bytes, {} lines of Verilog (Z-buffer {}x{}, FB depth {})\n",
             args.output.display(),
             v.len(),
-            lines
+            lines,
+            cfg.zbuf_width,
+            cfg.zbuf_height,
+            cfg.fb_depth
         );
         write_output(None, msg.as_bytes())
     }

@@ -118,6 +118,18 @@ pub struct Args {
     /// Write the generated kernel sources (kernel.s, kernel.ctx) into DIR
     #[arg(long, value_name = "DIR")]
     dump_kernel: Option<PathBuf>,
+
+    /// Run the general kernel, not the one specialised to the scene (docs/kernels.md §10)
+    #[arg(long)]
+    full_kernel: bool,
+
+    /// Sub-pixel bits S (default: the largest safe for the size; 4 up to 2047 px)
+    #[arg(long, value_name = "S")]
+    subpixel_bits: Option<u32>,
+
+    /// Interpolation fraction bits F (1..=10)
+    #[arg(long, value_name = "F", default_value_t = kernels::format::F)]
+    frac_bits: u32,
 }
 
 fn parse_refill(s: &str) -> Result<Refill, String> {
@@ -184,8 +196,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
         compare: !args.no_compare,
         profile: args.profile,
         sort: !args.no_sort,
+        full_kernel: args.full_kernel,
+        subpixel_bits: args.subpixel_bits,
+        setup: kernels::SetupOptions {
+            frac_bits: args.frac_bits,
+            ..Default::default()
+        },
         ..RenderOptions::default()
     };
+    kernels::format::check_frac_bits(args.frac_bits).map_err(CliError::Usage)?;
     // Output folders first, so a long render is not lost to a missing directory.
     for p in [&args.png, &args.reference_png, &args.vcd]
         .into_iter()
