@@ -91,6 +91,41 @@ fn screen_parallel_flat_triangle_drops_everything() {
 }
 
 #[test]
+fn screen_parallel_gouraud_triangle_drops_depth_interpolation() {
+    // z = 0 plane with red, green and blue corners: colours interpolated, depth constant.
+    check(
+        "builtin:triangle",
+        Shading::Gouraud,
+        [false, true, true, true],
+    );
+}
+
+#[test]
+fn specialised_kernel_with_coarse_fraction_bits() {
+    // The switches do not depend on F: F = 4 flat, bit-identical to the general F = 4.
+    let go = |full: bool| {
+        render(
+            "builtin:icosphere:1",
+            &RenderOptions {
+                size: Some((64, 64)),
+                shading: Shading::Flat,
+                full_kernel: full,
+                compare: false,
+                setup: kernels::SetupOptions {
+                    frac_bits: 4,
+                    ..Default::default()
+                },
+                ..Default::default()
+            },
+        )
+        .expect("renders")
+    };
+    let (s, g) = (go(false), go(true));
+    assert!(s.framebuffer.color == g.framebuffer.color && s.depth == g.depth);
+    assert!(s.report.specialisation.unwrap().specialised);
+}
+
+#[test]
 fn gouraud_scene_that_needs_everything_keeps_the_general_kernel() {
     let s = run("builtin:triangle", Shading::Gouraud, Strategy::S2, false);
     assert_eq!(
