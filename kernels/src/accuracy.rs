@@ -273,8 +273,8 @@ impl Report {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<22} {:>2} {:>2} {:>2} {:<7} {:>7} {:>11} {:>7} {:>9} {:>6} {:>9} {:>9} {:>7} {:>8} {:>8} {:>4} {}",
-            "scene", "st", "S", "F", "shading", "PSNR", "max R/G/B", "%diff", "depth max", "mean", "coverage", "cycles", "wall s", "vs Gour.", "vs Phong", "ovf", "pareto"
+            "{:<22} {:>2} {:>2} {:>2} {:<7} {:>7} {:>11} {:>7} {:>9} {:>6} {:>9} {:>9} {:>7} {:>8} {:>8} {:>4} pareto",
+            "scene", "st", "S", "F", "shading", "PSNR", "max R/G/B", "%diff", "depth max", "mean", "coverage", "cycles", "wall s", "vs Gour.", "vs Phong", "ovf"
         );
         let db = |p: f64| {
             if p.is_infinite() {

@@ -646,7 +646,7 @@ pub fn compare(fb: &Framebuffer, depth: &[u16], r: &Framebuffer, rs: &RenderStat
         cover_mis += (ka != kb) as u64;
         covered += (ka || kb) as u64;
         if ka && kb {
-            let e = (depth[i] as f64 - format::depth_value(r.depth[i] as f64)).abs();
+            let e = (depth[i] as f64 - format::depth_value(r.depth[i])).abs();
             dmax = dmax.max(e);
             dsum += e;
             both += 1;
