@@ -93,3 +93,25 @@ fn huge_light_saturates_and_zero_light_is_black() {
     assert!(out.framebuffer.color.iter().all(|&c| c == 0));
     assert!(out.depth.expect("depth").iter().any(|&z| z > 0), "covered");
 }
+
+#[test]
+fn non_finite_ply_vertex_is_rejected_at_load() {
+    let p = std::env::temp_dir().join(format!("morpho-stiff-nan-{}.ply", std::process::id()));
+    std::fs::write(
+        &p,
+        "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+         property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n\
+         0 0 0\n1 0 nan\n0 1 0\n3 0 1 2\n",
+    )
+    .unwrap();
+    let r = kernels::render(&p.to_string_lossy(), &kernels::RenderOptions::default());
+    let _ = std::fs::remove_file(&p);
+    match r {
+        Err(kernels::KernelError::Scene(e)) => {
+            let m = e.to_string();
+            assert!(m.contains("non-finite") && m.contains(".ply:"), "{m}");
+        }
+        Err(e) => panic!("wrong error: {e}"),
+        Ok(_) => panic!("NaN vertex accepted"),
+    }
+}
