@@ -603,7 +603,12 @@ fn fit(
         let t = planes.at(c, xref as i64, yref as i64);
         if c == 0 {
             // Depth: hi only; + 1 cancels the mean of the two floors (row base, pixel).
-            let hi = (t + 1.0).round();
+            // With both mantissas zero no floor loses anything: every pixel gets hi.
+            let hi = if p.m[0] == 0 && p.my[0] == 0 {
+                t.round()
+            } else {
+                (t + 1.0).round()
+            };
             if !fits16(hi as i64) {
                 return no;
             }
