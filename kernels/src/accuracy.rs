@@ -344,7 +344,7 @@ impl Report {
             v
         };
         let (pw, ph) = (900.0, 460.0);
-        let (ml, mr, mt, mb) = (80.0, 230.0, 50.0, 60.0);
+        let (ml, mr, mt, mb) = (80.0, 230.0, 60.0, 60.0);
         let total_h = ph * scenes.len().max(1) as f64;
         let mut s = String::new();
         s.push_str(&format!(
@@ -482,11 +482,22 @@ impl Report {
             }
             for (i, (c, p, names)) in labels.iter().enumerate() {
                 let (x, y) = (px(*c as f64), py(*p));
+                let text = if names.len() > 3 {
+                    format!("{} and {} more at this point", names[0], names.len() - 1)
+                } else {
+                    names.join(", ")
+                };
+                // Above the point, or below it at the top of the panel.
+                let dy = 8.0 + 12.0 * (i % 2) as f64;
+                let ty = if y - dy < y1 + 12.0 {
+                    y + dy + 10.0
+                } else {
+                    y - dy
+                };
                 s.push_str(&format!(
-                    "<text x=\"{:.1}\" y=\"{:.1}\" fill=\"#d62728\" font-size=\"11\">{}</text>\n",
+                    "<text x=\"{:.1}\" y=\"{ty:.1}\" fill=\"#d62728\" font-size=\"11\">{}</text>\n",
                     x + 12.0,
-                    y - 8.0 - 12.0 * (i % 2) as f64,
-                    xml(&names.join(", "))
+                    xml(&text)
                 ));
             }
             // Legend.
