@@ -43,6 +43,12 @@ pub enum Expect {
     Match,
     /// As `Match`, and nothing rasterized (degenerate or wholly off-screen: rejected).
     Empty,
+    /// Depth ties between *different* coplanar triangles: the kernel rasterizes up to 64
+    /// triangles at once, so which tied fragment reaches the Z-buffer first depends on
+    /// span positions, not on scene order. Same coverage and no overflow; every pixel has
+    /// the colour of one of the tied triangles (some pixels the other one than the
+    /// reference's first-drawn winner). Documented edge case (docs/kernels.md §12).
+    TieAnyWinner,
     /// The scene is rejected at load with an error naming a non-finite value.
     LoadError,
 }
@@ -263,6 +269,24 @@ pub fn cases() -> Vec<Case> {
             Expect::Match,
         ),
         case(
+            "coplanar-overlap",
+            "two different coplanar triangles overlapping: a tie won by either (edge case)",
+            (64, 64),
+            vec![
+                [
+                    v(2.0, 2.0, 0.0, RED),
+                    v(62.0, 10.0, 0.0, RED),
+                    v(20.0, 62.0, 0.0, RED),
+                ],
+                [
+                    v(10.0, 60.0, 0.0, GREEN),
+                    v(60.0, 40.0, 0.0, GREEN),
+                    v(30.0, 5.0, 0.0, GREEN),
+                ],
+            ],
+            Expect::TieAnyWinner,
+        ),
+        case(
             "depth-extremes",
             "depths 0 and 1 (the scene's far and near limits) and a triangle spanning both",
             (64, 64),
@@ -438,6 +462,8 @@ pub struct Row {
     pub coverage_mismatches: u64,
     pub max_abs_error: u32,
     pub overflow_events: u64,
+    /// Covered pixels whose colour differs from the reference's (the tie cases' measure).
+    pub pixels_differing: u64,
     /// The load error's message (LoadError cases).
     pub error: Option<String>,
     pub pass: bool,
@@ -501,6 +527,7 @@ pub fn run_case(c: &Case, strategy: Strategy) -> Result<Row, KernelError> {
         coverage_mismatches: 0,
         max_abs_error: 0,
         overflow_events: 0,
+        pixels_differing: 0,
         error: None,
         pass: false,
     };
@@ -523,6 +550,32 @@ pub fn run_case(c: &Case, strategy: Strategy) -> Result<Row, KernelError> {
             row.coverage_mismatches = e.coverage_mismatches;
             row.max_abs_error = e.max_abs_error;
             row.overflow_events = k.overflow_events;
+            row.pixels_differing = e.pixels_differing;
+            if c.expect == Expect::TieAnyWinner {
+                // Every covered pixel has a colour the reference has somewhere (one of
+                // the tied triangles' constant colours), within 1 LSB.
+                let refc = out.reference.as_ref().expect("compared");
+                let depth = out.depth.as_deref().unwrap_or(&[]);
+                let mut colours: Vec<&[u8]> = Vec::new();
+                for (px, d) in refc.color.chunks(3).zip(&refc.depth) {
+                    if *d > 0.0 && !colours.contains(&px) {
+                        colours.push(px);
+                    }
+                }
+                let near = |a: &[u8], b: &[u8]| a.iter().zip(b).all(|(x, y)| x.abs_diff(*y) <= 1);
+                let all_known = out
+                    .framebuffer
+                    .color
+                    .chunks(3)
+                    .zip(depth)
+                    .filter(|(_, &z)| z > 0)
+                    .all(|(px, _)| colours.iter().any(|c| near(c, px)));
+                row.pass = all_known
+                    && colours.len() == 2
+                    && e.coverage_mismatches == 0
+                    && k.overflow_events == 0;
+                return Ok(row);
+            }
             row.pass = e.coverage_mismatches == 0
                 && e.max_abs_error <= 1
                 && k.overflow_events == 0
@@ -570,13 +623,23 @@ pub fn run_all() -> Result<Vec<Row>, KernelError> {
 /// The table of `morpho stiff`.
 pub fn table(rows: &[Row]) -> String {
     let mut s = format!(
-        "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>8} {:<7} {}\n",
-        "case", "st", "in", "rast", "frags", "coverage", "max err", "overflow", "verdict", "checks"
+        "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>6} {:>8} {:<7} {}\n",
+        "case",
+        "st",
+        "in",
+        "rast",
+        "frags",
+        "coverage",
+        "max err",
+        "differ",
+        "overflow",
+        "verdict",
+        "checks"
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>8} {:<7} {}{}",
+            "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>6} {:>8} {:<7} {}{}",
             r.case,
             r.strategy,
             r.triangles_in,
@@ -584,6 +647,7 @@ pub fn table(rows: &[Row]) -> String {
             r.fragments,
             r.coverage_mismatches,
             r.max_abs_error,
+            r.pixels_differing,
             r.overflow_events,
             if r.pass { "pass" } else { "FAIL" },
             r.checks,

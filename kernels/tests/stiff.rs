@@ -29,6 +29,9 @@ fn every_case_matches_the_reference_without_overflow() {
                     // An empty scene still clears to the background: identical image.
                     assert_eq!(r.max_abs_error, 0, "{}", c.name);
                 }
+                Expect::TieAnyWinner => {
+                    assert_eq!(r.coverage_mismatches, 0, "{}", c.name);
+                }
                 Expect::LoadError => {
                     let e = r.error.as_deref().unwrap_or("");
                     assert!(e.contains("non-finite"), "{}: {e}", c.name);
