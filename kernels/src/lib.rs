@@ -9,13 +9,16 @@
 //! - [`pack`]: strategies 1 and 2: pieces → batches of 64 cells → external memory.
 //! - [`render`]: the whole pipeline on the model, with the measurements and the error
 //!   against the reference (`morpho render`).
+pub mod accuracy;
 pub mod emu;
 pub mod format;
 pub mod gen;
 pub mod pack;
 pub mod render;
 pub mod setup;
+pub mod specialise;
 pub mod stats;
+pub mod stiff;
 
 pub use pack::Strategy;
 pub use render::{render, Engine, KernelError, RenderOptions, RenderOutput, RenderReport};

@@ -17,6 +17,8 @@ cli::commands! {
     Render => render,
     Stats => stats,
     FuzzEquiv => fuzz_equiv,
+    Accuracy => accuracy,
+    Stiff => stiff,
 }
 
 fn main() -> std::process::ExitCode {
