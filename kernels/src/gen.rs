@@ -75,7 +75,8 @@ pub fn sort_contexts() -> Vec<(String, String)> {
     add("OR", "BYPAS out r7");
     v
 }
-/// Header words before the first batch: batch count, Z clear word, 2 reserved.
+/// Header words before the first batch: batch count, Z clear word, keep-Z flag (read by
+/// re-entrant kernels only), 1 reserved.
 pub const HEADER_WORDS: u32 = 4;
 
 /// When finished cells get their next row (docs/kernels.md §5).
@@ -104,6 +105,10 @@ pub struct KernelParams {
     /// Span-loop unrolling: iterations between `rcawk` checks (1 or 2).
     pub unroll: u32,
     pub refill: Refill,
+    /// Re-entrant for chunked renders (docs/kernels.md §7): header word 2 ≠ 0 skips the
+    /// Z-buffer clear, so a later chunk adds to the image of the earlier ones. Off, the
+    /// program is unchanged (two instructions fewer).
+    pub reentrant: bool,
 }
 
 impl Default for KernelParams {
@@ -112,6 +117,7 @@ impl Default for KernelParams {
             data_base: 0,
             unroll: 2,
             refill: Refill::Sync,
+            reentrant: false,
         }
     }
 }
@@ -435,6 +441,11 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
     g.dma_job();
     // First chunk of batch 0 loads while the Z-buffer clears.
     g.dma_step(0);
+    if p.reentrant {
+        // Header word 2: keep the Z-buffer of the previous chunks.
+        g.line("lw $6, 2($10)");
+        g.line("bne $6, $0, batch_0");
+    }
     g.label("clear");
     g.line("zclr $9");
     g.line("j batch_0");

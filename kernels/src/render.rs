@@ -3,10 +3,11 @@
 
 use crate::format;
 use crate::gen;
+use crate::gen::HEADER_WORDS;
 use crate::pack::{self, Packer, Strategy};
 use crate::setup::{setup_triangle, Half, Piece, SetupError, SetupOptions};
 use model::image::Segment;
-use model::sim::{Config, Machine, Outcome, RunReport, SimError};
+use model::sim::{Config, Machine, Outcome, RiscCounters, RunReport, SimError};
 use scene::render::{Framebuffer, RenderOptions as SceneOptions, RenderStats, Renderer};
 use scene::{Camera, Lighting, Projection, RenderSettings, SceneError, Shading, TriangleSource};
 use serde::Serialize;
@@ -43,6 +44,15 @@ pub enum KernelError {
     Unsupported(String),
     #[error("{0}")]
     NotAvailable(String),
+    /// Stopped by the progress hook (Ctrl-C) after this many cycles; waves are closed.
+    #[error("interrupted after {0} cycles")]
+    Interrupted(u64),
+    /// `--engine both`: the model and the RTL disagree.
+    #[error("model and RTL differ: {0}")]
+    Mismatch(String),
+    /// An engine outside this crate failed (the RTL).
+    #[error("{0}")]
+    Engine(String),
 }
 
 /// Options of [`render`].
@@ -143,6 +153,8 @@ pub struct KernelStats {
     pub clear_cycles: u64,
     pub pieces: u64,
     pub batches: u64,
+    /// Kernel runs: 1, or more for scenes of over [`CHUNK_BATCHES`] batches.
+    pub chunks: u64,
     /// Fragments sent to the Z-buffer and on screen (= the reference's fragment count).
     pub fragments: u64,
     pub fragments_per_cycle: f64,
@@ -197,6 +209,17 @@ pub struct RenderOutput {
     pub reference: Option<Framebuffer>,
     /// The kernel's Z-buffer depths (kernel units), row-major.
     pub depth: Option<Vec<u16>>,
+}
+
+/// The viewport limit of the kernel engines (the Z-buffer of the model and the RTL).
+pub fn check_viewport(w: u32, h: u32) -> Result<(), KernelError> {
+    if w == 0 || h == 0 || w > MAX_VIEWPORT || h > MAX_VIEWPORT {
+        return Err(KernelError::Unsupported(format!(
+            "viewport {w}x{h} is larger than the hardware supports: the Z-buffer is at most \
+             {MAX_VIEWPORT}x{MAX_VIEWPORT} (width and height 1..={MAX_VIEWPORT})"
+        )));
+    }
+    Ok(())
 }
 
 /// Camera and lighting exactly as `scene::render_scene` chooses them.
@@ -262,15 +285,45 @@ fn shape_key(pieces: &[(Half, Piece)], strategy: Strategy) -> ShapeKey {
     }
 }
 
-/// Render `spec` with `opts`.
+/// Render `spec` with `opts` (the model or the reference; the RTL engines need the
+/// testbench crate's [`render_with`] factory, as `morpho render` does).
 pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelError> {
+    if matches!(opts.engine, Engine::Rtl | Engine::Both) {
+        return Err(KernelError::NotAvailable(
+            "engine rtl/both: the RTL is driven by the testbench crate (morpho render, \
+             testbench::render_rtl); kernels::render runs the model or the reference"
+                .into(),
+        ));
+    }
+    render_with(
+        spec,
+        opts,
+        &mut |s| Ok(Box::new(ModelEngine::new(s)?)),
+        &mut |_, _, _| true,
+    )
+}
+
+/// Render `spec` with `opts`, the kernel on the engine `factory` builds (called once, at
+/// the first chunk), `progress` polled every [`POLL_CYCLES`] cycles.
+pub fn render_with(
+    spec: &str,
+    opts: &RenderOptions,
+    factory: &mut EngineFactory,
+    progress: &mut RenderPoll,
+) -> Result<RenderOutput, KernelError> {
     if opts.shading == Shading::Phong && opts.engine != Engine::Reference {
         return Err(KernelError::Unsupported(
             "the kernel shades per vertex (Gouraud or flat); Phong needs per-pixel lighting".into(),
         ));
     }
+    if let Some((w, h)) = opts.size {
+        check_viewport(w, h)?;
+    }
     let (mut stream, camera, lighting) = camera_and_lighting(spec, opts)?;
     let (w, h) = (camera.width(), camera.height());
+    if opts.engine != Engine::Reference {
+        check_viewport(w, h)?;
+    }
     let bits = format::subpixel_bits(w, h);
     let sopts = SceneOptions {
         subpixel_bits: bits,
@@ -313,29 +366,44 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
             depth: None,
         });
     }
-    if matches!(opts.engine, Engine::Rtl | Engine::Both) {
-        return Err(KernelError::NotAvailable(
-            "engine rtl/both: driving the RTL (hdl::harness::RtlModule) from the model's \
-             TinyRISC is not available yet; use --engine model or --engine reference"
-                .into(),
-        ));
-    }
-
-    // Host side: project, light, snap (scene crate), set up pieces, pack batches.
+    // Host side: project, light, snap (scene crate), set up pieces, pack batches, and run
+    // the kernel on every CHUNK_BATCHES batches (bounded memory for any scene size).
     let renderer = Renderer::new(&camera, &lighting, sopts)?;
     let mut packer = Packer::new(opts.strategy);
     let mut rstats = RenderStats::default();
     let mut tris = Vec::new();
     let mut screen = Vec::new();
+    let mut chunks = Chunker {
+        opts,
+        w,
+        h,
+        factory,
+        engine: None,
+        kernel: None,
+        chunks: 0,
+        batches: 0,
+        triangles: 0,
+        poll: progress,
+    };
     // (shape key, pieces) of the current sort window.
     let mut window: Vec<(ShapeKey, Vec<(Half, Piece)>)> = Vec::new();
-    let flush = |window: &mut Vec<(ShapeKey, Vec<(Half, Piece)>)>, packer: &mut Packer| {
+    let flush = |window: &mut Vec<(ShapeKey, Vec<(Half, Piece)>)>,
+                 packer: &mut Packer,
+                 chunks: &mut Chunker,
+                 triangles: u64|
+     -> Result<(), KernelError> {
         if opts.sort {
             window.sort_by_key(|w| w.0);
         }
         for (_, p) in window.drain(..) {
             packer.add(&p);
+            // Whole S2 pairs only: `Packer` pushes a group's two batches together.
+            if packer.batches.len() >= CHUNK_BATCHES {
+                chunks.triangles = triangles;
+                chunks.run(&std::mem::take(&mut packer.batches), false)?;
+            }
         }
+        Ok(())
     };
     loop {
         tris.clear();
@@ -351,99 +419,35 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
                 let pieces = setup_triangle(st, w, h, &opts.setup)?;
                 window.push((shape_key(&pieces, opts.strategy), pieces));
                 if window.len() >= SORT_WINDOW {
-                    flush(&mut window, &mut packer);
+                    flush(&mut window, &mut packer, &mut chunks, rstats.triangles_in)?;
                 }
             }
         }
     }
-    flush(&mut window, &mut packer);
-    let (batches, pieces) = packer.finish();
+    flush(&mut window, &mut packer, &mut chunks, rstats.triangles_in)?;
+    let (last, pieces) = packer.finish();
+    chunks.triangles = rstats.triangles_in;
+    if !last.is_empty() || chunks.chunks == 0 {
+        chunks.run(&last, true)?;
+    }
+    drop(last);
+    let (n_chunks, n_batches) = (chunks.chunks, chunks.batches);
+    let kernel = chunks
+        .kernel
+        .take()
+        .expect("kernel built by the first chunk");
+    let out = chunks
+        .engine
+        .as_mut()
+        .expect("engine started by the first chunk")
+        .finish()?;
+    let (depth, colours) = (out.depth, out.colour);
 
-    // The kernel image and the scene data.
-    let params = gen::KernelParams {
-        data_base: 0,
-        unroll: opts.unroll,
-        refill: opts.refill,
-    };
-    let kernel =
-        gen::build(opts.data_base, &params).map_err(|e| KernelError::Asm(e.to_string()))?;
-    let data = pack::data_words(&batches, format::clear_word(opts.background));
-    let mut image = kernel.image.clone();
-    let data_end = kernel.data_base as u64 + data.len() as u64;
-    image.segments.push(Segment {
-        addr: kernel.data_base,
-        words: data,
-    });
-    let mem_words = (data_end as usize).next_power_of_two().max(1 << 20);
-    if mem_words > 1 << 28 {
-        return Err(KernelError::Unsupported(format!(
-            "scene data needs {data_end} words of external memory (the model has at most 256 Mi)"
-        )));
-    }
-    if w > 4096 || h > 4096 {
-        return Err(KernelError::Unsupported(format!(
-            "{w}x{h}: the Z-buffer is at most 4096x4096"
-        )));
-    }
-    let cfg = Config {
-        z_width: w,
-        z_height: h,
-        mem_words,
-        max_cycles: opts.max_cycles,
-        fb_depth: crate::gen::FB_DEPTH,
-        ..Config::default()
-    };
-    let mut m = Machine::with_image(&cfg, &image)?;
-    if let Some(p) = &opts.vcd {
-        if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-            let _ = std::fs::create_dir_all(dir);
-        }
-        m.open_vcd(p)?;
-    }
-    let mut profile = Vec::new();
-    let run = if opts.profile {
-        // Step by step, attributing each cycle to the label at or below the pc.
-        let mut labels: Vec<(u32, String)> = kernel
-            .labels
-            .iter()
-            .filter(|(_, n)| !n.starts_with('_'))
-            .cloned()
-            .collect();
-        labels.sort();
-        let mut counts = vec![0u64; labels.len()];
-        while !m.halted() && m.cycle() < opts.max_cycles {
-            let pc = m.risc().pc;
-            let i = labels.partition_point(|(a, _)| *a <= pc);
-            if i > 0 {
-                counts[i - 1] += 1;
-            }
-            m.step()?;
-        }
-        m.finish_vcd()?;
-        let mut by_name: std::collections::BTreeMap<String, u64> = Default::default();
-        for ((_, n), c) in labels.iter().zip(&counts) {
-            // Fold the per-set copies (`row_0`, `row_1`) and generated labels together.
-            let base = n
-                .trim_end_matches(|ch: char| ch.is_ascii_digit())
-                .trim_end_matches('_');
-            *by_name.entry(base.to_string()).or_default() += c;
-        }
-        profile = by_name.into_iter().filter(|(_, c)| *c > 0).collect();
-        m.report(opts.max_cycles)
-    } else {
-        m.run(opts.max_cycles)?
-    };
-    if run.outcome == Outcome::CycleLimit {
-        return Err(KernelError::CycleLimit(run.cycles));
-    }
-
-    // Read the Z-buffer back.
-    let zb = m.module().zbuf();
+    // The Z-buffer read back.
     let mut fb = Framebuffer::new(w, h, opts.background)?;
-    for (i, c) in zb.colours().iter().enumerate() {
+    for (i, c) in colours.iter().enumerate() {
         fb.color[3 * i..3 * i + 3].copy_from_slice(&format::unbias_colour(*c));
     }
-    let depth = zb.depths().to_vec();
     for (d, z) in fb.depth.iter_mut().zip(&depth) {
         *d = if *z == 0 {
             0.0
@@ -453,16 +457,17 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
     }
 
     let mut stats = kernel_stats(
-        &run,
+        &out.run,
         &kernel,
         pieces,
-        batches.len() as u64,
+        n_batches,
         w,
         h,
         rstats.triangles_in,
         opts,
     );
-    stats.profile = profile;
+    stats.profile = out.profile;
+    stats.chunks = n_chunks;
     let reference = reference(opts.compare)?;
     let error = reference.as_ref().map(|(r, s)| compare(&fb, &depth, r, s));
     Ok(RenderOutput {
@@ -483,6 +488,290 @@ pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelEr
         reference: reference.map(|r| r.0),
         depth: Some(depth),
     })
+}
+
+/// Batches per kernel run: a scene with more is rendered in chunks of this many, the
+/// Z-buffer kept between them (docs/kernels.md §7). 2048 batches are 2.4 Mi words (9 MiB)
+/// of external memory, and about 64 K triangles (S2).
+pub const CHUNK_BATCHES: usize = 2048;
+
+/// Cycles between two calls of an engine's poll hook (progress, Ctrl-C).
+pub const POLL_CYCLES: u64 = 1 << 14;
+
+/// The largest viewport: the Z-buffer (model and RTL) is at most this wide and high.
+pub const MAX_VIEWPORT: u32 = 4096;
+
+/// What an engine is given to run the kernel: the machine configuration (Z-buffer size,
+/// frame-buffer depth, memory words), the kernel image (program and contexts; the scene
+/// data is passed per chunk) and the run options.
+pub struct EngineSetup {
+    pub cfg: Config,
+    pub kernel: gen::KernelSource,
+    /// VCD of the whole run (all chunks), architecture.md §6 names.
+    pub vcd: Option<PathBuf>,
+    /// Attribute cycles to program labels (the model only).
+    pub profile: bool,
+}
+
+/// An engine's result over all chunks.
+pub struct EngineOutput {
+    /// Cycles and counters summed over the chunks (outcome of the last).
+    pub run: RunReport,
+    /// The Z-buffer, row-major: depths (kernel units) and colours (biased, as stored).
+    pub depth: Vec<u16>,
+    pub colour: Vec<u32>,
+    /// Cycles per program region (with `profile`).
+    pub profile: Vec<(String, u64)>,
+}
+
+/// The poll hook an engine calls every [`POLL_CYCLES`] cycles with its name and the
+/// cycles run so far (all chunks); `false` asks it to stop ([`KernelError::Interrupted`]).
+pub type Poll<'a> = dyn FnMut(&str, u64) -> bool + 'a;
+
+/// A machine that runs the kernel: the model here, the RTL in the testbench crate.
+pub trait KernelEngine {
+    /// Runs the kernel once, to its halt, on `data` (header and batches) written at the
+    /// kernel's data base; the Z-buffer and the cycle count carry over from the previous
+    /// chunk. Stops with [`KernelError::Interrupted`] (waves closed) when `poll` says so.
+    /// Returns the cycles run so far, or [`KernelError::CycleLimit`] at the cycle limit.
+    fn run_chunk(&mut self, data: &[u32], poll: &mut Poll) -> Result<u64, KernelError>;
+    /// Closes the waves and returns the summed counters and the Z-buffer.
+    fn finish(&mut self) -> Result<EngineOutput, KernelError>;
+}
+
+/// Builds the engine once the first chunk is known.
+pub type EngineFactory<'a> =
+    dyn FnMut(&EngineSetup) -> Result<Box<dyn KernelEngine>, KernelError> + 'a;
+
+/// The progress hook of [`render_with`]: engine name, cycles so far, triangles read so
+/// far; `false` stops the render.
+pub type RenderPoll<'a> = dyn FnMut(&str, u64, u64) -> bool + 'a;
+
+struct Chunker<'a, 'b, 'c> {
+    opts: &'a RenderOptions,
+    w: u32,
+    h: u32,
+    factory: &'b mut EngineFactory<'c>,
+    engine: Option<Box<dyn KernelEngine>>,
+    kernel: Option<gen::KernelSource>,
+    chunks: u64,
+    batches: u64,
+    triangles: u64,
+    poll: &'b mut RenderPoll<'c>,
+}
+
+impl Chunker<'_, '_, '_> {
+    /// One kernel run over `batches` (`last`: no more follow).
+    fn run(&mut self, batches: &[Box<pack::Batch>], last: bool) -> Result<(), KernelError> {
+        let opts = self.opts;
+        if self.engine.is_none() {
+            // A scene of one chunk gets the plain kernel (cycles as without chunking).
+            let params = gen::KernelParams {
+                data_base: 0,
+                unroll: opts.unroll,
+                refill: opts.refill,
+                reentrant: !last,
+            };
+            let kernel =
+                gen::build(opts.data_base, &params).map_err(|e| KernelError::Asm(e.to_string()))?;
+            let words = |n: usize| {
+                kernel.data_base as u64 + (HEADER_WORDS + n as u32 * gen::BATCH_WORDS) as u64
+            };
+            let data_end = words(if last {
+                batches.len()
+            } else {
+                CHUNK_BATCHES + 64
+            });
+            if data_end > 1 << 28 {
+                return Err(KernelError::Unsupported(format!(
+                    "scene data needs {data_end} words of external memory (the model has at most 256 Mi)"
+                )));
+            }
+            let cfg = Config {
+                z_width: self.w,
+                z_height: self.h,
+                mem_words: (data_end as usize).next_power_of_two().max(1 << 20),
+                max_cycles: opts.max_cycles,
+                fb_depth: crate::gen::FB_DEPTH,
+                ..Config::default()
+            };
+            let setup = EngineSetup {
+                cfg,
+                kernel,
+                vcd: opts.vcd.clone(),
+                profile: opts.profile,
+            };
+            self.engine = Some((self.factory)(&setup)?);
+            self.kernel = Some(setup.kernel);
+        }
+        let cap = CHUNK_BATCHES + 64;
+        let clear = format::clear_word(opts.background);
+        let triangles = self.triangles;
+        let poll = &mut *self.poll;
+        let engine = self.engine.as_mut().expect("engine");
+        // A packer step can overshoot CHUNK_BATCHES (a triangle of many pieces): split,
+        // keeping S2's pairs of batches together.
+        let step = match opts.strategy {
+            Strategy::S2 => cap & !1,
+            Strategy::S1 => cap,
+        };
+        for part in batches.chunks(step) {
+            let mut data = pack::data_words(part, clear);
+            data[2] = (self.chunks > 0) as u32;
+            engine.run_chunk(&data, &mut |name: &str, c: u64| poll(name, c, triangles))?;
+            self.chunks += 1;
+            self.batches += part.len() as u64;
+        }
+        Ok(())
+    }
+}
+
+/// Adds one chunk's TinyRISC counters (the TinyRISC restarts per chunk).
+pub fn add_risc_counters(sum: &mut RiscCounters, c: &RiscCounters) {
+    let RiscCounters {
+        instructions,
+        morpho_instructions,
+        taken_branches,
+        loads,
+        stores,
+        stalls,
+    } = c;
+    sum.instructions += instructions;
+    sum.morpho_instructions += morpho_instructions;
+    sum.taken_branches += taken_branches;
+    sum.loads += loads;
+    sum.stores += stores;
+    let s = &mut sum.stalls;
+    s.branch += stalls.branch;
+    s.load_use += stalls.load_use;
+    s.two_cycle += stalls.two_cycle;
+    s.dma_busy += stalls.dma_busy;
+    s.fb_interlock += stalls.fb_interlock;
+    s.array_drain += stalls.array_drain;
+    s.zclr += stalls.zclr;
+}
+
+/// The kernel on the behavioural model.
+pub struct ModelEngine {
+    m: Machine,
+    entry: u32,
+    data_base: u32,
+    max_cycles: u64,
+    /// TinyRISC counters of the finished chunks.
+    risc: RiscCounters,
+    /// With profiling: labels by address and cycles per label.
+    labels: Option<(Vec<(u32, String)>, Vec<u64>)>,
+}
+
+impl ModelEngine {
+    pub fn new(setup: &EngineSetup) -> Result<Self, KernelError> {
+        let mut m = Machine::with_image(&setup.cfg, &setup.kernel.image)?;
+        if let Some(p) = &setup.vcd {
+            if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+                let _ = std::fs::create_dir_all(dir);
+            }
+            m.open_vcd(p)?;
+        }
+        let labels = setup.profile.then(|| {
+            let mut labels: Vec<(u32, String)> = setup
+                .kernel
+                .labels
+                .iter()
+                .filter(|(_, n)| !n.starts_with('_'))
+                .cloned()
+                .collect();
+            labels.sort();
+            let n = labels.len();
+            (labels, vec![0u64; n])
+        });
+        Ok(ModelEngine {
+            m,
+            entry: setup.kernel.image.entry,
+            data_base: setup.kernel.data_base,
+            max_cycles: setup.cfg.max_cycles,
+            risc: RiscCounters::default(),
+            labels,
+        })
+    }
+
+    fn steps(&mut self, poll: &mut Poll) -> Result<(), KernelError> {
+        while !self.m.halted() && self.m.cycle() < self.max_cycles {
+            let stop = (self.m.cycle() + POLL_CYCLES).min(self.max_cycles);
+            match &mut self.labels {
+                None => while self.m.cycle() < stop && self.m.step()? {},
+                Some((labels, counts)) => {
+                    // Attribute each cycle to the label at or below the pc.
+                    while self.m.cycle() < stop && !self.m.halted() {
+                        let pc = self.m.risc().pc;
+                        let i = labels.partition_point(|(a, _)| *a <= pc);
+                        if i > 0 {
+                            counts[i - 1] += 1;
+                        }
+                        self.m.step()?;
+                    }
+                }
+            }
+            if !poll("model", self.m.cycle()) {
+                return Err(KernelError::Interrupted(self.m.cycle()));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl KernelEngine for ModelEngine {
+    fn run_chunk(&mut self, data: &[u32], poll: &mut Poll) -> Result<u64, KernelError> {
+        if self.m.cycle() > 0 {
+            // Re-enter the program; module state (Z-buffer included) and cycles carry on.
+            add_risc_counters(&mut self.risc, self.m.risc().stats());
+            self.m.risc_mut().reset(self.entry);
+        }
+        let mem = self.m.memory_mut();
+        for (i, w) in data.iter().enumerate() {
+            if !mem.set(self.data_base + i as u32, *w) {
+                return Err(KernelError::Unsupported(format!(
+                    "chunk of {} words at {:#x} does not fit the memory ({} words)",
+                    data.len(),
+                    self.data_base,
+                    mem.len()
+                )));
+            }
+        }
+        let mut r = self.steps(poll);
+        if r.is_ok() && !self.m.halted() {
+            r = Err(KernelError::CycleLimit(self.m.cycle()));
+        }
+        if r.is_err() {
+            // Leave a valid, closed VCD behind on every exit path.
+            let _ = self.m.finish_vcd();
+        }
+        r.map(|()| self.m.cycle())
+    }
+
+    fn finish(&mut self) -> Result<EngineOutput, KernelError> {
+        self.m.finish_vcd()?;
+        let mut run = self.m.report(self.max_cycles);
+        add_risc_counters(&mut run.counters.risc, &self.risc);
+        let mut profile = Vec::new();
+        if let Some((labels, counts)) = &self.labels {
+            let mut by_name: std::collections::BTreeMap<String, u64> = Default::default();
+            for ((_, n), c) in labels.iter().zip(counts) {
+                // Fold the per-set copies (`row_0`, `row_1`) and generated labels together.
+                let base = n
+                    .trim_end_matches(|ch: char| ch.is_ascii_digit())
+                    .trim_end_matches('_');
+                *by_name.entry(base.to_string()).or_default() += c;
+            }
+            profile = by_name.into_iter().filter(|(_, c)| *c > 0).collect();
+        }
+        let zb = self.m.module().zbuf();
+        Ok(EngineOutput {
+            run,
+            depth: zb.depths().to_vec(),
+            colour: zb.colours().to_vec(),
+            profile,
+        })
+    }
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -527,6 +816,7 @@ fn kernel_stats(
         clear_cycles: clear,
         pieces,
         batches,
+        chunks: 1,
         fragments,
         fragments_per_cycle: fragments as f64 / cycles.max(1) as f64,
         fragments_per_cycle_no_clear: fragments as f64 / busy as f64,

@@ -2,3 +2,4 @@
 //! comparison, waveform diffing, random program generators, progress reporting).
 
 pub mod progress;
+pub mod render_rtl;

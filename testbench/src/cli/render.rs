@@ -4,15 +4,17 @@ use super::{write_output, CliError};
 use kernels::gen::Refill;
 use kernels::{Engine as KEngine, KernelError, RenderOptions, Strategy};
 use scene::{Projection, Shading};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use testbench::progress::{self, Progress};
+use testbench::render_rtl::{BothEngine, RtlEngine};
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Engine {
     /// The kernel on the behavioural model
     Model,
-    /// The kernel on the RTL (model TinyRISC driving hdl's RtlModule): not available yet
+    /// The kernel on the RTL (the model's TinyRISC driving hdl's RtlModule; ~4.5 k cycles/s)
     Rtl,
-    /// Both, in lockstep: not available yet
+    /// The model and the RTL on the same data; fails unless image, Z-buffer and cycles match
     Both,
     /// The scene crate's f64 reference renderer only
     Reference,
@@ -53,7 +55,7 @@ pub struct Args {
     strategy: StrategyArg,
 
     /// Image size WxH (default: the scene's viewport, else 1024x1024)
-    #[arg(long, value_name = "WxH", value_parser = super::run::parse_size)]
+    #[arg(long, value_name = "WxH", value_parser = parse_viewport)]
     size: Option<(u32, u32)>,
 
     /// Projection: front|side|plan, cavalier[:VIEW], cabinet[:VIEW], perspective[:FOV[:VIEW]]
@@ -72,7 +74,8 @@ pub struct Args {
     #[arg(long, value_name = "FILE")]
     reference_png: Option<PathBuf>,
 
-    /// Stream a VCD of the model run (docs/architecture.md §6 names; large)
+    /// Stream a VCD of the run (docs/architecture.md §6 names; large). With --engine both:
+    /// two files, FILE with .model.vcd and .rtl.vcd extensions
     #[arg(long, value_name = "FILE")]
     vcd: Option<PathBuf>,
 
@@ -111,13 +114,28 @@ pub struct Args {
     #[arg(long, default_value = "sync", value_parser = parse_refill)]
     refill: Refill,
 
-    /// Stop the model after this many cycles
+    /// Stop the kernel after this many cycles (over all chunks)
     #[arg(long, value_name = "N", default_value_t = 4_000_000_000)]
     max_cycles: u64,
 
     /// Write the generated kernel sources (kernel.s, kernel.ctx) into DIR
     #[arg(long, value_name = "DIR")]
     dump_kernel: Option<PathBuf>,
+}
+
+/// `WxH` within the hardware's viewport (the same limit the engines check).
+fn parse_viewport(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WxH (e.g. 256x256), found '{s}'"))?;
+    let num = |t: &str| {
+        t.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("'{t}' is not a number (in '{s}')"))
+    };
+    let (w, h) = (num(w)?, num(h)?);
+    kernels::render::check_viewport(w, h).map_err(|e| e.to_string())?;
+    Ok((w, h))
 }
 
 fn parse_refill(s: &str) -> Result<Refill, String> {
@@ -136,8 +154,27 @@ fn kernel_error(e: KernelError) -> CliError {
     match e {
         KernelError::Asm(m) => CliError::Internal(m),
         KernelError::Sim(e) => CliError::Internal(format!("simulation: {e}")),
+        KernelError::Mismatch(m) => CliError::Internal(format!("model and RTL differ: {m}")),
+        KernelError::Engine(m) => CliError::Internal(m),
         other => CliError::input(other.to_string()),
     }
+}
+
+/// `x.vcd` → `x.model.vcd` and `x.rtl.vcd` (for --engine both).
+fn split_vcd(p: &Path) -> (PathBuf, PathBuf) {
+    let stem = p
+        .file_stem()
+        .unwrap_or_default()
+        .to_string_lossy()
+        .into_owned();
+    let ext = p
+        .extension()
+        .map(|e| e.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "vcd".into());
+    (
+        p.with_file_name(format!("{stem}.model.{ext}")),
+        p.with_file_name(format!("{stem}.rtl.{ext}")),
+    )
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
@@ -186,6 +223,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
         sort: !args.no_sort,
         ..RenderOptions::default()
     };
+    if args.profile && matches!(args.engine, Engine::Rtl | Engine::Both) {
+        return Err(CliError::Usage(
+            "--profile attributes model cycles: use it with --engine model".into(),
+        ));
+    }
     // Output folders first, so a long render is not lost to a missing directory.
     for p in [&args.png, &args.reference_png, &args.vcd]
         .into_iter()
@@ -193,7 +235,48 @@ pub fn run(args: Args) -> Result<(), CliError> {
     {
         super::create_parent(p)?;
     }
-    let out = kernels::render(&args.scene, &opts).map_err(kernel_error)?;
+    let vcds = match (&args.vcd, args.engine) {
+        (Some(p), Engine::Both) => {
+            let (m, r) = split_vcd(p);
+            vec![m, r]
+        }
+        (Some(p), Engine::Model | Engine::Rtl) => vec![p.clone()],
+        _ => Vec::new(),
+    };
+    progress::install_interrupt_handler();
+    let bar = Progress::spinner("cycles", "render");
+    let engine = args.engine;
+    let mut factory = |setup: &kernels::render::EngineSetup| -> Result<Box<dyn kernels::render::KernelEngine>, KernelError> {
+        Ok(match engine {
+            Engine::Rtl => Box::new(RtlEngine::new(setup)?),
+            Engine::Both => Box::new(BothEngine::new(
+                setup,
+                vcds.first().cloned(),
+                vcds.get(1).cloned(),
+            )?),
+            Engine::Model | Engine::Reference => Box::new(kernels::render::ModelEngine::new(setup)?),
+        })
+    };
+    let mut poll = |name: &str, cycles: u64, triangles: u64| {
+        bar.set_position(cycles);
+        bar.set_message(format!("{name} ({triangles} triangles read)"));
+        !progress::interrupted()
+    };
+    let out = kernels::render::render_with(&args.scene, &opts, &mut factory, &mut poll);
+    bar.finish();
+    let out = match out {
+        Err(KernelError::Interrupted(cycles)) => {
+            let closed = if vcds.is_empty() {
+                String::new()
+            } else {
+                let names: Vec<String> = vcds.iter().map(|p| p.display().to_string()).collect();
+                format!("; VCD closed: {}", names.join(", "))
+            };
+            eprintln!("interrupted after {cycles} cycles{closed}");
+            std::process::exit(130);
+        }
+        r => r.map_err(kernel_error)?,
+    };
     if let Some(p) = &args.png {
         out.framebuffer
             .write_png(p)
@@ -207,6 +290,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .map(|s| s + "\n")
             .map_err(|e| CliError::Internal(format!("JSON: {e}")))
     };
+    if args.engine == Engine::Both {
+        // Reaching here means the engines agreed.
+        let k = out.report.kernel.as_ref().map(|k| k.cycles).unwrap_or(0);
+        let msg =
+            format!("model and RTL agree: identical image, Z-buffer and cycle count ({k} cycles)");
+        // Keep stdout pure JSON with `--json -`.
+        if args.json.as_deref().is_some_and(|p| p.as_os_str() == "-") {
+            eprintln!("{msg}");
+        } else {
+            write_output(None, format!("{msg}\n").as_bytes())?;
+        }
+    }
+    if !vcds.is_empty() {
+        let names: Vec<String> = vcds.iter().map(|p| p.display().to_string()).collect();
+        eprintln!("VCD written: {}", names.join(", "));
+    }
     match args.json.as_deref() {
         Some(p) if p.as_os_str() == "-" => write_output(None, json()?.as_bytes()),
         Some(p) => {

@@ -1,0 +1,449 @@
+//! The RTL as a machine for the rendering kernel: the model's TinyRISC drives the rust-hdl
+//! `ReconfigurableModule` through its command bus (docs/architecture.md §4.1), the run
+//! reported in the model engine's format. [`RtlDriver`] is the loop `morpho run --engine rtl`
+//! and `morpho render --engine rtl|both` share; [`RtlEngine`] and [`BothEngine`] plug it
+//! into `kernels::render_with` (docs/kernels.md §7).
+//!
+//! The module's counters are derived from what the RTL shows each cycle: commands, status,
+//! the cells' context registers, awake bits and flags, and the Z-buffer's latched requests and
+//! commits. Two model counters have no RTL observable and stay 0: 16-bit overflow events and
+//! Z-port conflicts (arbitration happens before a request is latched).
+
+use hdl::harness::{RtlError, RtlModule};
+use hdl::RtlConfig;
+use kernels::render::{
+    add_risc_counters, EngineOutput, EngineSetup, KernelEngine, ModelEngine, Poll, POLL_CYCLES,
+};
+use kernels::KernelError;
+use model::image::MemoryImage;
+use model::isa::{Context, Instr, RcOp};
+use model::sim::state::{CellState, Command, Status};
+use model::sim::{
+    Config, Counters, Memory, ModuleStats, Outcome, RiscCounters, RiscError, RunReport, TinyRisc,
+};
+use std::path::Path;
+
+/// How a [`RtlDriver::run`] ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RunEnd {
+    Halted,
+    CycleLimit,
+    /// The poll hook said stop.
+    Interrupted,
+}
+
+/// The model's TinyRISC and external memory around the RTL module.
+pub struct RtlDriver {
+    rtl: RtlModule,
+    mem: Memory,
+    risc: TinyRisc,
+    entry: u32,
+    cfg: Config,
+    stats: ModuleStats,
+    /// TinyRISC counters of the runs before the last [`RtlDriver::restart`].
+    risc_sum: RiscCounters,
+    cycle: u64,
+}
+
+impl RtlDriver {
+    /// Loads `image` into a fresh memory of `cfg.mem_words` and a reset RTL module with
+    /// `cfg`'s Z-buffer and frame buffer; streams the §6 VCD to `vcd`.
+    pub fn new(image: &MemoryImage, cfg: &Config, vcd: Option<&Path>) -> Result<Self, String> {
+        let rcfg = RtlConfig {
+            zbuf_width: cfg.z_width as usize,
+            zbuf_height: cfg.z_height as usize,
+            fb_depth: cfg.fb_depth,
+        };
+        if cfg.cm_depth != 64 {
+            return Err(format!(
+                "the RTL has 64 contexts per set; context-memory depth {} runs on the model only",
+                cfg.cm_depth
+            ));
+        }
+        let mut rtl = RtlModule::new(rcfg).map_err(rtl_err)?;
+        if let Some(p) = vcd {
+            rtl.trace_to(p).map_err(rtl_err)?;
+        }
+        let mut mem = Memory::new(cfg.mem_words);
+        mem.load(image).map_err(|(addr, len)| {
+            format!(
+                "image segment at {addr:#x} ({len} words) does not fit a memory of {} words",
+                cfg.mem_words
+            )
+        })?;
+        Ok(RtlDriver {
+            rtl,
+            mem,
+            risc: TinyRisc::new(image.entry),
+            entry: image.entry,
+            cfg: *cfg,
+            stats: ModuleStats::default(),
+            risc_sum: RiscCounters::default(),
+            cycle: 0,
+        })
+    }
+
+    pub fn memory_mut(&mut self) -> &mut Memory {
+        &mut self.mem
+    }
+
+    pub fn rtl(&self) -> &RtlModule {
+        &self.rtl
+    }
+
+    /// Cycles run since reset (over all restarts).
+    pub fn cycles(&self) -> u64 {
+        self.cycle
+    }
+
+    /// Restarts the TinyRISC at the image's entry; the module (Z-buffer included), the
+    /// memory and the cycle count carry on.
+    pub fn restart(&mut self) {
+        add_risc_counters(&mut self.risc_sum, self.risc.stats());
+        self.risc = TinyRisc::new(self.entry);
+    }
+
+    /// Runs until halt, `cfg.max_cycles` cycles in total, or `poll(cycles)` (called every
+    /// [`POLL_CYCLES`] cycles) returning false.
+    pub fn run(&mut self, poll: &mut dyn FnMut(u64) -> bool) -> Result<RunEnd, String> {
+        let max = self.cfg.max_cycles;
+        while !self.risc.halted() && self.cycle < max {
+            self.cycle_once()?;
+            if self.cycle % POLL_CYCLES == 0 && !poll(self.cycle) {
+                return Ok(RunEnd::Interrupted);
+            }
+        }
+        Ok(if self.risc.halted() {
+            RunEnd::Halted
+        } else {
+            RunEnd::CycleLimit
+        })
+    }
+
+    fn cycle_once(&mut self) -> Result<(), String> {
+        let cycle = self.cycle;
+        // Start-of-cycle status: the busy flags are registered outputs.
+        let u = self.rtl.design();
+        let pre = Status {
+            dma_busy: u.dma_busy.val(),
+            dma_set: u.dma_set.val() as u8,
+            dma_is_fb: u.dma_is_fb.val(),
+            array_busy: u.array_busy.val(),
+            zclr_busy: u.zclr_busy.val(),
+            ..Status::default()
+        };
+        let issue = self
+            .risc
+            .begin_cycle(&pre, &self.mem)
+            .map_err(|e| risc_error(e, cycle))?;
+        count_cells(&self.rtl.cells(), &mut self.stats);
+        count_command(&issue.cmd, &mut self.stats);
+        let mut bad_addr = None;
+        let mem = &mut self.mem;
+        let st = self
+            .rtl
+            .cycle(&issue.cmd, &mut |addr, we, wdata| {
+                let ok = if we {
+                    mem.set(addr, wdata)
+                } else {
+                    return mem.get(addr).unwrap_or_else(|| {
+                        bad_addr = Some(("DMA read", addr));
+                        0
+                    });
+                };
+                if !ok {
+                    bad_addr = Some(("DMA write", addr));
+                }
+                0
+            })
+            .map_err(rtl_err)?;
+        if let Some((what, addr)) = bad_addr {
+            return Err(format!(
+                "cycle {cycle}, pc {:#x}: {what} at address {addr:#x} outside memory ({} words)",
+                self.risc.dma_pc(),
+                self.mem.len()
+            ));
+        }
+        self.stats.dma.busy_cycles += st.dma_busy as u64;
+        count_z(&self.rtl, &self.cfg, &mut self.stats);
+        self.risc.end_cycle(&issue, &st, &mut self.mem);
+        self.cycle += 1;
+        self.stats.cycles = self.cycle;
+        Ok(())
+    }
+
+    /// Closes the VCD (idempotent) and reports the run so far in the model's format.
+    pub fn finish(&mut self) -> Result<RunReport, String> {
+        self.rtl.finish().map_err(rtl_err)?;
+        let mut risc = self.risc_sum;
+        add_risc_counters(&mut risc, self.risc.stats());
+        Ok(RunReport {
+            outcome: if self.risc.halted() {
+                Outcome::Halted
+            } else {
+                Outcome::CycleLimit
+            },
+            cycles: self.cycle,
+            max_cycles: self.cfg.max_cycles,
+            pc: self.risc.pc,
+            regs: *self.risc.regs(),
+            counters: Counters {
+                risc,
+                module: self.stats,
+            },
+        })
+    }
+}
+
+/// Load `image`, run it on the RTL for at most `cfg.max_cycles` cycles (`morpho run
+/// --engine rtl`).
+pub fn run_image_rtl(
+    image: &MemoryImage,
+    cfg: &Config,
+    vcd: Option<&Path>,
+) -> Result<RunReport, String> {
+    let mut d = RtlDriver::new(image, cfg, vcd)?;
+    d.run(&mut |_| true)?;
+    d.finish()
+}
+
+fn rtl_err(e: RtlError) -> String {
+    format!("RTL: {e}")
+}
+
+fn risc_error(e: RiscError, cycle: u64) -> String {
+    format!("cycle {cycle}: {e:?}")
+}
+
+/// Classify every cell by the context it executes this cycle, as the model counts.
+fn count_cells(cells: &[CellState; 64], s: &mut ModuleStats) {
+    for c in cells {
+        let ctx = Context::decode(c.ctx).unwrap_or(Context::KEEPP);
+        if !c.awake {
+            s.cells.sleeping += 1;
+            if ctx.op == RcOp::Ptarg && ctx.imm() == Some(c.tag as i16) {
+                s.cells.woken += 1;
+            }
+            continue;
+        }
+        match ctx.op {
+            RcOp::Keepp => s.cells.idle += 1,
+            RcOp::Ptarg => s.cells.executed += 1,
+            RcOp::Pbran => {
+                s.cells.executed += 1;
+                if ctx.cond.holds(c.z, c.n) {
+                    s.cells.slept += 1;
+                }
+            }
+            _ if ctx.cond.holds(c.z, c.n) => s.cells.executed += 1,
+            _ => s.cells.predicated_off += 1,
+        }
+    }
+}
+
+fn count_command(cmd: &Command, s: &mut ModuleStats) {
+    if !cmd.valid {
+        return;
+    }
+    match Instr::decode(cmd.instr) {
+        Ok(Instr::Cbcast { .. }) => s.broadcasts += 1,
+        Ok(Instr::Sbcb { .. } | Instr::Dbcb { .. }) => {
+            s.broadcasts += 1;
+            s.fb_broadcasts += 1;
+        }
+        Ok(Instr::Wfb { .. } | Instr::Wfbi { .. }) => s.fb_line_writes += 1,
+        Ok(Instr::Ldctx { count, .. }) if count > 0 => {
+            s.dma.transfers += 1;
+            s.dma.ldctx_words += count as u64;
+        }
+        Ok(Instr::Ldfb { words, .. }) if words > 0 => {
+            s.dma.transfers += 1;
+            s.dma.ldfb_words += words as u64;
+        }
+        Ok(Instr::Stfb { words, .. }) if words > 0 => {
+            s.dma.transfers += 1;
+            s.dma.stfb_words += words as u64;
+        }
+        Ok(Instr::Zclr { .. }) => s.z.clears += 1,
+        _ => {}
+    }
+}
+
+/// Requests latched this cycle are committed (or not) at its end.
+fn count_z(rtl: &RtlModule, cfg: &Config, s: &mut ModuleStats) {
+    let z = rtl.zcycle();
+    for p in 0..2 {
+        if let Some(r) = z.req[p] {
+            s.z.requests[p] += 1;
+            let (x, y) = (r.x as i16 as i64, r.y as i16 as i64);
+            if x < 0 || y < 0 || x >= cfg.z_width as i64 || y >= cfg.z_height as i64 {
+                s.z.clipped[p] += 1;
+            } else if z.writes[p].is_some() {
+                s.z.writes[p] += 1;
+            } else {
+                s.z.rejects[p] += 1;
+            }
+        }
+    }
+}
+
+/// The kernel on the RTL.
+pub struct RtlEngine {
+    d: RtlDriver,
+    data_base: u32,
+    started: bool,
+}
+
+impl RtlEngine {
+    pub fn new(setup: &EngineSetup) -> Result<Self, KernelError> {
+        let d = RtlDriver::new(&setup.kernel.image, &setup.cfg, setup.vcd.as_deref())
+            .map_err(KernelError::Engine)?;
+        Ok(RtlEngine {
+            d,
+            data_base: setup.kernel.data_base,
+            started: false,
+        })
+    }
+}
+
+impl KernelEngine for RtlEngine {
+    fn run_chunk(&mut self, data: &[u32], poll: &mut Poll) -> Result<u64, KernelError> {
+        if self.started {
+            self.d.restart();
+        }
+        self.started = true;
+        let base = self.data_base;
+        let mem = self.d.memory_mut();
+        for (i, w) in data.iter().enumerate() {
+            if !mem.set(base + i as u32, *w) {
+                return Err(KernelError::Unsupported(format!(
+                    "chunk of {} words at {base:#x} does not fit the memory ({} words)",
+                    data.len(),
+                    mem.len()
+                )));
+            }
+        }
+        let end = self.d.run(&mut |c| poll("rtl", c));
+        let cycles = self.d.cycles();
+        let r = match end {
+            Ok(RunEnd::Halted) => return Ok(cycles),
+            Ok(RunEnd::CycleLimit) => KernelError::CycleLimit(cycles),
+            Ok(RunEnd::Interrupted) => KernelError::Interrupted(cycles),
+            Err(e) => KernelError::Engine(e),
+        };
+        // Leave a valid, closed VCD behind on every exit path.
+        let _ = self.d.finish();
+        Err(r)
+    }
+
+    fn finish(&mut self) -> Result<EngineOutput, KernelError> {
+        let run = self.d.finish().map_err(KernelError::Engine)?;
+        let (depth, colour) = self.d.rtl().zbuffer().into_iter().unzip();
+        Ok(EngineOutput {
+            run,
+            depth,
+            colour,
+            profile: Vec::new(),
+        })
+    }
+}
+
+/// The model and the RTL on the same chunks; fails unless the cycle counts, the Z-buffers'
+/// depths and the colours are identical. The result is the model's (with its counters).
+pub struct BothEngine {
+    model: ModelEngine,
+    rtl: RtlEngine,
+    width: u32,
+}
+
+impl BothEngine {
+    /// `model_vcd`/`rtl_vcd` replace `setup.vcd` for each engine.
+    pub fn new(
+        setup: &EngineSetup,
+        model_vcd: Option<std::path::PathBuf>,
+        rtl_vcd: Option<std::path::PathBuf>,
+    ) -> Result<Self, KernelError> {
+        let one = |vcd| EngineSetup {
+            cfg: setup.cfg,
+            kernel: setup.kernel.clone(),
+            vcd,
+            profile: setup.profile,
+        };
+        Ok(BothEngine {
+            model: ModelEngine::new(&one(model_vcd))?,
+            rtl: RtlEngine::new(&one(rtl_vcd))?,
+            width: setup.cfg.z_width,
+        })
+    }
+}
+
+impl KernelEngine for BothEngine {
+    fn run_chunk(&mut self, data: &[u32], poll: &mut Poll) -> Result<u64, KernelError> {
+        let m = self.model.run_chunk(data, poll)?;
+        let r = self.rtl.run_chunk(data, poll)?;
+        if m != r {
+            return Err(KernelError::Mismatch(format!(
+                "cycle count: model halted after {m} cycles, RTL after {r}"
+            )));
+        }
+        Ok(m)
+    }
+
+    fn finish(&mut self) -> Result<EngineOutput, KernelError> {
+        let m = self.model.finish()?;
+        let r = self.rtl.finish()?;
+        if m.run.cycles != r.run.cycles {
+            return Err(KernelError::Mismatch(format!(
+                "cycle count: model {} cycles, RTL {}",
+                m.run.cycles, r.run.cycles
+            )));
+        }
+        let first = (0..m.depth.len().max(r.depth.len()))
+            .find(|&i| m.depth.get(i) != r.depth.get(i) || m.colour.get(i) != r.colour.get(i));
+        if let Some(i) = first {
+            let w = self.width.max(1) as usize;
+            let show = |d: Option<&u16>, c: Option<&u32>| match (d, c) {
+                (Some(d), Some(c)) => format!("depth {d}, colour {c:#08x}"),
+                _ => "none".to_string(),
+            };
+            return Err(KernelError::Mismatch(format!(
+                "first differing pixel ({}, {}) (Z-buffer entry {i}): model {}, RTL {}",
+                i % w,
+                i / w,
+                show(m.depth.get(i), m.colour.get(i)),
+                show(r.depth.get(i), r.colour.get(i))
+            )));
+        }
+        Ok(m)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn restart_keeps_cycles_and_sums_counters() {
+        // `halt` at 0: one cycle per run.
+        let image = MemoryImage {
+            segments: vec![model::image::Segment {
+                addr: 0,
+                words: vec![Instr::Halt.encode()],
+            }],
+            ..Default::default()
+        };
+        let cfg = Config {
+            z_width: 4,
+            z_height: 4,
+            ..Config::default()
+        };
+        let mut d = RtlDriver::new(&image, &cfg, None).unwrap();
+        assert_eq!(d.run(&mut |_| true).unwrap(), RunEnd::Halted);
+        let once = d.cycles();
+        d.restart();
+        assert_eq!(d.run(&mut |_| true).unwrap(), RunEnd::Halted);
+        let r = d.finish().unwrap();
+        assert_eq!(r.cycles, 2 * once);
+        assert_eq!(r.counters.risc.instructions, 2);
+    }
+}
