@@ -90,6 +90,9 @@ pub struct RenderOptions {
     /// have spans of similar length. Host work per triangle, O(n log n); off = the
     /// source's order (it rejected sorting as too costly for its host).
     pub sort: bool,
+    /// Batches per kernel run ([`CHUNK_BATCHES`]); a scene with more renders in chunks,
+    /// the Z-buffer kept between them. Even (S2 pairs); at least 2.
+    pub chunk_batches: usize,
 }
 
 /// Triangles sorted together (bounds host memory for huge meshes).
@@ -115,6 +118,7 @@ impl Default for RenderOptions {
             profile: false,
             allow_experimental: false,
             sort: true,
+            chunk_batches: CHUNK_BATCHES,
         }
     }
 }
@@ -385,6 +389,7 @@ pub fn render_with(
         triangles: 0,
         poll: progress,
     };
+    let chunk_batches = (opts.chunk_batches.max(2) + 1) & !1;
     // (shape key, pieces) of the current sort window.
     let mut window: Vec<(ShapeKey, Vec<(Half, Piece)>)> = Vec::new();
     let flush = |window: &mut Vec<(ShapeKey, Vec<(Half, Piece)>)>,
@@ -398,7 +403,7 @@ pub fn render_with(
         for (_, p) in window.drain(..) {
             packer.add(&p);
             // Whole S2 pairs only: `Packer` pushes a group's two batches together.
-            if packer.batches.len() >= CHUNK_BATCHES {
+            if packer.batches.len() >= chunk_batches {
                 chunks.triangles = triangles;
                 chunks.run(&std::mem::take(&mut packer.batches), false)?;
             }
@@ -604,7 +609,7 @@ impl Chunker<'_, '_, '_> {
             self.engine = Some((self.factory)(&setup)?);
             self.kernel = Some(setup.kernel);
         }
-        let cap = CHUNK_BATCHES + 64;
+        let cap = opts.chunk_batches.max(2) + 64;
         let clear = format::clear_word(opts.background);
         let triangles = self.triangles;
         let poll = &mut *self.poll;
@@ -900,9 +905,14 @@ impl RenderReport {
             self.strategy.number()
         );
         if let Some(k) = &self.kernel {
+            let chunks = if k.chunks > 1 {
+                format!(" ({} kernel runs)", k.chunks)
+            } else {
+                String::new()
+            };
             let _ = writeln!(
                 s,
-                "cycles {} (Z clear {}), {} pieces in {} batches, {:.1} cycles/triangle",
+                "cycles {} (Z clear {}), {} pieces in {} batches{chunks}, {:.1} cycles/triangle",
                 k.cycles, k.clear_cycles, k.pieces, k.batches, k.cycles_per_triangle
             );
             for sp in &k.speed {

@@ -5,6 +5,7 @@
 //! | spec | contents |
 //! |---|---|
 //! | `builtin:icosphere:N` | unit icosphere, level N (0..=8): 20·4ᴺ faces, 10·4ᴺ+2 vertices; level 2 (320 faces, 162 vertices) is the source's "ball"; `builtin:icosphere` = level 2 |
+//! | `builtin:icostream:N` | the first N triangles (1..=2³²) of the icosphere of the lowest level L with 20·4ᴸ ≥ N, generated one at a time (depth first, the order of `icosphere:L`) and never stored: huge scenes in bounded memory; vertices not shared (3 per triangle) |
 //! | `builtin:cube` | cube [-1,1]³, 24 vertices (4 per side, flat normals), 12 triangles, one colour per side |
 //! | `builtin:triangle` | one triangle in z=0, red/green/blue corners |
 //! | `builtin:overlap` | two overlapping triangles: green at z=+0.5 (drawn first, closer in the front view) and red at z=−0.5 |
@@ -30,10 +31,22 @@ pub enum Builtin {
     Triangle,
     Overlap,
     Fan,
+    /// N triangles streamed by [`IcoStream`].
+    IcoStream(u64),
 }
 
 /// Names accepted after `builtin:` (for help texts).
-pub const BUILTIN_NAMES: &[&str] = &["icosphere:N", "cube", "triangle", "overlap", "fan"];
+pub const BUILTIN_NAMES: &[&str] = &[
+    "icosphere:N",
+    "icostream:N",
+    "cube",
+    "triangle",
+    "overlap",
+    "fan",
+];
+
+/// Most triangles of `builtin:icostream:N`.
+pub const MAX_ICOSTREAM: u64 = 1 << 32;
 
 impl Builtin {
     /// Parses `builtin:NAME[:ARG]` (the `builtin:` prefix is optional).
@@ -69,6 +82,17 @@ impl Builtin {
                 }
                 Ok(Builtin::Icosphere(level))
             }
+            "icostream" => {
+                let n = arg
+                    .and_then(|a| a.parse::<u64>().ok())
+                    .filter(|n| (1..=MAX_ICOSTREAM).contains(n))
+                    .ok_or_else(|| {
+                        err(format!(
+                            "`builtin:icostream:N` needs a triangle count N in 1..={MAX_ICOSTREAM}"
+                        ))
+                    })?;
+                Ok(Builtin::IcoStream(n))
+            }
             "cube" => no_arg(Builtin::Cube),
             "triangle" => no_arg(Builtin::Triangle),
             "overlap" => no_arg(Builtin::Overlap),
@@ -92,12 +116,32 @@ impl Builtin {
             Builtin::Triangle => "builtin:triangle".into(),
             Builtin::Overlap => "builtin:overlap".into(),
             Builtin::Fan => "builtin:fan".into(),
+            Builtin::IcoStream(n) => format!("builtin:icostream:{n}"),
         }
     }
 
-    /// Builds the mesh.
+    /// Builds the mesh (`icostream` materialised: stream it with [`IcoStream`] instead).
     pub fn mesh(&self) -> Mesh {
         match *self {
+            Builtin::IcoStream(n) => {
+                let mut s = IcoStream::new(n);
+                let (mut positions, mut faces) = (Vec::new(), Vec::new());
+                while let Some(t) = s.next_triangle() {
+                    let k = positions.len() as u32;
+                    positions.extend_from_slice(&t.pos);
+                    faces.push([k, k + 1, k + 2]);
+                }
+                let n = positions.len();
+                Mesh {
+                    normals: positions.clone(),
+                    positions,
+                    colors: vec![DEFAULT_COLOR; n],
+                    faces,
+                    viewport: None,
+                    normals_computed: false,
+                    colors_defaulted: true,
+                }
+            }
             Builtin::Icosphere(n) => icosphere(n),
             Builtin::Cube => cube(),
             Builtin::Triangle => flat(
@@ -160,6 +204,129 @@ fn hue(h: f64) -> Vec3 {
         3 => [0.0, x, 1.0],
         4 => [x, 0.0, 1.0],
         _ => [1.0, 0.0, x],
+    }
+}
+
+/// The icosahedron's vertices (on the unit sphere) and faces.
+fn icosahedron() -> (Vec<Vec3>, Vec<[u32; 3]>) {
+    let t = (1.0 + 5f64.sqrt()) / 2.0;
+    let pos = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ]
+    .iter()
+    .map(|&p| math::normalize_or_fallback(p))
+    .collect();
+    let faces = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    (pos, faces)
+}
+
+/// The faces of an icosphere generated depth first, one at a time, in the order of
+/// [`icosphere`] (face i of a level splits into faces 4i..4i+3 of the next); memory is
+/// O(level), whatever the count.
+pub struct IcoStream {
+    base: (Vec<Vec3>, Vec<[u32; 3]>),
+    level: u32,
+    next_base: usize,
+    /// Pending triangles and their level, the next one on top.
+    stack: Vec<([Vec3; 3], u32)>,
+    remaining: u64,
+}
+
+impl IcoStream {
+    /// The first `n` faces of the lowest-level icosphere with at least `n` faces.
+    pub fn new(n: u64) -> IcoStream {
+        let mut level = 0;
+        while 20u64 << (2 * level) < n {
+            level += 1;
+        }
+        IcoStream {
+            base: icosahedron(),
+            level,
+            next_base: 0,
+            stack: Vec::with_capacity(4 * level as usize + 4),
+            remaining: n,
+        }
+    }
+
+    /// Subdivision level of the sphere.
+    pub fn level(&self) -> u32 {
+        self.level
+    }
+
+    pub fn next_triangle(&mut self) -> Option<crate::mesh::Triangle> {
+        if self.remaining == 0 {
+            return None;
+        }
+        loop {
+            let Some((t, l)) = self.stack.pop() else {
+                let (pos, faces) = &self.base;
+                let f = faces.get(self.next_base)?;
+                self.next_base += 1;
+                self.stack.push((f.map(|i| pos[i as usize]), 0));
+                continue;
+            };
+            if l == self.level {
+                self.remaining -= 1;
+                return Some(crate::mesh::Triangle {
+                    pos: t,
+                    normal: t,
+                    color: [DEFAULT_COLOR; 3],
+                });
+            }
+            let mid = |a: Vec3, b: Vec3| math::normalize_or_fallback(math::lerp(a, b, 0.5));
+            let [a, b, c] = t;
+            let (ab, bc, ca) = (mid(a, b), mid(b, c), mid(c, a));
+            // Pushed in reverse so that they pop in icosphere()'s order.
+            for child in [[ab, bc, ca], [c, ca, bc], [b, bc, ab], [a, ab, ca]] {
+                self.stack.push((child, l + 1));
+            }
+        }
+    }
+}
+
+impl crate::mesh::TriangleSource for IcoStream {
+    fn next_batch(&mut self, max: usize, out: &mut Vec<crate::mesh::Triangle>) -> Result<usize> {
+        let mut n = 0;
+        while n < max {
+            match self.next_triangle() {
+                Some(t) => out.push(t),
+                None => break,
+            }
+            n += 1;
+        }
+        Ok(n)
     }
 }
 

@@ -189,6 +189,18 @@ impl TriangleSource for PlyStream {
 /// bounded by the vertex count (PLY) or the batch size (`.tri`).
 pub fn open_scene(spec: &str) -> Result<SceneStream> {
     match parse_spec(spec)? {
+        SceneSpec::Builtin(crate::builtin::Builtin::IcoStream(n)) => {
+            let mut bounds = Aabb::EMPTY;
+            bounds.include([-1.0; 3]);
+            bounds.include([1.0; 3]);
+            Ok(SceneStream {
+                name: spec.to_string(),
+                bounds,
+                viewport: None,
+                triangles: Some(n),
+                source: Box::new(crate::builtin::IcoStream::new(n)),
+            })
+        }
         SceneSpec::Builtin(b) => {
             let mesh = b.mesh();
             Ok(SceneStream {
@@ -419,6 +431,15 @@ pub fn scene_info(spec: &str) -> Result<SceneInfo> {
     };
     let mut bounds = Aabb::EMPTY;
     match parsed {
+        SceneSpec::Builtin(crate::builtin::Builtin::IcoStream(n)) => {
+            // Not materialised: counts only (3 unshared vertices per triangle).
+            info.format = "builtin".into();
+            info.vertices = 3 * n;
+            info.faces = n;
+            info.triangles = n;
+            bounds.include([-1.0; 3]);
+            bounds.include([1.0; 3]);
+        }
         SceneSpec::Builtin(b) => {
             let m = b.mesh();
             info.format = "builtin".into();

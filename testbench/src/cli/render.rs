@@ -118,6 +118,12 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 4_000_000_000)]
     max_cycles: u64,
 
+    /// Batches per kernel run: larger scenes render in chunks of this many, the Z-buffer
+    /// kept between them (bounded memory; each extra chunk adds a re-entry's cycles)
+    #[arg(long, value_name = "N", default_value_t = kernels::render::CHUNK_BATCHES as u64,
+          value_parser = clap::value_parser!(u64).range(2..=1 << 20))]
+    chunk_batches: u64,
+
     /// Write the generated kernel sources (kernel.s, kernel.ctx) into DIR
     #[arg(long, value_name = "DIR")]
     dump_kernel: Option<PathBuf>,
@@ -221,6 +227,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         compare: !args.no_compare,
         profile: args.profile,
         sort: !args.no_sort,
+        chunk_batches: args.chunk_batches as usize,
         ..RenderOptions::default()
     };
     if args.profile && matches!(args.engine, Engine::Rtl | Engine::Both) {
