@@ -154,14 +154,5 @@ fn render_writes_png_into_new_folders() {
     assert!(r.stdout.contains("0 coverage mismatches"), "{}", r.stdout);
     let bytes = std::fs::read(&png).unwrap();
     assert_eq!(&bytes[1..4], b"PNG");
-    let r = morpho(&[
-        "render",
-        "builtin:triangle",
-        "--engine",
-        "rtl",
-        "--size",
-        "16x16",
-    ]);
-    assert_eq!(r.code, 1, "{}", r.stderr);
-    assert!(r.stderr.contains("not available yet"), "{}", r.stderr);
+    // --engine rtl|both: testbench/tests/cli_render.rs.
 }

@@ -1,0 +1,169 @@
+//! `morpho render --engine rtl|both`, chunked renders and the viewport limit. Cost: about
+//! 15 s (three RTL runs of 14–20 k cycles at ~4.5 k cycles/s; the rest is model-fast).
+
+mod cli_common;
+use cli_common::*;
+
+fn json(r: &Run) -> serde_json::Value {
+    serde_json::from_str(&r.stdout).unwrap_or_else(|e| panic!("{e}: {}", r.stdout))
+}
+
+/// The whole VCD parses and its last timestamp is the run's final sample (10 per cycle).
+fn assert_closed_vcd(path: &std::path::Path) -> u64 {
+    let bytes = std::fs::read(path).unwrap();
+    let mut p = vcd::Parser::new(&bytes[..]);
+    p.parse_header().expect("VCD header");
+    let mut last = None;
+    for c in p {
+        if let vcd::Command::Timestamp(t) = c.expect("VCD command") {
+            last = Some(t);
+        }
+    }
+    last.expect("VCD has samples")
+}
+
+#[test]
+fn both_engines_agree_and_write_two_vcds() {
+    let d = scratch("render-both");
+    let vcd = d.join("w/tri.vcd");
+    let r = ok(&[
+        "render",
+        "builtin:triangle",
+        "--engine",
+        "both",
+        "--size",
+        "16x16",
+        "--vcd",
+        s(&vcd),
+        "--png",
+        s(&d.join("tri.png")),
+    ]);
+    assert!(
+        r.stdout
+            .contains("model and RTL agree: identical image, Z-buffer and cycle count"),
+        "{}",
+        r.stdout
+    );
+    assert!(r.stdout.contains("engine Both"), "{}", r.stdout);
+    let cycles: u64 = r
+        .stdout
+        .split("cycles ")
+        .nth(1)
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .expect("cycle count in the summary");
+    for name in ["tri.model.vcd", "tri.rtl.vcd"] {
+        let p = d.join("w").join(name);
+        assert!(r.stderr.contains(s(&p)), "{}", r.stderr);
+        assert_eq!(assert_closed_vcd(&p), 10 * cycles, "{name}");
+    }
+}
+
+#[test]
+fn rtl_png_equals_model_png() {
+    let d = scratch("render-rtl");
+    let (m, r) = (d.join("model.png"), d.join("rtl.png"));
+    let run = |engine: &str, png: &std::path::Path| {
+        json(&ok(&[
+            "render",
+            "builtin:overlap",
+            "--size",
+            "16x16",
+            "--json",
+            "-",
+            "--engine",
+            engine,
+            "--png",
+            s(png),
+        ]))
+    };
+    let (mj, rj) = (run("model", &m), run("rtl", &r));
+    assert_eq!(rj["engine"], "rtl");
+    assert_eq!(mj["kernel"]["cycles"], rj["kernel"]["cycles"]);
+    assert_eq!(mj["kernel"]["fragments"], rj["kernel"]["fragments"]);
+    assert_eq!(std::fs::read(&m).unwrap(), std::fs::read(&r).unwrap());
+}
+
+#[test]
+fn chunked_render_keeps_the_image() {
+    // The ball's 10 batches in 5 kernel runs of 2: same image, re-entry costs cycles.
+    let d = scratch("render-chunks");
+    let run = |chunk: &str, png: &str| {
+        json(&ok(&[
+            "render",
+            "builtin:icosphere:2",
+            "--size",
+            "48x48",
+            "--json",
+            "-",
+            "--chunk-batches",
+            chunk,
+            "--png",
+            s(&d.join(png)),
+        ]))
+    };
+    let one = run("2048", "one.png");
+    let five = run("2", "five.png");
+    assert_eq!(one["kernel"]["chunks"], 1);
+    assert_eq!(five["kernel"]["chunks"], 5);
+    assert_eq!(one["kernel"]["fragments"], five["kernel"]["fragments"]);
+    let (c1, c5) = (
+        one["kernel"]["cycles"].as_u64().unwrap(),
+        five["kernel"]["cycles"].as_u64().unwrap(),
+    );
+    // Per re-entry: contexts reloaded, the first batch's data not overlapped (~3 k cycles).
+    assert!(c5 > c1 && c5 - c1 < 4 * 4000, "{c1} → {c5}");
+    assert_eq!(
+        std::fs::read(d.join("one.png")).unwrap(),
+        std::fs::read(d.join("five.png")).unwrap()
+    );
+}
+
+#[test]
+fn both_engines_agree_on_a_chunked_render() {
+    // The RTL restarts its TinyRISC per chunk with the Z-buffer kept, as the model does.
+    let r = ok(&[
+        "render",
+        "builtin:icosphere:1",
+        "--engine",
+        "both",
+        "--size",
+        "16x16",
+        "--chunk-batches",
+        "2",
+        "--no-sort",
+    ]);
+    assert!(r.stdout.contains("model and RTL agree"), "{}", r.stdout);
+    assert!(r.stdout.contains("kernel runs"), "{}", r.stdout);
+}
+
+#[test]
+fn viewport_limit_is_clear() {
+    for engine in ["model", "rtl", "both"] {
+        let r = morpho(&[
+            "render",
+            "builtin:triangle",
+            "--engine",
+            engine,
+            "--size",
+            "8192x64",
+        ]);
+        assert_eq!(r.code, 2, "{}", r.stderr);
+        assert!(
+            r.stderr
+                .contains("larger than the hardware supports: the Z-buffer is at most 4096x4096"),
+            "{}",
+            r.stderr
+        );
+    }
+    let r = morpho(&[
+        "render",
+        "builtin:triangle",
+        "--profile",
+        "--engine",
+        "rtl",
+        "--size",
+        "8x8",
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+}
