@@ -529,7 +529,8 @@ pub struct EngineOutput {
     pub profile: Vec<(String, u64)>,
 }
 
-/// The poll hook an engine calls every [`POLL_CYCLES`] cycles with its name and the
+/// The poll hook an engine calls every [`POLL_CYCLES`] cycles (the model; the slower RTL
+/// more often) with its name and the
 /// cycles run so far (all chunks); `false` asks it to stop ([`KernelError::Interrupted`]).
 pub type Poll<'a> = dyn FnMut(&str, u64) -> bool + 'a;
 

@@ -12,7 +12,7 @@
 use hdl::harness::{RtlError, RtlModule};
 use hdl::RtlConfig;
 use kernels::render::{
-    add_risc_counters, EngineOutput, EngineSetup, KernelEngine, ModelEngine, Poll, POLL_CYCLES,
+    add_risc_counters, EngineOutput, EngineSetup, KernelEngine, ModelEngine, Poll,
 };
 use kernels::KernelError;
 use model::image::MemoryImage;
@@ -22,6 +22,10 @@ use model::sim::{
     Config, Counters, Memory, ModuleStats, Outcome, RiscCounters, RiscError, RunReport, TinyRisc,
 };
 use std::path::Path;
+
+/// Cycles between two polls of [`RtlDriver::run`]: a quarter second of RTL, so progress
+/// moves and Ctrl-C answers promptly.
+pub const RTL_POLL_CYCLES: u64 = 1024;
 
 /// How a [`RtlDriver::run`] ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -104,12 +108,12 @@ impl RtlDriver {
     }
 
     /// Runs until halt, `cfg.max_cycles` cycles in total, or `poll(cycles)` (called every
-    /// [`POLL_CYCLES`] cycles) returning false.
+    /// [`RTL_POLL_CYCLES`] cycles) returning false.
     pub fn run(&mut self, poll: &mut dyn FnMut(u64) -> bool) -> Result<RunEnd, String> {
         let max = self.cfg.max_cycles;
         while !self.risc.halted() && self.cycle < max {
             self.cycle_once()?;
-            if self.cycle % POLL_CYCLES == 0 && !poll(self.cycle) {
+            if self.cycle % RTL_POLL_CYCLES == 0 && !poll(self.cycle) {
                 return Ok(RunEnd::Interrupted);
             }
         }

@@ -54,7 +54,7 @@ fn both_engines_agree_and_write_two_vcds() {
         .expect("cycle count in the summary");
     for name in ["tri.model.vcd", "tri.rtl.vcd"] {
         let p = d.join("w").join(name);
-        assert!(r.stderr.contains(s(&p)), "{}", r.stderr);
+        assert!(r.stdout.contains(s(&p)), "{}", r.stdout);
         assert_eq!(assert_closed_vcd(&p), 10 * cycles, "{name}");
     }
 }

@@ -254,6 +254,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let bar = Progress::spinner("cycles", "render");
     let engine = args.engine;
     let mut factory = |setup: &kernels::render::EngineSetup| -> Result<Box<dyn kernels::render::KernelEngine>, KernelError> {
+        if matches!(engine, Engine::Rtl | Engine::Both) {
+            bar.set_message("building the RTL module");
+        }
         Ok(match engine {
             Engine::Rtl => Box::new(RtlEngine::new(setup)?),
             Engine::Both => Box::new(BothEngine::new(
@@ -297,13 +300,22 @@ pub fn run(args: Args) -> Result<(), CliError> {
             .map(|s| s + "\n")
             .map_err(|e| CliError::Internal(format!("JSON: {e}")))
     };
+    let json_stdout = args.json.as_deref().is_some_and(|p| p.as_os_str() == "-");
+    match args.json.as_deref() {
+        Some(_) if json_stdout => write_output(None, json()?.as_bytes())?,
+        Some(p) => {
+            write_output(Some(p), json()?.as_bytes())?;
+            write_output(None, out.report.summary().as_bytes())?
+        }
+        None => write_output(None, out.report.summary().as_bytes())?,
+    }
     if args.engine == Engine::Both {
         // Reaching here means the engines agreed.
         let k = out.report.kernel.as_ref().map(|k| k.cycles).unwrap_or(0);
         let msg =
             format!("model and RTL agree: identical image, Z-buffer and cycle count ({k} cycles)");
         // Keep stdout pure JSON with `--json -`.
-        if args.json.as_deref().is_some_and(|p| p.as_os_str() == "-") {
+        if json_stdout {
             eprintln!("{msg}");
         } else {
             write_output(None, format!("{msg}\n").as_bytes())?;
@@ -311,14 +323,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     if !vcds.is_empty() {
         let names: Vec<String> = vcds.iter().map(|p| p.display().to_string()).collect();
-        eprintln!("VCD written: {}", names.join(", "));
-    }
-    match args.json.as_deref() {
-        Some(p) if p.as_os_str() == "-" => write_output(None, json()?.as_bytes()),
-        Some(p) => {
-            write_output(Some(p), json()?.as_bytes())?;
-            write_output(None, out.report.summary().as_bytes())
+        let msg = format!("VCD written: {}", names.join(", "));
+        if json_stdout {
+            eprintln!("{msg}");
+        } else {
+            write_output(None, format!("{msg}\n").as_bytes())?;
         }
-        None => write_output(None, out.report.summary().as_bytes()),
     }
+    Ok(())
 }
