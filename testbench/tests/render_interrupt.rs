@@ -70,11 +70,8 @@ fn ctrl_c_stops_an_rtl_render_with_a_closed_vcd() {
             last = t;
         }
     }
-    // Stopped at a poll point (every 16384 cycles), the final sample written there.
-    assert!(
-        last > 0 && last % (10 * 16384) == 0,
-        "last timestamp {last}"
-    );
+    // Stopped at a poll point (every 1024 RTL cycles), the final sample written there.
+    assert!(last > 0 && last % (10 * 1024) == 0, "last timestamp {last}");
 }
 
 #[test]
