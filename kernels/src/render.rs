@@ -657,6 +657,9 @@ pub fn add_risc_counters(sum: &mut RiscCounters, c: &RiscCounters) {
     s.zclr += stalls.zclr;
 }
 
+/// Program labels by address and the cycles counted at each.
+type Profile = (Vec<(u32, String)>, Vec<u64>);
+
 /// The kernel on the behavioural model.
 pub struct ModelEngine {
     m: Machine,
@@ -666,7 +669,7 @@ pub struct ModelEngine {
     /// TinyRISC counters of the finished chunks.
     risc: RiscCounters,
     /// With profiling: labels by address and cycles per label.
-    labels: Option<(Vec<(u32, String)>, Vec<u64>)>,
+    labels: Option<Profile>,
 }
 
 impl ModelEngine {

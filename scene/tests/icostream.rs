@@ -15,12 +15,12 @@ fn icostream_is_the_icosphere_face_by_face() {
         while s.next_batch(100, &mut out).unwrap() > 0 {}
         assert_eq!(out.len() as u64, n);
         for (f, t) in mesh.faces.iter().zip(&out) {
-            for k in 0..3 {
-                let p = mesh.positions[f[k] as usize];
-                for c in 0..3 {
-                    // Same midpoints up to the order of lerp's operands.
+            for (k, &v) in f.iter().enumerate() {
+                let p = mesh.positions[v as usize];
+                // Same midpoints up to the order of lerp's operands.
+                for (a, b) in p.iter().zip(&t.pos[k]) {
                     assert!(
-                        (p[c] - t.pos[k][c]).abs() < 1e-12,
+                        (a - b).abs() < 1e-12,
                         "level {level}: {p:?} vs {:?}",
                         t.pos[k]
                     );

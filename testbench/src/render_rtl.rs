@@ -113,7 +113,7 @@ impl RtlDriver {
         let max = self.cfg.max_cycles;
         while !self.risc.halted() && self.cycle < max {
             self.cycle_once()?;
-            if self.cycle % RTL_POLL_CYCLES == 0 && !poll(self.cycle) {
+            if self.cycle.is_multiple_of(RTL_POLL_CYCLES) && !poll(self.cycle) {
                 return Ok(RunEnd::Interrupted);
             }
         }
