@@ -18,5 +18,7 @@ pub mod setup;
 pub mod stats;
 
 pub use pack::Strategy;
-pub use render::{render, Engine, KernelError, RenderOptions, RenderOutput, RenderReport};
+pub use render::{
+    render, render_with, Engine, KernelError, RenderOptions, RenderOutput, RenderReport,
+};
 pub use setup::SetupOptions;

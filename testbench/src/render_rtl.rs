@@ -402,29 +402,65 @@ impl KernelEngine for BothEngine {
                 m.run.cycles, r.run.cycles
             )));
         }
-        let first = (0..m.depth.len().max(r.depth.len()))
-            .find(|&i| m.depth.get(i) != r.depth.get(i) || m.colour.get(i) != r.colour.get(i));
-        if let Some(i) = first {
-            let w = self.width.max(1) as usize;
-            let show = |d: Option<&u16>, c: Option<&u32>| match (d, c) {
-                (Some(d), Some(c)) => format!("depth {d}, colour {c:#08x}"),
-                _ => "none".to_string(),
-            };
-            return Err(KernelError::Mismatch(format!(
-                "first differing pixel ({}, {}) (Z-buffer entry {i}): model {}, RTL {}",
-                i % w,
-                i / w,
-                show(m.depth.get(i), m.colour.get(i)),
-                show(r.depth.get(i), r.colour.get(i))
-            )));
-        }
+        compare_zbuffers(&m, &r, self.width).map_err(KernelError::Mismatch)?;
         Ok(m)
     }
+}
+
+/// The first Z-buffer entry (row-major, `width` wide) whose depth or colour differs, as
+/// a message naming the pixel and both values.
+pub fn compare_zbuffers(m: &EngineOutput, r: &EngineOutput, width: u32) -> Result<(), String> {
+    let first = (0..m.depth.len().max(r.depth.len()))
+        .find(|&i| m.depth.get(i) != r.depth.get(i) || m.colour.get(i) != r.colour.get(i));
+    let Some(i) = first else {
+        return Ok(());
+    };
+    let w = width.max(1) as usize;
+    let show = |o: &EngineOutput| match (o.depth.get(i), o.colour.get(i)) {
+        (Some(d), Some(c)) => format!("depth {d}, colour {c:#08x}"),
+        _ => "no entry".to_string(),
+    };
+    Err(format!(
+        "first differing pixel ({}, {}) (Z-buffer entry {i}): model {}, RTL {}",
+        i % w,
+        i / w,
+        show(m),
+        show(r)
+    ))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn zbuffer_mismatch_names_the_first_pixel() {
+        let out = |depth: Vec<u16>, colour: Vec<u32>| EngineOutput {
+            run: RunReport {
+                outcome: Outcome::Halted,
+                cycles: 1,
+                max_cycles: 1,
+                pc: 0,
+                regs: [0; 16],
+                counters: Counters::default(),
+            },
+            depth,
+            colour,
+            profile: Vec::new(),
+        };
+        let a = out(vec![0, 5, 7, 9], vec![0, 1, 2, 3]);
+        assert_eq!(compare_zbuffers(&a, &a, 2), Ok(()));
+        let b = out(vec![0, 5, 8, 9], vec![0, 1, 2, 4]);
+        assert_eq!(
+            compare_zbuffers(&a, &b, 2).unwrap_err(),
+            "first differing pixel (0, 1) (Z-buffer entry 2): model depth 7, colour 0x000002, \
+             RTL depth 8, colour 0x000002"
+        );
+        let c = out(vec![0, 5, 7, 9], vec![0, 1, 2, 4]);
+        assert!(compare_zbuffers(&a, &c, 2)
+            .unwrap_err()
+            .contains("pixel (1, 1)"));
+    }
 
     #[test]
     fn restart_keeps_cycles_and_sums_counters() {
