@@ -334,46 +334,7 @@ impl crate::mesh::TriangleSource for IcoStream {
 /// times, new vertices pushed onto the sphere. Normals equal positions.
 pub fn icosphere(level: u32) -> Mesh {
     let level = level.min(MAX_ICOSPHERE_LEVEL);
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut pos: Vec<Vec3> = [
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ]
-    .iter()
-    .map(|&p| math::normalize_or_fallback(p))
-    .collect();
-    let mut faces: Vec<[u32; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
+    let (mut pos, mut faces) = icosahedron();
     for _ in 0..level {
         let mut cache: HashMap<(u32, u32), u32> = HashMap::new();
         let mut mid = |a: u32, b: u32, pos: &mut Vec<Vec3>| -> u32 {
