@@ -75,7 +75,8 @@ pub fn sort_contexts() -> Vec<(String, String)> {
     add("OR", "BYPAS out r7");
     v
 }
-/// Header words before the first batch: batch count, Z clear word, 2 reserved.
+/// Header words before the first batch: batch count, Z clear word, keep-Z flag (read by
+/// re-entrant kernels only), 1 reserved.
 pub const HEADER_WORDS: u32 = 4;
 
 /// When finished cells get their next row (docs/kernels.md §5).
@@ -112,6 +113,10 @@ pub struct KernelParams {
     /// value `hi` once per row step instead: the pixel loop drops the channel's two ops and
     /// the row step its base computation (docs/kernels.md §10).
     pub interpolate: [bool; CHANNELS],
+    /// Re-entrant for chunked renders (docs/kernels.md §7): header word 2 ≠ 0 skips the
+    /// Z-buffer clear, so a later chunk adds to the image of the earlier ones. Off, the
+    /// program is unchanged (two instructions fewer).
+    pub reentrant: bool,
 }
 
 impl Default for KernelParams {
@@ -122,6 +127,7 @@ impl Default for KernelParams {
             refill: Refill::Sync,
             frac_bits: format::F,
             interpolate: [true; CHANNELS],
+            reentrant: false,
         }
     }
 }
@@ -502,6 +508,11 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
     g.dma_job();
     // First chunk of batch 0 loads while the Z-buffer clears.
     g.dma_step(0);
+    if p.reentrant {
+        // Header word 2: keep the Z-buffer of the previous chunks.
+        g.line("lw $6, 2($10)");
+        g.line("bne $6, $0, batch_0");
+    }
     g.label("clear");
     g.line("zclr $9");
     g.line("j batch_0");

@@ -21,5 +21,7 @@ pub mod stats;
 pub mod stiff;
 
 pub use pack::Strategy;
-pub use render::{render, Engine, KernelError, RenderOptions, RenderOutput, RenderReport};
+pub use render::{
+    render, render_with, Engine, KernelError, RenderOptions, RenderOutput, RenderReport,
+};
 pub use setup::SetupOptions;

@@ -136,3 +136,36 @@ fn gouraud_scene_that_needs_everything_keeps_the_general_kernel() {
     let s = run("builtin:icosphere:1", Shading::Gouraud, Strategy::S2, false);
     assert_eq!(s.interpolate, [true; 4]);
 }
+
+#[test]
+fn chunked_scene_runs_the_general_kernel() {
+    // The kernel is built at the first chunk, before the later pieces are known: a scene
+    // of several chunks gets the general (re-entrant) kernel, with the same image.
+    let go = |chunk_batches: usize| {
+        render(
+            "builtin:icosphere:1",
+            &RenderOptions {
+                size: Some((64, 64)),
+                shading: Shading::Flat,
+                compare: false,
+                chunk_batches,
+                ..Default::default()
+            },
+        )
+        .expect("renders")
+    };
+    let (one, many) = (go(kernels::render::CHUNK_BATCHES), go(2));
+    assert_eq!(one.report.kernel.as_ref().unwrap().chunks, 1);
+    assert!(many.report.kernel.as_ref().unwrap().chunks > 1);
+    let (a, b) = (
+        one.report.specialisation.as_ref().unwrap(),
+        many.report.specialisation.as_ref().unwrap(),
+    );
+    assert!(a.specialised && a.interpolate == [true, false, false, false]);
+    assert!(!b.specialised && b.interpolate == [true; 4] && b.features.is_empty());
+    assert!(one.framebuffer.color == many.framebuffer.color && one.depth == many.depth);
+    assert!(many
+        .report
+        .summary()
+        .contains("chunked scene: not specialised"));
+}

@@ -4,3 +4,4 @@
 pub mod lockstep;
 pub mod progress;
 pub mod randprog;
+pub mod render_rtl;
