@@ -16,6 +16,7 @@ cli::commands! {
     Info => info,
     Render => render,
     Stats => stats,
+    WaveDiff => wave_diff,
 }
 
 fn main() -> std::process::ExitCode {

@@ -11,6 +11,7 @@ pub mod render;
 pub mod run;
 pub mod run_rtl;
 pub mod stats;
+pub mod wave_diff;
 
 use std::io::Write as _;
 use std::path::Path;
