@@ -389,6 +389,9 @@ pub struct SimRun {
     pub outputs: Vec<Vec<u128>>,
     pub vcd: Option<PathBuf>,
     pub stdout: String,
+    /// Wall time of compiling (iverilog / verilator + C++) and of running the simulation.
+    pub build_time: std::time::Duration,
+    pub run_time: std::time::Duration,
 }
 
 impl Testbench {
@@ -472,9 +475,12 @@ impl Testbench {
         v
     }
 
-    /// `$readmemh` text: one line per cycle, inputs concatenated in declaration order.
+    /// `$readmemh` text: one line per cycle, inputs concatenated in declaration order (MSB
+    /// first). Each input is at most 128 bits; the concatenation may be wider.
     pub fn stimulus_hex(&self, vectors: &[Vec<u128>]) -> Result<String> {
+        let w = self.stim_width();
         let mut s = String::new();
+        let mut bits: Vec<bool> = Vec::with_capacity(w);
         for (c, vec) in vectors.iter().enumerate() {
             if vec.len() != self.inputs.len() {
                 return Err(EdaError::Stimulus(format!(
@@ -483,25 +489,35 @@ impl Testbench {
                     self.inputs.len()
                 )));
             }
-            let mut word: u128 = 0;
+            bits.clear();
             for (val, (name, width)) in vec.iter().zip(&self.inputs) {
-                if *width > 128 || self.stim_width() > 128 {
-                    return Err(EdaError::Stimulus(
-                        "inputs wider than 128 bits in total".into(),
-                    ));
+                if *width > 128 {
+                    return Err(EdaError::Stimulus(format!(
+                        "input {name} is {width} bits wide; at most 128 are supported"
+                    )));
                 }
                 if *width < 128 && *val >> width != 0 {
                     return Err(EdaError::Stimulus(format!(
                         "cycle {c}: {name} = {val:#x} does not fit {width} bits"
                     )));
                 }
-                word = if *width == 128 {
-                    *val
-                } else {
-                    (word << width) | val
-                };
+                bits.extend((0..*width).rev().map(|b| (val >> b) & 1 == 1));
             }
-            let _ = writeln!(s, "{word:x}");
+            if bits.is_empty() {
+                bits.push(false);
+            }
+            // Hex digits from the LSB end; the top digit may be partial.
+            let digits: Vec<char> = bits
+                .rchunks(4)
+                .rev()
+                .map(|ch| {
+                    let d = ch.iter().fold(0u32, |acc, b| (acc << 1) | *b as u32);
+                    char::from_digit(d, 16).unwrap_or('0')
+                })
+                .collect();
+            let text: String = digits.into_iter().collect();
+            let trimmed = text.trim_start_matches('0');
+            let _ = writeln!(s, "{}", if trimmed.is_empty() { "0" } else { trimmed });
         }
         if vectors.is_empty() {
             s.push_str("0\n");
@@ -539,6 +555,8 @@ impl Testbench {
             outputs,
             vcd: self.vcd.as_ref().map(|v| dir.join(v)),
             stdout: stdout.to_string(),
+            build_time: Default::default(),
+            run_time: Default::default(),
         })
     }
 }
@@ -555,12 +573,17 @@ pub fn run_icarus_sim(
     let vvp = dir.join("sim.vvp");
     let mut files: Vec<&Path> = vec![&tb_file];
     files.extend_from_slice(dut_files);
+    let t0 = std::time::Instant::now();
     run_iverilog_compile(&files, "tb", &vvp)?;
+    let t1 = std::time::Instant::now();
     let out = run(
         "vvp",
         Command::new("vvp").arg("-n").arg(&vvp).current_dir(dir),
     )?;
-    tb.parse(&text(&out.stdout), vectors.len(), dir)
+    let t2 = std::time::Instant::now();
+    let mut r = tb.parse(&text(&out.stdout), vectors.len(), dir)?;
+    (r.build_time, r.run_time) = (t1 - t0, t2 - t1);
+    Ok(r)
 }
 
 /// Builds the testbench + DUT with `verilator --binary --trace` (Verilator 5 timing mode:
@@ -594,9 +617,14 @@ pub fn run_verilator_sim(
         .arg(&tb_file)
         .args(dut_files)
         .current_dir(dir);
+    let t0 = std::time::Instant::now();
     run("verilator", &mut cmd)?;
+    let t1 = std::time::Instant::now();
     let out = run("simv", Command::new(mdir.join("simv")).current_dir(dir))?;
-    tb.parse(&text(&out.stdout), vectors.len(), dir)
+    let t2 = std::time::Instant::now();
+    let mut r = tb.parse(&text(&out.stdout), vectors.len(), dir)?;
+    (r.build_time, r.run_time) = (t1 - t0, t2 - t1);
+    Ok(r)
 }
 
 fn scratch_dir(what: &str) -> Result<PathBuf> {

@@ -17,7 +17,8 @@
 //! VCD: [`RtlModule::trace_to`] writes the shared architectural names of
 //! docs/architecture.md §6 (scope `morpho`, 1 ns, 10 ns per cycle) from the RTL state, so
 //! the model's and the RTL's traces diff directly; [`RtlModule::dump_to`] writes rust-hdl's
-//! full dump of every signal (two samples per cycle: clock low at 10t, high at 10t+5).
+//! full dump of every signal (two samples per cycle: clock low at 10t ns, high at 10t+5 ns,
+//! the timing of `eda::Testbench`, so the Verilog simulators' dumps diff against it).
 
 use crate::reconfigurable_module::ReconfigurableModule;
 use crate::{export, ConfigError, RtlConfig};
@@ -27,6 +28,10 @@ use rust_hdl::prelude::*;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
+
+/// rust-hdl's dump is in ps: 10 ns per cycle like the architectural trace and the Verilog
+/// testbench (`#5` per clock phase at `timescale 1ns`).
+const DUMP_PS_PER_CYCLE: u64 = 10_000;
 
 /// Iterations `simulate` may take to settle one clock phase.
 const SETTLE_LIMIT: usize = 200;
@@ -160,7 +165,7 @@ impl RtlModule {
         }
         if let Some(d) = self.dump.take() {
             let mut d = write_vcd_change(d, &*self.uut);
-            d.timestamp(10 * self.cycle + 5)?;
+            d.timestamp(DUMP_PS_PER_CYCLE * self.cycle + DUMP_PS_PER_CYCLE / 2)?;
             self.dump = Some(d);
         }
         // 3. Rising edge.
@@ -168,7 +173,7 @@ impl RtlModule {
         self.settle("high")?;
         if let Some(d) = self.dump.take() {
             let mut d = write_vcd_change(d, &*self.uut);
-            d.timestamp(10 * (self.cycle + 1))?;
+            d.timestamp(DUMP_PS_PER_CYCLE * (self.cycle + 1))?;
             self.dump = Some(d);
         }
         self.cycle += 1;
@@ -319,7 +324,7 @@ impl RtlModule {
     pub fn dump_to(&mut self, path: &Path) -> Result<(), RtlError> {
         let w = BufWriter::new(File::create(path)?);
         let mut d = write_vcd_header(w, &*self.uut);
-        d.timestamp(10 * self.cycle)?;
+        d.timestamp(DUMP_PS_PER_CYCLE * self.cycle)?;
         self.dump = Some(write_vcd_dump(d, &*self.uut));
         Ok(())
     }
@@ -330,7 +335,13 @@ impl RtlModule {
             t.sample(self.cycle, &self.uut, None)?;
             t.w.flush()?;
         }
-        self.dump = None;
+        if let Some(d) = self.dump.take() {
+            // The falling edge that ends the last cycle (the next cycle would drive it):
+            // at 10N ns the clock is low, as in the Verilog testbench.
+            self.uut.clock.next = false.into();
+            self.settle("final low")?;
+            drop(write_vcd_change(d, &*self.uut));
+        }
         Ok(())
     }
 }

@@ -2,3 +2,5 @@
 //! comparison, waveform diffing, random program generators, progress reporting).
 
 pub mod progress;
+pub mod threeway;
+pub mod wavediff;

@@ -670,6 +670,11 @@ pub struct DiffOptions {
     /// Time window, in fs, both ends included.
     pub from_fs: Option<u64>,
     pub to_fs: Option<u64>,
+    /// Compare only signals declared in both files with one width: one-sided signals and
+    /// width mismatches are counted in [`DiffReport::skipped`] instead of reported (for
+    /// dumps of one design by different simulators: Verilog has port wires rust-hdl lacks,
+    /// rust-hdl has constants and string-valued enums).
+    pub common_only: bool,
 }
 
 /// Parses `PREFIX=PREFIX`.
@@ -747,6 +752,8 @@ pub struct DiffReport {
     /// Compared signals that never differ.
     pub equal: usize,
     pub differences: Vec<Difference>,
+    /// Signals left out by [`DiffOptions::common_only`].
+    pub skipped: usize,
     /// Unit used by [`DiffReport::show_time`] (A's timescale, or 1 fs).
     pub unit_fs: u64,
     /// Time of the last comparison (fs).
@@ -837,7 +844,15 @@ impl fmt::Display for DiffReport {
             self.equal,
             value_diffs,
             self.differences.len() - value_diffs
-        )
+        )?;
+        if self.skipped > 0 {
+            write!(
+                f,
+                "; {} one-sided or width-mismatched signals skipped",
+                self.skipped
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -919,6 +934,10 @@ pub fn diff(a: &Wave, b: &Wave, opt: &DiffOptions) -> Result<DiffReport, String>
     }
     for (name, sa) in &from_a {
         let Some(sb) = from_b.get(name.as_str()) else {
+            if opt.common_only {
+                report.skipped += 1;
+                continue;
+            }
             report.differences.push(Difference::Missing {
                 signal: name.clone(),
                 side: "A".into(),
@@ -926,6 +945,10 @@ pub fn diff(a: &Wave, b: &Wave, opt: &DiffOptions) -> Result<DiffReport, String>
             continue;
         };
         if sa.width != sb.width {
+            if opt.common_only {
+                report.skipped += 1;
+                continue;
+            }
             report.differences.push(Difference::Width {
                 signal: name.clone(),
                 a: sa.width,
@@ -947,6 +970,10 @@ pub fn diff(a: &Wave, b: &Wave, opt: &DiffOptions) -> Result<DiffReport, String>
     }
     for name in from_b.keys() {
         if !from_a.contains_key(*name) {
+            if opt.common_only {
+                report.skipped += 1;
+                continue;
+            }
             report.differences.push(Difference::Missing {
                 signal: name.to_string(),
                 side: "B".into(),

@@ -45,6 +45,11 @@ pub struct Args {
     #[arg(long, value_name = "T", value_parser = wavediff::parse_time)]
     to: Option<(u64, Option<u64>)>,
 
+    /// Compare only signals declared in both files with one width (others are counted, not
+    /// reported)
+    #[arg(long)]
+    common: bool,
+
     /// Print the report as JSON
     #[arg(long)]
     json: bool,
@@ -66,6 +71,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         exclude: args.exclude,
         from_fs: time(args.from)?,
         to_fs: time(args.to)?,
+        common_only: args.common,
     };
     let report = wavediff::diff(&a, &b, &opt).map_err(CliError::input)?;
     let text = if args.json {

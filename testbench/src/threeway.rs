@@ -1,0 +1,241 @@
+//! The three-way check: one run of the RTL under rust-hdl, Icarus and Verilator.
+//!
+//! [`record_stimulus`] runs a memory image on the rust-hdl `ReconfigurableModule`, driven by
+//! the model's TinyRISC (as `morpho run --engine rtl`), and records what the module receives
+//! every cycle: the command bus and the memory read data (`mem_rdata`, served from the
+//! DMA's registered address). Optionally it writes rust-hdl's full-hierarchy VCD
+//! ([`hdl::harness::RtlModule::dump_to`], 10 ns per cycle).
+//!
+//! [`write_testbench`] exports the Verilog and an [`hdl::eda::Testbench`] that replays that
+//! stimulus, one line per cycle, with the same clock phases (inputs at 10t ns with the clock
+//! low, rising edge at 10t+5); [`run_icarus`] and [`run_verilator`] (`-fno-gate`, `--trace`)
+//! simulate it and dump VCD. The dumps' `tb.dut` / `TOP.tb.dut` scope is rust-hdl's `uut`
+//! ([`ICARUS_MAP`], [`VERILATOR_MAP`]); [`ARCHITECTURAL`] selects the architectural signals
+//! for `wavediff`.
+
+use hdl::eda::{self, SimRun, Testbench};
+use hdl::harness::RtlModule;
+use hdl::RtlConfig;
+use model::image::MemoryImage;
+use model::sim::state::Status;
+use model::sim::{Memory, TinyRisc};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// The module's inputs, in stimulus order (after the clock).
+pub const INPUTS: [(&str, usize); 5] = [
+    ("cmd_valid", 1),
+    ("cmd_instr", 32),
+    ("cmd_rs", 32),
+    ("cmd_rt", 32),
+    ("mem_rdata", 32),
+];
+
+/// The module's outputs (printed by the testbench every cycle).
+pub const OUTPUTS: [(&str, usize); 10] = [
+    ("dma_busy", 1),
+    ("dma_set", 1),
+    ("dma_is_fb", 1),
+    ("array_busy", 1),
+    ("zclr_busy", 1),
+    ("rd_data", 32),
+    ("mem_addr", 32),
+    ("mem_re", 1),
+    ("mem_we", 1),
+    ("mem_wdata", 32),
+];
+
+/// `--map` for an Icarus dump of the testbench against rust-hdl's dump.
+pub const ICARUS_MAP: (&str, &str) = ("tb.dut", "uut");
+/// `--map` for a Verilator dump (Verilator adds a `TOP` scope).
+pub const VERILATOR_MAP: (&str, &str) = ("TOP.tb.dut", "uut");
+
+/// Architectural signals in rust-hdl's names: the module's ports, every cell's registers,
+/// output register, flags, sleep bit, tag, context register and latched buses, the DMA's
+/// and the Z-buffer's registers and the Z write enables.
+pub const ARCHITECTURAL: [&str; 17] = [
+    "uut.clock",
+    "uut.cmd_*",
+    "uut.mem_*",
+    "uut.dma_busy",
+    "uut.dma_set",
+    "uut.dma_is_fb",
+    "uut.array_busy",
+    "uut.zclr_busy",
+    "uut.rd_data",
+    "uut.array.cells$*.regs$*.q",
+    "uut.array.cells$*.out_reg.q",
+    "uut.array.cells$*.flag_[zn].q",
+    "uut.array.cells$*.[a-z]*.q",
+    "uut.dma.*.q",
+    "uut.zbuf.req*.q",
+    "uut.zbuf.we[01]",
+    "uut.zbuf.*.q",
+];
+
+/// What one rust-hdl run received and how long it took.
+#[derive(Clone, Debug)]
+pub struct Recorded {
+    /// Per cycle: `cmd_valid, cmd_instr, cmd_rs, cmd_rt, mem_rdata` ([`INPUTS`]).
+    pub vectors: Vec<Vec<u128>>,
+    /// The TinyRISC reached `halt` (else the cycle limit stopped the run).
+    pub halted: bool,
+    pub cycles: u64,
+    pub wall: Duration,
+}
+
+/// Runs `image` on the rust-hdl RTL for at most `max_cycles` cycles, recording the per-cycle
+/// inputs; `dump` receives rust-hdl's full VCD. `mem_words` sizes the external memory.
+pub fn record_stimulus(
+    image: &MemoryImage,
+    cfg: RtlConfig,
+    mem_words: usize,
+    max_cycles: u64,
+    dump: Option<&Path>,
+) -> Result<Recorded, String> {
+    let t0 = Instant::now();
+    let rtl_err = |e: hdl::harness::RtlError| format!("RTL: {e}");
+    let mut rtl = RtlModule::new(cfg).map_err(rtl_err)?;
+    if let Some(p) = dump {
+        rtl.dump_to(p).map_err(rtl_err)?;
+    }
+    let mut mem = Memory::new(mem_words);
+    mem.load(image).map_err(|(addr, len)| {
+        format!("image segment at {addr:#x} ({len} words) does not fit {mem_words} words")
+    })?;
+    let mut risc = TinyRisc::new(image.entry);
+    let mut vectors = vec![];
+    let mut cycle = 0u64;
+    while !risc.halted() && cycle < max_cycles {
+        let u = rtl.design();
+        let pre = Status {
+            dma_busy: u.dma_busy.val(),
+            dma_set: u.dma_set.val() as u8,
+            dma_is_fb: u.dma_is_fb.val(),
+            array_busy: u.array_busy.val(),
+            zclr_busy: u.zclr_busy.val(),
+            ..Status::default()
+        };
+        let issue = risc
+            .begin_cycle(&pre, &mem)
+            .map_err(|e| format!("cycle {cycle}: {e:?}"))?;
+        let mut rdata = 0u32;
+        let mut bad = None;
+        let st = rtl
+            .cycle(&issue.cmd, &mut |addr, we, wdata| {
+                if we {
+                    if !mem.set(addr, wdata) {
+                        bad = Some(addr);
+                    }
+                    0
+                } else {
+                    rdata = mem.get(addr).unwrap_or_else(|| {
+                        bad = Some(addr);
+                        0
+                    });
+                    rdata
+                }
+            })
+            .map_err(rtl_err)?;
+        if let Some(addr) = bad {
+            return Err(format!(
+                "cycle {cycle}: DMA access at {addr:#x} outside memory"
+            ));
+        }
+        let c = &issue.cmd;
+        vectors.push(vec![
+            c.valid as u128,
+            c.instr as u128,
+            c.rs as u128,
+            c.rt as u128,
+            rdata as u128,
+        ]);
+        risc.end_cycle(&issue, &st, &mut mem);
+        cycle += 1;
+    }
+    rtl.finish().map_err(rtl_err)?;
+    Ok(Recorded {
+        vectors,
+        halted: risc.halted(),
+        cycles: cycle,
+        wall: t0.elapsed(),
+    })
+}
+
+/// The testbench for the exported module `top` (VCD `tb.vcd` when `vcd`).
+pub fn testbench(vcd: bool) -> Testbench {
+    let mut tb = Testbench::new("top", "clock");
+    for (name, w) in INPUTS {
+        tb = tb.input(name, w);
+    }
+    for (name, w) in OUTPUTS {
+        tb = tb.output(name, w);
+    }
+    if vcd {
+        tb
+    } else {
+        tb.without_vcd()
+    }
+}
+
+/// Writes the Verilog export of `cfg` to `dir/morphosys.v` (and the testbench `dir/tb.v`
+/// with `dir/stim.hex` for `vectors`); returns the export's path.
+pub fn write_testbench(
+    dir: &Path,
+    cfg: &RtlConfig,
+    tb: &Testbench,
+    vectors: &[Vec<u128>],
+) -> Result<PathBuf, String> {
+    std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+    let v = hdl::export_verilog(cfg).map_err(|e| e.to_string())?;
+    let path = dir.join("morphosys.v");
+    std::fs::write(&path, v).map_err(|e| format!("{}: {e}", path.display()))?;
+    let hex = tb.stimulus_hex(vectors).map_err(|e| e.to_string())?;
+    std::fs::write(dir.join("stim.hex"), hex).map_err(|e| e.to_string())?;
+    std::fs::write(dir.join("tb.v"), tb.verilog(vectors.len())).map_err(|e| e.to_string())?;
+    Ok(path)
+}
+
+/// A simulator run: cycles replayed, build and run wall times, the VCD.
+#[derive(Clone, Debug)]
+pub struct SimResult {
+    pub cycles: usize,
+    pub build_time: Duration,
+    pub run_time: Duration,
+    pub vcd: Option<PathBuf>,
+    /// Module outputs after every cycle ([`OUTPUTS`] order).
+    pub outputs: Vec<Vec<u128>>,
+}
+
+impl From<SimRun> for SimResult {
+    fn from(r: SimRun) -> Self {
+        SimResult {
+            cycles: r.outputs.len(),
+            build_time: r.build_time,
+            run_time: r.run_time,
+            vcd: r.vcd,
+            outputs: r.outputs,
+        }
+    }
+}
+
+/// Replays `vectors` on the Verilog `verilog` under Icarus in `dir`.
+pub fn run_icarus(
+    verilog: &Path,
+    tb: &Testbench,
+    vectors: &[Vec<u128>],
+    dir: &Path,
+) -> Result<SimResult, eda::EdaError> {
+    eda::run_icarus_sim(&[verilog], tb, vectors, dir).map(SimResult::from)
+}
+
+/// Replays `vectors` under Verilator (`-fno-gate`: Debian's 5.006 miscompiles rust-hdl
+/// exports with gate optimisation) in `dir` (build in `dir/obj_dir`).
+pub fn run_verilator(
+    verilog: &Path,
+    tb: &Testbench,
+    vectors: &[Vec<u128>],
+    dir: &Path,
+) -> Result<SimResult, eda::EdaError> {
+    eda::run_verilator_sim(&[verilog], tb, vectors, dir, &["-fno-gate"]).map(SimResult::from)
+}
