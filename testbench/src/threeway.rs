@@ -229,13 +229,23 @@ pub fn run_icarus(
     eda::run_icarus_sim(&[verilog], tb, vectors, dir).map(SimResult::from)
 }
 
-/// Replays `vectors` under Verilator (`-fno-gate`: Debian's 5.006 miscompiles rust-hdl
-/// exports with gate optimisation) in `dir` (build in `dir/obj_dir`).
+/// Verilator arguments that build the C++ model at `-O0`: about 40 % less compile CPU
+/// for the whole module (measured 56 s vs 89 s user), for checks that replay a few hundred
+/// cycles. Leave them out to time the simulation.
+pub const VERILATOR_QUICK_BUILD: [&str; 2] =
+    ["-MAKEFLAGS", "OPT_FAST=-O0 OPT_SLOW=-O0 OPT_GLOBAL=-O0"];
+
+/// Replays `vectors` under Verilator (always `-fno-gate`: Debian's 5.006 miscompiles
+/// rust-hdl exports with gate optimisation; `extra` e.g. [`VERILATOR_QUICK_BUILD`]) in `dir`
+/// (build in `dir/obj_dir`).
 pub fn run_verilator(
     verilog: &Path,
     tb: &Testbench,
     vectors: &[Vec<u128>],
     dir: &Path,
+    extra: &[&str],
 ) -> Result<SimResult, eda::EdaError> {
-    eda::run_verilator_sim(&[verilog], tb, vectors, dir, &["-fno-gate"]).map(SimResult::from)
+    let mut args = vec!["-fno-gate"];
+    args.extend_from_slice(extra);
+    eda::run_verilator_sim(&[verilog], tb, vectors, dir, &args).map(SimResult::from)
 }

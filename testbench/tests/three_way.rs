@@ -80,8 +80,14 @@ fn rust_hdl_icarus_and_verilator_agree_on_the_sample() {
 
     let ver_dir = dir.join("verilator");
     std::fs::create_dir_all(&ver_dir).unwrap();
-    let vr = threeway::run_verilator(&verilog, &tb, &rec.vectors, &ver_dir)
-        .unwrap_or_else(|e| panic!("Verilator: {e}"));
+    let vr = threeway::run_verilator(
+        &verilog,
+        &tb,
+        &rec.vectors,
+        &ver_dir,
+        &threeway::VERILATOR_QUICK_BUILD,
+    )
+    .unwrap_or_else(|e| panic!("Verilator: {e}"));
     eprintln!(
         "verilator: build {:?}, run {:?}",
         vr.build_time, vr.run_time

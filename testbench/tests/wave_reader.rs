@@ -211,6 +211,16 @@ fn cli_reports_malformed_files_with_exit_1() {
     assert_eq!(r.code, 2, "{}", r.stderr);
     let r = morpho(&["wave-diff", s(&good), s(&good), "--from", "5 parsecs"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
+    let r = morpho(&[
+        "wave-diff",
+        s(&good),
+        s(&good),
+        "--from",
+        "10ns",
+        "--to",
+        "5",
+    ]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
     let r = morpho(&["wave-diff", s(&good), s(&good), "--map", "nomap"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     let r = morpho(&["wave-diff", s(&good), s(&good), "--signals", "nothing.*"]);

@@ -73,6 +73,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
         to_fs: time(args.to)?,
         common_only: args.common,
     };
+    if let (Some(f), Some(t)) = (opt.from_fs, opt.to_fs) {
+        if f > t {
+            return Err(CliError::Usage(format!(
+                "--from is after --to ({f} fs > {t} fs)"
+            )));
+        }
+    }
     let report = wavediff::diff(&a, &b, &opt).map_err(CliError::input)?;
     let text = if args.json {
         serde_json::to_string_pretty(&report)
