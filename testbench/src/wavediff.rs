@@ -70,7 +70,7 @@ fn normalise(chars: &[u8], width: u32) -> Option<Val> {
         Some(c) => *c,
     };
     let mut s = String::with_capacity(width);
-    s.extend(std::iter::repeat(pad as char).take(width - chars.len()));
+    s.extend(std::iter::repeat_n(pad as char, width - chars.len()));
     s.extend(chars.iter().map(|c| *c as char));
     Some(Val::Text(s.into_boxed_str()))
 }
@@ -794,9 +794,9 @@ fn show_time(t_fs: u64, unit: u64) -> String {
         1,
     ]
     .into_iter()
-    .find(|u| unit >= *u && unit % *u == 0)
+    .find(|u| unit >= *u && unit.is_multiple_of(*u))
     .unwrap_or(1);
-    if t_fs % base == 0 {
+    if t_fs.is_multiple_of(base) {
         format!("{} {}", t_fs / base, unit_name(base).unwrap_or("fs"))
     } else {
         format!("{t_fs} fs")
@@ -863,7 +863,7 @@ fn map_name(name: &str, maps: &[(String, String)]) -> String {
         let hit = m.0.is_empty()
             || name == m.0
             || (name.starts_with(&m.0) && name.as_bytes().get(m.0.len()) == Some(&b'.'));
-        if hit && best.map_or(true, |b| m.0.len() > b.0.len()) {
+        if hit && best.is_none_or(|b| m.0.len() > b.0.len()) {
             best = Some(m);
         }
     }
@@ -926,7 +926,7 @@ pub fn diff(a: &Wave, b: &Wave, opt: &DiffOptions) -> Result<DiffReport, String>
         end_fs: end,
         ..Default::default()
     };
-    if a.end_fs != b.end_fs && opt.to_fs.map_or(true, |t| t > shorter) {
+    if a.end_fs != b.end_fs && opt.to_fs.is_none_or(|t| t > shorter) {
         report.differences.push(Difference::Span {
             a_end_fs: a.end_fs,
             b_end_fs: b.end_fs,
