@@ -5,3 +5,5 @@ pub mod lockstep;
 pub mod progress;
 pub mod randprog;
 pub mod render_rtl;
+pub mod threeway;
+pub mod wavediff;

@@ -19,6 +19,7 @@ cli::commands! {
     FuzzEquiv => fuzz_equiv,
     Accuracy => accuracy,
     Stiff => stiff,
+    WaveDiff => wave_diff,
 }
 
 fn main() -> std::process::ExitCode {

@@ -14,6 +14,7 @@ pub mod run;
 pub mod run_rtl;
 pub mod stats;
 pub mod stiff;
+pub mod wave_diff;
 
 use std::io::Write as _;
 use std::path::Path;
