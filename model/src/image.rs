@@ -36,18 +36,36 @@ impl MemoryImage {
     }
 }
 
-/// Why an image could not be read. Hex errors give the 1-based line, binary errors the byte
-/// offset, so a corrupt file can be inspected where it breaks.
+/// Why an image could not be read. Hex errors give the 1-based line and column (in
+/// characters), binary errors the byte offset, so a corrupt file can be inspected where it
+/// breaks; [`ImageError::in_file`] formats them as `FILE:LINE:COL: …` / `FILE: byte N: …`.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ImageError {
-    #[error("line {line}: {message}")]
-    Hex { line: usize, message: String },
+    #[error("{line}:{column}: {message}")]
+    Hex {
+        line: usize,
+        column: usize,
+        message: String,
+    },
     #[error("byte {offset}: {message}")]
     Binary { offset: usize, message: String },
+    /// An image built in memory (not read from a file) with overlapping segments.
     #[error("{0}")]
     Overlap(String),
     #[error("{path}: {message}")]
     Io { path: String, message: String },
+}
+
+impl ImageError {
+    /// The message prefixed with `file` the way compilers do: `FILE:LINE:COL: message` for
+    /// hex text, `FILE: byte N: message` for binary images.
+    pub fn in_file(&self, file: &str) -> String {
+        match self {
+            ImageError::Hex { .. } => format!("{file}:{self}"),
+            ImageError::Io { .. } => self.to_string(),
+            _ => format!("{file}: {self}"),
+        }
+    }
 }
 
 /// The two on-disk forms of an image (docs/isa.md §3).
@@ -80,11 +98,18 @@ impl ImageFormat {
     }
 }
 
-fn hex_err(line: usize, message: impl Into<String>) -> ImageError {
+fn hex_err(line: usize, column: usize, message: impl Into<String>) -> ImageError {
     ImageError::Hex {
         line,
+        column,
         message: message.into(),
     }
+}
+
+/// 1-based column (in characters) of `part`, a subslice of `line`.
+fn column_of(line: &str, part: &str) -> usize {
+    let off = (part.as_ptr() as usize).saturating_sub(line.as_ptr() as usize);
+    line.get(..off).map_or(1, |p| p.chars().count() + 1)
 }
 
 /// A hex number of 1..=8 digits (`_` separators allowed, as `$readmemh` does).
@@ -116,30 +141,45 @@ impl MemoryImage {
     /// Segments must not run past the address space or share an address: a loader would
     /// otherwise silently keep one of two words.
     pub fn check_overlaps(&self) -> Result<(), ImageError> {
-        let mut spans: Vec<(u64, u64)> = Vec::new();
-        for s in &self.segments {
+        match self.find_overlap() {
+            Some((_, msg)) => Err(ImageError::Overlap(msg)),
+            None => Ok(()),
+        }
+    }
+
+    /// The first bad segment (index into `segments`, the later one of an overlapping pair)
+    /// and why, so readers can point at where it starts in the file.
+    fn find_overlap(&self) -> Option<(usize, String)> {
+        let mut spans: Vec<(u64, u64, usize)> = Vec::new();
+        for (i, s) in self.segments.iter().enumerate() {
             let end = s.addr as u64 + s.words.len() as u64;
             if end > 1 << 32 {
-                return Err(ImageError::Overlap(format!(
-                    "segment at {:#x} ({} words) runs past address 0xffffffff",
-                    s.addr,
-                    s.words.len()
-                )));
+                return Some((
+                    i,
+                    format!(
+                        "segment at {:#x} ({} words) runs past address 0xffffffff",
+                        s.addr,
+                        s.words.len()
+                    ),
+                ));
             }
             if !s.words.is_empty() {
-                spans.push((s.addr as u64, end));
+                spans.push((s.addr as u64, end, i));
             }
         }
         spans.sort();
         for w in spans.windows(2) {
             if w[0].1 > w[1].0 {
-                return Err(ImageError::Overlap(format!(
-                    "segments {:#x}..{:#x} and {:#x}..{:#x} overlap",
-                    w[0].0, w[0].1, w[1].0, w[1].1
-                )));
+                return Some((
+                    w[0].2.max(w[1].2),
+                    format!(
+                        "segments {:#x}..{:#x} and {:#x}..{:#x} overlap (a word defined twice)",
+                        w[0].0, w[0].1, w[1].0, w[1].1
+                    ),
+                ));
             }
         }
-        Ok(())
+        None
     }
 
     /// Hex text with the entry line only.
@@ -185,6 +225,8 @@ impl MemoryImage {
     /// `// entry 0xADDR`.
     pub fn from_hex(text: &str) -> Result<MemoryImage, ImageError> {
         let mut img = MemoryImage::default();
+        // Where each segment starts (line, column), to point at the later of two overlapping.
+        let mut starts: Vec<(usize, usize)> = Vec::new();
         let mut addr: u64 = 0;
         let mut fresh = true;
         for (i, raw) in text.lines().enumerate() {
@@ -201,17 +243,25 @@ impl MemoryImage {
                         .or_else(|| e.strip_prefix("0X"))
                         .and_then(parse_hex_u32)
                         .ok_or_else(|| {
-                            hex_err(line, format!("expected '// entry 0xADDR', found '{e}'"))
+                            hex_err(
+                                line,
+                                column_of(raw, e),
+                                format!(
+                                    "expected '// entry 0xADDR' (up to 8 hex digits), found '{e}'"
+                                ),
+                            )
                         })?;
                     img.entry = v;
                 }
             }
             for tok in code.split_whitespace() {
+                let col = column_of(raw, tok);
                 if let Some(a) = tok.strip_prefix('@') {
                     let v = parse_hex_u32(a).ok_or_else(|| {
                         hex_err(
                             line,
-                            format!("expected '@' and a hex address, found '{tok}'"),
+                            col,
+                            format!("expected '@' and a hex address of 1..8 digits, found '{tok}'"),
                         )
                     })?;
                     addr = v as u64;
@@ -222,26 +272,37 @@ impl MemoryImage {
                 let w = parse_hex_u32(tok).ok_or_else(|| {
                     hex_err(
                         line,
+                        col,
                         format!("expected a hex word of 1..8 digits, found '{tok}'"),
                     )
                 })?;
                 if addr > u32::MAX as u64 {
-                    return Err(hex_err(line, "word past address 0xffffffff"));
+                    return Err(hex_err(
+                        line,
+                        col,
+                        format!("word '{tok}' past address 0xffffffff (the last word address)"),
+                    ));
                 }
                 match img.segments.last_mut() {
                     Some(s) if !fresh && s.addr as u64 + s.words.len() as u64 == addr => {
                         s.words.push(w)
                     }
-                    _ => img.segments.push(Segment {
-                        addr: addr as u32,
-                        words: vec![w],
-                    }),
+                    _ => {
+                        img.segments.push(Segment {
+                            addr: addr as u32,
+                            words: vec![w],
+                        });
+                        starts.push((line, col));
+                    }
                 }
                 addr += 1;
                 fresh = false;
             }
         }
-        img.check_overlaps()?;
+        if let Some((k, msg)) = img.find_overlap() {
+            let (line, column) = starts.get(k).copied().unwrap_or((1, 1));
+            return Err(hex_err(line, column, msg));
+        }
         Ok(img)
     }
 
@@ -302,7 +363,9 @@ impl MemoryImage {
         let count = u32_at(12, "segment count")?;
         let mut off = 16usize;
         let mut segments = Vec::new();
+        let mut headers = Vec::new();
         for k in 0..count {
+            headers.push(off);
             let addr = u32_at(off, &format!("address of segment {k}"))?;
             let len = u32_at(off + 4, &format!("length of segment {k}"))? as usize;
             let data = off + 8;
@@ -333,7 +396,10 @@ impl MemoryImage {
             ));
         }
         let img = MemoryImage { entry, segments };
-        img.check_overlaps()?;
+        if let Some((k, message)) = img.find_overlap() {
+            let offset = headers.get(k).copied().unwrap_or(16);
+            return Err(err(offset, message));
+        }
         Ok(img)
     }
 
@@ -422,7 +488,7 @@ mod tests {
         ));
         assert!(matches!(
             MemoryImage::from_hex("@0\n1\n@0\n2\n"),
-            Err(ImageError::Overlap(_))
+            Err(ImageError::Hex { line: 4, .. })
         ));
         let mut b = sample().to_bin();
         b.truncate(b.len() - 1);

@@ -615,7 +615,10 @@ impl<R: Read> Decoder<R> {
                 self.name(),
                 loc,
                 ErrorKind::BadNumber {
-                    token: format!("{:?}", v.as_f64()),
+                    token: match v {
+                        Value::Int(n) => n.to_string(),
+                        v => v.as_f64().to_string(),
+                    },
                     reason: "a list count must be a non-negative integer".into(),
                 },
             )),
@@ -753,7 +756,12 @@ impl<R: Read> PlyReader<R> {
     pub fn new(reader: R, name: impl Into<Arc<str>>) -> Result<Self> {
         let mut input = Input::new(reader, name.into());
         let header = parse_header(&mut input)?;
-        let err = |kind| SceneError::general(input.name.clone(), kind);
+        // What the header lacks is found at its end: point at the `end_header` line.
+        let end_header = Location::Line {
+            line: input.here().line.saturating_sub(1).max(1),
+            column: 1,
+        };
+        let err = |kind| SceneError::new(input.name.clone(), end_header, kind);
         let Some(vertex_elem) = header.elements.iter().position(|e| e.name == "vertex") else {
             return Err(err(ErrorKind::Missing("`vertex` element".into())));
         };

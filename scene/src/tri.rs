@@ -70,13 +70,13 @@ impl<R: Read> TriReader<R> {
             let pos2 = input.read_token(&mut token, MAX_TOKEN)?;
             t = Self::token_text(&token);
             if t != "numTriangulos" {
-                return Err(Self::syntax(&input, pos2.line_loc(), "numTriangulos", &t));
+                return Err(Self::syntax(&input, pos2.line_loc(), "`numTriangulos`", &t));
             }
         } else if t != "numTriangulos" {
             return Err(Self::syntax(
                 &input,
                 pos.line_loc(),
-                "Coordenadas or numTriangulos",
+                "`Coordenadas` or `numTriangulos`",
                 &t,
             ));
         }
@@ -95,7 +95,19 @@ impl<R: Read> TriReader<R> {
     }
 
     fn token_text(tok: &[u8]) -> String {
-        String::from_utf8_lossy(tok).chars().take(40).collect()
+        // Control characters (NUL, escape sequences) would garble the terminal: escape them.
+        String::from_utf8_lossy(tok)
+            .chars()
+            .take(40)
+            .flat_map(|c| {
+                let esc: Vec<char> = if c.is_control() {
+                    c.escape_default().collect()
+                } else {
+                    vec![c]
+                };
+                esc
+            })
+            .collect()
     }
 
     fn syntax(input: &Input<R>, loc: Location, expected: &str, found: &str) -> SceneError {
@@ -107,7 +119,7 @@ impl<R: Read> TriReader<R> {
         SceneError::new(
             input.name.clone(),
             loc,
-            ErrorKind::Syntax(format!("expected `{expected}`, found {found}")),
+            ErrorKind::Syntax(format!("expected {expected}, found {found}")),
         )
     }
 
@@ -215,7 +227,7 @@ impl<R: Read> TriReader<R> {
             return Err(ctx(Self::syntax(
                 &self.input,
                 pos.line_loc(),
-                "Triangulo",
+                "`Triangulo`",
                 &t,
             )));
         }

@@ -139,7 +139,7 @@ fn bad_images_exit_1() {
     assert_eq!(
         r.stderr,
         format!(
-            "error: {}: line 3: expected a hex word of 1..8 digits, found 'nothex'\n",
+            "error: {}:3:1: expected a hex word of 1..8 digits, found 'nothex'\n",
             s(&f)
         )
     );

@@ -663,7 +663,7 @@ pub fn assemble_contexts(src: &str, name: &str) -> Result<ContextImages, AsmErro
         let code = lex::strip_comment(raw, false);
         let mut cur = Cursor::new(code, lineno, lex::lex(code));
         if let Err(e) = statements(&mut cur, &mut block, &mut pending, &mut seen) {
-            sink.push(e);
+            sink.push(lex::bad_char_first(&cur.toks, e));
         }
     }
     // Give symbolic labels the tags no explicit `L<n>` uses, in order of first use.

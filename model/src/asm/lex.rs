@@ -101,6 +101,30 @@ pub(crate) fn lex(line: &str) -> Vec<Token<'_>> {
     out
 }
 
+/// A parse error on a line that holds a character no token starts with is reported at that
+/// character instead: it is the likelier cause (a stray NUL, a non-ASCII letter in a name),
+/// and the parser's own message would quote only the ASCII part of the word.
+pub(crate) fn bad_char_first(toks: &[Token<'_>], e: Err0) -> Err0 {
+    let Some(t) = toks.iter().find(|t| t.kind == Tk::Bad) else {
+        return e;
+    };
+    let c = t.text.chars().next().unwrap_or('?');
+    let shown: String = if c.is_control() {
+        c.escape_default().collect()
+    } else {
+        c.to_string()
+    };
+    Err0::new(
+        e.line,
+        t.col,
+        t.text,
+        format!(
+            "unexpected character '{shown}' (U+{:04X}): names, mnemonics and operands are ASCII",
+            c as u32
+        ),
+    )
+}
+
 /// Parse an integer literal: decimal, `0x` hex, `0b` binary, `0o` octal; `_` separators.
 pub(crate) fn parse_int(text: &str) -> Result<i64, String> {
     let lower = text.to_ascii_lowercase();

@@ -1272,7 +1272,7 @@ pub fn assemble_program(
         let code = lex::strip_comment(raw, true);
         let mut cur = Cursor::new(code, i + 1, lex::lex(code));
         if let Err(e) = asm.line(&mut cur) {
-            sink.push(e);
+            sink.push(lex::bad_char_first(&cur.toks, e));
         }
     }
     // Pass 2: evaluate operands and encode.

@@ -45,8 +45,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let path = args.image.display().to_string();
     let bytes = std::fs::read(&args.image)
         .map_err(|e| CliError::input(format!("{path}: cannot read: {e}")))?;
-    let image =
-        MemoryImage::from_bytes(&bytes).map_err(|e| CliError::input(format!("{path}: {e}")))?;
+    let image = MemoryImage::from_bytes(&bytes).map_err(|e| CliError::input(e.in_file(&path)))?;
     let mut regions = Vec::new();
     for (i, spec) in args.contexts.iter().enumerate() {
         let default = if i == 0 { RowCol::Row } else { RowCol::Col };

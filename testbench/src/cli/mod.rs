@@ -27,6 +27,9 @@ pub enum CliError {
     /// A bug, or an external tool that failed: exit 3.
     #[allow(dead_code)] // used by later subcommands (export-verilog, wave-diff, …)
     Internal(String),
+    /// Stopped by Ctrl-C after cleaning up (VCD closed, partial report printed): exit 130,
+    /// the shell's code for SIGINT.
+    Interrupted(String),
 }
 
 impl CliError {
@@ -38,6 +41,7 @@ impl CliError {
             CliError::Input(_) => 1,
             CliError::Usage(_) => 2,
             CliError::Internal(_) => 3,
+            CliError::Interrupted(_) => 130,
         }
     }
 }
@@ -54,7 +58,9 @@ Exit status:
   1  bad input: assembly errors (printed as `error: FILE:LINE:COL: message`), unreadable or
      malformed files
   2  bad usage (unknown option, missing argument, …)
-  3  internal error (a bug in morpho) or a failing external tool";
+  3  internal error (a bug in morpho) or a failing external tool
+  130  interrupted by Ctrl-C (a long run stopped cleanly: VCD closed, partial report printed;
+       a second Ctrl-C aborts at once, also with 130)";
 
 /// Build the `Command` enum and its dispatcher from `Variant => module` lines; each module
 /// provides `Args` (with a doc comment: the subcommand's help) and `run(Args)`.
@@ -126,14 +132,34 @@ pub fn main<C: clap::Parser + Dispatch>() -> ExitCode {
         CliError::Internal(m) => {
             let _ = writeln!(stderr, "error: {m}");
         }
+        CliError::Interrupted(m) => {
+            let _ = writeln!(stderr, "{m}");
+        }
     }
     ExitCode::from(err.exit_code())
 }
 
-/// Read a text file, naming it in the error.
+/// Read a text file, naming it in the error; invalid UTF-8 is reported where it starts.
 pub fn read_text(path: &Path) -> Result<String, CliError> {
-    std::fs::read_to_string(path)
-        .map_err(|e| CliError::input(format!("{}: cannot read: {e}", path.display())))
+    let bytes = std::fs::read(path)
+        .map_err(|e| CliError::input(format!("{}: cannot read: {e}", path.display())))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let bytes = e.as_bytes();
+        let at = e.utf8_error().valid_up_to();
+        let before = &bytes[..at];
+        let line = 1 + before.iter().filter(|b| **b == b'\n').count();
+        let start = before
+            .iter()
+            .rposition(|b| *b == b'\n')
+            .map_or(0, |i| i + 1);
+        // Columns count characters, as the assemblers' do; the prefix is valid UTF-8.
+        let col = 1 + String::from_utf8_lossy(&before[start..]).chars().count();
+        CliError::input(format!(
+            "{}:{line}:{col}: not UTF-8 text: invalid byte {:#04x} at byte offset {at}",
+            path.display(),
+            bytes[at]
+        ))
+    })
 }
 
 /// Create the missing parent directories of an output file.

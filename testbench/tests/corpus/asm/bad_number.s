@@ -1,0 +1,2 @@
+  addi $1, $0, 0x1g
+ halt

@@ -1,0 +1,3 @@
+  .equ A, B
+ .equ B, 1
+ halt

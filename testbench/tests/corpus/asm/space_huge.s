@@ -1,0 +1,2 @@
+  .space 0x7fffffff
+ halt

@@ -1,0 +1,2 @@
+  beq $1, $2, nowhere
+ halt

@@ -1,0 +1,2 @@
+main: addx $1, $2, $3
+ halt
