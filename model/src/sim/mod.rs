@@ -149,6 +149,9 @@ pub enum Outcome {
     Halted,
     /// The cycle limit was reached before `halt`: the CLI reports it and exits non-zero.
     CycleLimit,
+    /// The caller stopped the run at a cycle boundary ([`Machine::run_until`], Ctrl-C in the
+    /// CLI) before `halt` or the cycle limit.
+    Interrupted,
 }
 
 /// All statistics of a run.
@@ -194,6 +197,11 @@ impl fmt::Display for RunReport {
                 f,
                 "cycle limit reached: {} cycles without halt, pc {:#x}",
                 self.cycles, self.pc
+            )?,
+            Outcome::Interrupted => writeln!(
+                f,
+                "interrupted after {} cycles (of at most {}) at pc {:#x}",
+                self.cycles, self.max_cycles, self.pc
             )?,
         }
         for row in 0..4 {
@@ -564,6 +572,43 @@ impl Machine {
         Ok(self.report(max_cycles))
     }
 
+    /// How often [`Machine::run_until`] calls back: rare enough to cost nothing per cycle,
+    /// often enough (well under a millisecond of simulation) for a prompt Ctrl-C.
+    pub const POLL_CYCLES: u64 = 4096;
+
+    /// As [`Machine::run`], calling `keep_going(cycles run)` every [`Machine::POLL_CYCLES`]
+    /// cycles (progress bars, Ctrl-C). When it returns false the run stops at that cycle
+    /// boundary with [`Outcome::Interrupted`]; the VCD is finished either way, so it ends
+    /// with the state at the stopping cycle.
+    pub fn run_until(
+        &mut self,
+        max_cycles: u64,
+        keep_going: &mut dyn FnMut(u64) -> bool,
+    ) -> Result<RunReport, SimError> {
+        let r = self.run_until_inner(max_cycles, keep_going);
+        let fin = self.finish_vcd();
+        let rep = r?;
+        fin?;
+        Ok(rep)
+    }
+
+    fn run_until_inner(
+        &mut self,
+        max_cycles: u64,
+        keep_going: &mut dyn FnMut(u64) -> bool,
+    ) -> Result<RunReport, SimError> {
+        while !self.risc.halted() && self.cycle < max_cycles {
+            let stop = max_cycles.min(self.cycle.saturating_add(Self::POLL_CYCLES));
+            self.run_inner(stop)?;
+            if !self.risc.halted() && self.cycle < max_cycles && !keep_going(self.cycle) {
+                let mut rep = self.report(max_cycles);
+                rep.outcome = Outcome::Interrupted;
+                return Ok(rep);
+            }
+        }
+        Ok(self.report(max_cycles))
+    }
+
     /// The report of the run so far.
     pub fn report(&self, max_cycles: u64) -> RunReport {
         RunReport {
@@ -627,11 +672,21 @@ pub fn run_image(
     cfg: &Config,
     vcd: Option<&Path>,
 ) -> Result<RunReport, SimError> {
+    run_image_until(image, cfg, vcd, &mut |_| true)
+}
+
+/// [`run_image`] with a [`Machine::run_until`] callback (progress, interruption).
+pub fn run_image_until(
+    image: &MemoryImage,
+    cfg: &Config,
+    vcd: Option<&Path>,
+    keep_going: &mut dyn FnMut(u64) -> bool,
+) -> Result<RunReport, SimError> {
     let mut m = Machine::with_image(cfg, image)?;
     if let Some(p) = vcd {
         m.open_vcd(p)?;
     }
-    m.run(cfg.max_cycles)
+    m.run_until(cfg.max_cycles, keep_going)
 }
 
 /// Write a command trace for a Verilog testbench (`$readmemh`): one line per cycle,

@@ -2,8 +2,9 @@
 
 use super::{create_parent, write_output, CliError};
 use model::image::MemoryImage;
-use model::sim::{run_image, Config, Outcome};
+use model::sim::{run_image_until, Config, Outcome, SimError};
 use std::path::PathBuf;
+use testbench::progress::{install_interrupt_handler, interrupted, Progress};
 
 /// The engine that runs the image.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -19,7 +20,9 @@ pub enum Engine {
 ///
 /// Prints the cycle count, the final TinyRISC registers and counters: contexts executed,
 /// DMA words, Z-buffer writes and rejects, idle and sleeping cell-cycles. A program that does
-/// not halt within --max-cycles stops there with a message and exit status 1.
+/// not halt within --max-cycles stops there with a message and exit status 1. A progress bar
+/// (cycles of --max-cycles) shows on a terminal; Ctrl-C stops at a cycle boundary, closes the
+/// VCD (it ends with the state there), prints the report and exits with status 130.
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:
   morpho run build/sample.hex
@@ -71,8 +74,7 @@ pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
 
 pub fn run(args: Args) -> Result<(), CliError> {
     let path = args.image.display().to_string();
-    let image =
-        MemoryImage::load(&args.image).map_err(|e| CliError::input(format!("{path}: {e}")))?;
+    let image = MemoryImage::load(&args.image).map_err(|e| CliError::input(e.in_file(&path)))?;
     let cfg = Config {
         z_width: args.zbuffer.0,
         z_height: args.zbuffer.1,
@@ -84,12 +86,26 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if let Some(p) = &args.vcd {
         create_parent(p)?;
     }
-    let report = match args.engine {
-        Engine::Model => run_image(&image, &cfg, args.vcd.as_deref())
-            .map_err(|e| CliError::input(format!("{path}: {e}")))?,
-        Engine::Rtl => super::run_rtl::run_image_rtl(&image, &cfg, args.vcd.as_deref())
-            .map_err(|e| CliError::input(format!("{path}: {e}")))?,
+    install_interrupt_handler();
+    let bar = Progress::new(args.max_cycles, "cycles", "run");
+    let mut keep_going = |cycles: u64| {
+        bar.set_position(cycles);
+        !interrupted()
     };
+    let report = match args.engine {
+        Engine::Model => run_image_until(&image, &cfg, args.vcd.as_deref(), &mut keep_going)
+            .map_err(|e| match e {
+                SimError::ImageOutOfRange { .. } => {
+                    CliError::input(format!("{path}: {e} (--mem-words sets the size)"))
+                }
+                _ => CliError::input(format!("{path}: {e}")),
+            })?,
+        Engine::Rtl => {
+            super::run_rtl::run_image_rtl_until(&image, &cfg, args.vcd.as_deref(), &mut keep_going)
+                .map_err(|e| CliError::input(format!("{path}: {e}")))?
+        }
+    };
+    bar.finish();
     let text = if args.json {
         serde_json::to_string_pretty(&report)
             .map_err(|e| CliError::Internal(format!("JSON: {e}")))?
@@ -98,6 +114,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
         format!("{report}\n")
     };
     write_output(None, text.as_bytes())?;
+    if report.outcome == Outcome::Interrupted {
+        let vcd = match &args.vcd {
+            Some(p) => format!("; {} is complete up to that cycle", p.display()),
+            None => String::new(),
+        };
+        return Err(CliError::Interrupted(format!(
+            "{path}: interrupted by Ctrl-C at cycle {}{vcd}",
+            report.cycles
+        )));
+    }
     if report.outcome == Outcome::CycleLimit {
         return Err(CliError::input(format!(
             "{path}: no halt within {} cycles (raise --max-cycles if the program is meant to run longer)",

@@ -16,10 +16,26 @@ use model::sim::{Config, Counters, Memory, ModuleStats, Outcome, RiscError, RunR
 use std::path::Path;
 
 /// Load `image`, run it on the RTL for at most `cfg.max_cycles` cycles.
+#[allow(dead_code)] // the unpolled form, for harnesses that need no Ctrl-C
 pub fn run_image_rtl(
     image: &MemoryImage,
     cfg: &Config,
     vcd: Option<&Path>,
+) -> Result<RunReport, String> {
+    run_image_rtl_until(image, cfg, vcd, &mut |_| true)
+}
+
+/// The RTL is slow (thousands of cycles per second): poll often enough for a prompt Ctrl-C.
+pub const RTL_POLL_CYCLES: u64 = 64;
+
+/// [`run_image_rtl`] calling `keep_going(cycles run)` every [`RTL_POLL_CYCLES`] cycles;
+/// when it returns false the run stops at that cycle boundary ([`Outcome::Interrupted`])
+/// and the VCD is closed with the state there.
+pub fn run_image_rtl_until(
+    image: &MemoryImage,
+    cfg: &Config,
+    vcd: Option<&Path>,
+    keep_going: &mut dyn FnMut(u64) -> bool,
 ) -> Result<RunReport, String> {
     let rcfg = RtlConfig {
         zbuf_width: cfg.z_width as usize,
@@ -40,14 +56,19 @@ pub fn run_image_rtl(
     let mut mem = Memory::new(cfg.mem_words);
     mem.load(image).map_err(|(addr, len)| {
         format!(
-            "image segment at {addr:#x} ({len} words) does not fit a memory of {} words",
+            "image segment at {addr:#x} ({len} words) does not fit a memory of {} words (--mem-words sets the size)",
             cfg.mem_words
         )
     })?;
     let mut risc = TinyRisc::new(image.entry);
     let mut stats = ModuleStats::default();
     let mut cycle = 0u64;
+    let mut interrupted = false;
     while !risc.halted() && cycle < cfg.max_cycles {
+        if cycle > 0 && cycle.is_multiple_of(RTL_POLL_CYCLES) && !keep_going(cycle) {
+            interrupted = true;
+            break;
+        }
         // Start-of-cycle status: the busy flags are registered outputs.
         let u = rtl.design();
         let pre = Status {
@@ -97,6 +118,8 @@ pub fn run_image_rtl(
     Ok(RunReport {
         outcome: if risc.halted() {
             Outcome::Halted
+        } else if interrupted {
+            Outcome::Interrupted
         } else {
             Outcome::CycleLimit
         },
