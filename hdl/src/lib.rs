@@ -43,7 +43,9 @@ impl Default for RtlConfig {
 /// A configuration the RTL cannot build.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ConfigError {
-    #[error("Z-buffer {0}x{1}: width and height must be 1..=4096")]
+    #[error(
+        "Z-buffer {0}x{1}: width and height must be 1..=4096 (the Z ports carry 12-bit x and y)"
+    )]
     ZBuffer(usize, usize),
     #[error("frame-buffer depth {0}: must be a power of two in 8..=2048")]
     FbDepth(usize),

@@ -77,7 +77,8 @@ impl Config {
         self.module().validate().map_err(SimError::Config)?;
         if !(1 << 10..=1 << 28).contains(&self.mem_words) {
             return Err(SimError::Config(format!(
-                "memory of {} words (1 Ki ..= 256 Mi)",
+                "external memory of {} words is out of range: 1 Ki ..= 256 Mi words \
+                 (1024..=268435456)",
                 self.mem_words
             )));
         }

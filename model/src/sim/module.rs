@@ -38,6 +38,22 @@ impl Default for ModuleConfig {
 }
 
 impl ModuleConfig {
+    /// Largest Z-buffer width and height: x and y on the Z ports are 12-bit unsigned
+    /// (architecture.md §2), so a side of more than 4096 pixels cannot be addressed.
+    pub const MAX_Z_SIDE: u32 = 4096;
+
+    /// Why a Z-buffer side is out of range, or `None` when it is fine (1..=4096); shared
+    /// by the model's configuration check and the CLI's `WxH` parsers.
+    pub fn z_side_error(side: u32) -> Option<String> {
+        (!(1..=Self::MAX_Z_SIDE).contains(&side)).then(|| {
+            format!(
+                "a Z-buffer side of {side} pixels is out of range: each of W and H must be \
+                 1..={} (the Z ports carry 12-bit x and y)",
+                Self::MAX_Z_SIDE
+            )
+        })
+    }
+
     /// Check the ranges of architecture.md §2.
     pub fn validate(&self) -> Result<(), String> {
         if !matches!(self.cm_depth, 16 | 64) {
@@ -49,11 +65,8 @@ impl ModuleConfig {
                 self.fb_depth
             ));
         }
-        if !(1..=4096).contains(&self.z_width) || !(1..=4096).contains(&self.z_height) {
-            return Err(format!(
-                "Z-buffer {}x{} (1..=4096 each)",
-                self.z_width, self.z_height
-            ));
+        if let Some(e) = Self::z_side_error(self.z_width).or(Self::z_side_error(self.z_height)) {
+            return Err(format!("Z-buffer {}x{}: {e}", self.z_width, self.z_height));
         }
         Ok(())
     }

@@ -2,7 +2,7 @@
 
 use super::{create_parent, write_output, CliError};
 use model::image::MemoryImage;
-use model::sim::{run_image_until, Config, Outcome, SimError};
+use model::sim::{run_image_until, Config, ModuleConfig, Outcome, SimError};
 use std::path::PathBuf;
 use testbench::progress::{install_interrupt_handler, interrupted, Progress};
 
@@ -57,17 +57,20 @@ pub struct Args {
     mem_words: usize,
 }
 
-/// `WxH` with both in 1..=4096.
+/// `WxH`, each side within the Z-buffer's limit (the model's [`ModuleConfig::z_side_error`]).
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("expected WxH (e.g. 64x64), found '{s}'"))?;
     let num = |t: &str| {
-        t.trim()
+        let v = t
+            .trim()
             .parse::<u32>()
-            .ok()
-            .filter(|v| (1..=4096).contains(v))
-            .ok_or_else(|| format!("'{t}' is not a size in 1..=4096 (in '{s}')"))
+            .map_err(|_| format!("expected WxH with whole numbers (e.g. 64x64), found '{s}'"))?;
+        match ModuleConfig::z_side_error(v) {
+            Some(e) => Err(format!("{s}: {e}")),
+            None => Ok(v),
+        }
     };
     Ok((num(w)?, num(h)?))
 }
