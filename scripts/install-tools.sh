@@ -3,6 +3,7 @@
 #   yosys      -> yosys
 #   iverilog   -> iverilog, vvp
 #   verilator  -> verilator
+# and cargo-fuzz (cargo install) for scripts/fuzz.sh.
 # Idempotent: only installs what is missing; runs `apt-get update` at most once.
 # Works as root (no sudo needed) or as a user with sudo.
 set -euo pipefail
@@ -32,6 +33,14 @@ if ((${#missing[@]})); then
     "${SUDO[@]}" apt-get install -y --no-install-recommends "${missing[@]}"
 fi
 
+# cargo-fuzz for scripts/fuzz.sh (crates.io; the stable toolchain runs it with
+# RUSTC_BOOTSTRAP=1). Set MORPHO_FUZZ_SECONDS=0 to skip fuzzing and this install.
+if [[ ${MORPHO_FUZZ_SECONDS:-15} != 0 ]] && ! cargo fuzz --version >/dev/null 2>&1; then
+    echo "install-tools.sh: installing cargo-fuzz" >&2
+    cargo install cargo-fuzz --locked
+fi
+
 echo "yosys:     $(yosys -V 2>&1 | head -n1)"
 echo "iverilog:  $(iverilog -V 2>&1 | head -n1)"
 echo "verilator: $(verilator --version 2>&1 | head -n1)"
+if cargo fuzz --version >/dev/null 2>&1; then echo "cargo-fuzz: $(cargo fuzz --version 2>&1)"; fi
