@@ -54,13 +54,14 @@ impl From<model::asm::AsmError> for CliError {
 
 pub const EXIT_CODES_HELP: &str = "\
 Exit status:
-  0  success
-  1  bad input: assembly errors (printed as `error: FILE:LINE:COL: message`), unreadable or
-     malformed files
-  2  bad usage (unknown option, missing argument, …)
-  3  internal error (a bug in morpho) or a failing external tool
-  130  interrupted by Ctrl-C (a long run stopped cleanly: VCD closed, partial report printed;
-       a second Ctrl-C aborts at once, also with 130)";
+  0    success
+  1    bad input: assembly errors (printed as `error: FILE:LINE:COL: message`), unreadable or
+       malformed files (binary ones: `error: FILE: byte N: message`), a run that hits
+       --max-cycles or faults
+  2    bad usage (unknown option, missing argument, value out of range, …)
+  3    internal error (a bug in morpho) or a failing external tool
+  130  interrupted by Ctrl-C: the run stopped at a cycle boundary, VCD closed, report
+       printed (a second Ctrl-C aborts at once, also 130)";
 
 /// Build the `Command` enum and its dispatcher from `Variant => module` lines; each module
 /// provides `Args` (with a doc comment: the subcommand's help) and `run(Args)`.
