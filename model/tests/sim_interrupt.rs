@@ -65,8 +65,8 @@ fn interrupted_run_finishes_the_vcd_at_the_stopping_cycle() {
     let text = std::fs::read_to_string(&path).unwrap();
     let last = text
         .lines()
-        .filter_map(|l| l.strip_prefix('#'))
-        .last()
+        .rev()
+        .find_map(|l| l.strip_prefix('#'))
         .unwrap();
     assert_eq!(last.parse::<u64>().unwrap(), 10 * r.cycles);
 }
