@@ -47,6 +47,8 @@ pub struct RtlDriver {
     /// TinyRISC counters of the runs before the last [`RtlDriver::restart`].
     risc_sum: RiscCounters,
     cycle: u64,
+    /// The last [`RtlDriver::run`] was stopped by its poll hook.
+    interrupted: bool,
 }
 
 impl RtlDriver {
@@ -71,7 +73,7 @@ impl RtlDriver {
         let mut mem = Memory::new(cfg.mem_words);
         mem.load(image).map_err(|(addr, len)| {
             format!(
-                "image segment at {addr:#x} ({len} words) does not fit a memory of {} words",
+                "image segment at {addr:#x} ({len} words) does not fit a memory of {} words (--mem-words sets the size)",
                 cfg.mem_words
             )
         })?;
@@ -84,6 +86,7 @@ impl RtlDriver {
             stats: ModuleStats::default(),
             risc_sum: RiscCounters::default(),
             cycle: 0,
+            interrupted: false,
         })
     }
 
@@ -111,9 +114,11 @@ impl RtlDriver {
     /// [`RTL_POLL_CYCLES`] cycles) returning false.
     pub fn run(&mut self, poll: &mut dyn FnMut(u64) -> bool) -> Result<RunEnd, String> {
         let max = self.cfg.max_cycles;
+        self.interrupted = false;
         while !self.risc.halted() && self.cycle < max {
             self.cycle_once()?;
             if self.cycle.is_multiple_of(RTL_POLL_CYCLES) && !poll(self.cycle) {
+                self.interrupted = true;
                 return Ok(RunEnd::Interrupted);
             }
         }
@@ -184,6 +189,8 @@ impl RtlDriver {
         Ok(RunReport {
             outcome: if self.risc.halted() {
                 Outcome::Halted
+            } else if self.interrupted {
+                Outcome::Interrupted
             } else {
                 Outcome::CycleLimit
             },
@@ -206,8 +213,20 @@ pub fn run_image_rtl(
     cfg: &Config,
     vcd: Option<&Path>,
 ) -> Result<RunReport, String> {
+    run_image_rtl_until(image, cfg, vcd, &mut |_| true)
+}
+
+/// [`run_image_rtl`] calling `keep_going(cycles run)` every [`RTL_POLL_CYCLES`] cycles;
+/// when it returns false the run stops at that cycle boundary ([`Outcome::Interrupted`])
+/// and the VCD is closed with the state there.
+pub fn run_image_rtl_until(
+    image: &MemoryImage,
+    cfg: &Config,
+    vcd: Option<&Path>,
+    keep_going: &mut dyn FnMut(u64) -> bool,
+) -> Result<RunReport, String> {
     let mut d = RtlDriver::new(image, cfg, vcd)?;
-    d.run(&mut |_| true)?;
+    d.run(keep_going)?;
     d.finish()
 }
 

@@ -3,4 +3,4 @@
 //! reported in the model engine's format. The loop lives in the testbench library
 //! ([`testbench::render_rtl::RtlDriver`]), shared with `morpho render --engine rtl|both`.
 
-pub use testbench::render_rtl::run_image_rtl;
+pub use testbench::render_rtl::run_image_rtl_until;
