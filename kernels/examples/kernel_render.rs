@@ -1,4 +1,4 @@
-//! `cargo run -p kernels --release --example render -- SPEC WxH [1|2] [out.png]`
+//! `cargo run -p kernels --release --example kernel_render -- SPEC WxH [1|2] [out.png]`
 fn main() {
     let a: Vec<String> = std::env::args().collect();
     let spec = a.get(1).map(String::as_str).unwrap_or("builtin:triangle");
