@@ -83,7 +83,7 @@ fn invalid_word(g: &mut Lcg) -> u32 {
 fn random_slot(g: &mut Lcg, allow_invalid: bool) -> [u32; 8] {
     let a = random_word(g);
     let b = random_word(g);
-    let mut s = match g.below(6) {
+    let mut s = match g.below(7) {
         0 | 1 => [a; 8],
         2 => std::array::from_fn(|_| if g.chance(2) { a } else { b }),
         3 => std::array::from_fn(|_| random_word(g)),
@@ -95,7 +95,21 @@ fn random_slot(g: &mut Lcg, allow_invalid: bool) -> [u32; 8] {
             }
             [w & !(7 << 13); 8]
         }
-        _ => [0; 8],
+        5 => [0; 8],
+        _ => {
+            // The render kernel's MIMD shape (docs/kernels.md §5): mostly KEEPP lines, a
+            // ZSTOR line, and a few ordinary lines sharing two or three contexts (the
+            // fast path's per-context plan groups them; more than two groups run per line).
+            let c = [a, b, random_word(g)];
+            let mut s = [0u32; 8];
+            for w in s.iter_mut() {
+                if g.chance(2) {
+                    *w = c[g.below(3) as usize];
+                }
+            }
+            s[g.below(8) as usize] = Context::zstor(g.below(11) as u8, g.below(256) as u8).encode();
+            s
+        }
     };
     if allow_invalid && g.chance(40) {
         s[g.below(8) as usize] = invalid_word(g);

@@ -277,6 +277,9 @@ pub struct Latch {
     pub fbb: [u16; CELLS],
     /// Some FB value is non-zero (lets the no-FB path skip clearing).
     pub fb_any: bool,
+    /// The [`Plan`] of `dec` when known (copied from the context memory); `None`: worked
+    /// out when latched.
+    pub plan: Option<Plan>,
 }
 
 impl Default for Latch {
@@ -289,6 +292,7 @@ impl Default for Latch {
             fba: [0; CELLS],
             fbb: [0; CELLS],
             fb_any: false,
+            plan: Some(Plan::ALL_KEEPP),
         }
     }
 }
@@ -300,6 +304,7 @@ pub struct CtxLines {
     pub dec: [Dec; 8],
     /// All 8 words are the same.
     pub uniform: bool,
+    pub plan: Plan,
 }
 
 impl CtxLines {
@@ -307,7 +312,95 @@ impl CtxLines {
         raw: [0; 8],
         dec: [Dec::KEEPP; 8],
         uniform: true,
+        plan: Plan::ALL_KEEPP,
     };
+
+    /// Recompute the derived fields after a write to `raw` / `dec`.
+    pub fn update(&mut self) {
+        self.uniform = self.raw.iter().all(|&x| x == self.raw[0]);
+        self.plan = Plan::of(&self.raw, &self.dec);
+    }
+}
+
+/// How the 8 line contexts of a broadcast execute, worked out once when the contexts are
+/// written to the context memory (a broadcast of a resident context then costs no
+/// per-line classification): which lines only count (KEEPP), which take effect one by one
+/// (PTARG, PBRAN, ZSTOR) and which distinct ordinary contexts run, each once over the lanes
+/// of every line holding it. Lines as bit masks (bit `l` = line `l`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Plan {
+    pub keepp: u8,
+    /// PTARG / PBRAN / ZSTOR lines.
+    pub special: u8,
+    /// Some line holds an invalid word (the per-line loop reports it in line order).
+    pub invalid: bool,
+    /// Some ordinary context reads OUT (a neighbour's or its own).
+    pub reads_outs: bool,
+    /// Distinct ordinary contexts: (first line holding it, lines holding it).
+    pub groups: [(u8, u8); 8],
+    pub ngroups: u8,
+}
+
+impl Plan {
+    pub const ALL_KEEPP: Plan = Plan {
+        keepp: 0xff,
+        special: 0,
+        invalid: false,
+        reads_outs: false,
+        groups: [(0, 0); 8],
+        ngroups: 0,
+    };
+
+    /// The plan of a broadcast to line `line` only (the others hold KEEPP).
+    pub fn single(line: usize, dec: &Dec) -> Plan {
+        let bit = 1u8 << (line & 7);
+        let mut p = Plan {
+            keepp: !bit,
+            ..Plan::ALL_KEEPP
+        };
+        match dec.op {
+            KEEPP => p.keepp = 0xff,
+            OP_INVALID => p.invalid = true,
+            PTARG | PBRAN | ZSTOR => p.special = bit,
+            _ => {
+                p.reads_outs = reads_outs(dec);
+                p.groups[0] = ((line & 7) as u8, bit);
+                p.ngroups = 1;
+            }
+        }
+        p
+    }
+
+    /// The plan of line contexts `dec` (raw words `raw`; equal words decode equally).
+    pub fn of(raw: &[u32; 8], dec: &[Dec; 8]) -> Plan {
+        let mut p = Plan {
+            keepp: 0,
+            ..Plan::ALL_KEEPP
+        };
+        for l in 0..8 {
+            let bit = 1u8 << l;
+            match dec[l].op {
+                KEEPP => p.keepp |= bit,
+                OP_INVALID => p.invalid = true,
+                PTARG | PBRAN | ZSTOR => p.special |= bit,
+                _ => {
+                    p.reads_outs |= reads_outs(&dec[l]);
+                    let n = p.ngroups as usize;
+                    match p.groups[..n]
+                        .iter_mut()
+                        .find(|g| raw[g.0 as usize] == raw[l])
+                    {
+                        Some(g) => g.1 |= bit,
+                        None => {
+                            p.groups[n] = (l as u8, bit);
+                            p.ngroups += 1;
+                        }
+                    }
+                }
+            }
+        }
+        p
+    }
 }
 
 /// Per-cycle cell counters (architecture.md §4.3 classes of a cell-cycle).
@@ -369,6 +462,8 @@ pub struct Array {
     fb_any: bool,
     /// All 8 lines hold the same context (fast path 1 of [`Array::execute`]).
     uniform: bool,
+    /// The plan of `line_dec` (fast path 2).
+    plan: Plan,
     /// Run [`Array::execute_reference`] instead of the fast path (for cross-checks).
     reference: bool,
     /// The CPU runs the AVX2 build of the fast path (detected once, at construction).
@@ -399,6 +494,7 @@ impl Array {
             loaded: false,
             fb_any: false,
             uniform: false,
+            plan: Plan::ALL_KEEPP,
             reference: false,
             avx2: has_avx2(),
         }
@@ -469,6 +565,7 @@ impl Array {
                 self.line_raw = l.raw;
                 self.line_dec = l.dec;
                 self.uniform = l.hit == [true; 8] && l.raw.iter().all(|&w| w == l.raw[0]);
+                self.plan = l.plan.unwrap_or_else(|| Plan::of(&l.raw, &l.dec));
                 if l.fb_any || self.fb_any {
                     self.fba = l.fba;
                     self.fbb = l.fbb;
@@ -483,6 +580,7 @@ impl Array {
                     self.line_raw = [0; 8];
                     self.line_dec = [Dec::KEEPP; 8];
                     self.uniform = false;
+                    self.plan = Plan::ALL_KEEPP;
                 }
                 if self.fb_any {
                     self.fba = [0; CELLS];
@@ -503,6 +601,7 @@ impl Array {
         self.line_raw = c.raw;
         self.line_dec = c.dec;
         self.uniform = c.uniform;
+        self.plan = c.plan;
         if self.fb_any {
             self.fba = [0; CELLS];
             self.fbb = [0; CELLS];
@@ -584,10 +683,79 @@ impl Array {
                 }
             }
         }
-        // Fast path 2 (general): lines in order; PBRAN/PTARG/ZSTOR take effect as they come, an
-        // invalid line stops the cycle there; the distinct ordinary contexts are collected and
-        // each run once with a lane mask (or per line when there are many), lines whose cells
-        // all sleep only count (sleeping cells ignore everything but PTARG).
+        if self.plan.invalid {
+            return self.execute_lines(cnt, zarb);
+        }
+        // Fast path 2 (general), by the plan worked out when the contexts were written: KEEPP
+        // lines only count; PBRAN/PTARG/ZSTOR lines take effect in line order (they touch
+        // only their own line's cells, so the start-of-cycle awake mask stays exact for the
+        // others); each distinct ordinary context runs once over the lanes of its lines.
+        let p = self.plan;
+        let dir = self.dir as usize;
+        let awake = self.awake_bits();
+        if p.keepp != 0 {
+            let lanes = lines_lanes(dir, p.keepp);
+            let n = (awake & lanes).count_ones() as u64;
+            cnt.idle += n;
+            cnt.sleeping += lanes.count_ones() as u64 - n;
+        }
+        let mut special = p.special;
+        while special != 0 {
+            let l = special.trailing_zeros() as usize;
+            special &= special - 1;
+            let d = self.line_dec[l];
+            let lanes = LINE_MASK[dir][l];
+            if d.op == ZSTOR {
+                self.exec_zstor_line(&d, dir, l, awake & lanes, cnt, zarb);
+            } else {
+                self.exec_branch_lanes(&d, lanes, awake & lanes, cnt);
+            }
+        }
+        if p.ngroups == 0 {
+            return Ok(());
+        }
+        let outs = if p.reads_outs {
+            self.outs()
+        } else {
+            [0; CELLS]
+        };
+        for &(first, lines) in &p.groups[..p.ngroups as usize] {
+            let lanes = lines_lanes(dir, lines);
+            let aw = awake & lanes;
+            if aw == 0 {
+                // Every cell of these lines sleeps: sleeping cells ignore ordinary contexts.
+                cnt.sleeping += lanes.count_ones() as u64;
+                continue;
+            }
+            let d = self.line_dec[first as usize];
+            if p.ngroups > 2 {
+                // Many distinct contexts: per-line lanes are cheaper than several 64-lane passes.
+                let mut m = lines;
+                while m != 0 {
+                    let l = m.trailing_zeros() as usize;
+                    m &= m - 1;
+                    if awake & LINE_MASK[dir][l] == 0 {
+                        cnt.sleeping += 8;
+                    } else if dir == 0 {
+                        self.exec_line::<0>(l, &d, &outs, cnt, zarb);
+                    } else {
+                        self.exec_line::<1>(l, &d, &outs, cnt, zarb);
+                    }
+                }
+            } else {
+                self.exec_lanes(&d, lanes, aw, &outs, cnt);
+            }
+        }
+        Ok(())
+    }
+
+    /// Fast path 2 line by line (a line holds an invalid word): lines in order; PBRAN/PTARG/
+    /// ZSTOR take effect as they come, an invalid line stops the cycle there; the distinct
+    /// ordinary contexts are collected and each run once with a lane mask (or per line when
+    /// there are many), lines whose cells all sleep only count (sleeping cells ignore
+    /// everything but PTARG).
+    #[inline(never)]
+    fn execute_lines(&mut self, cnt: &mut CellCounters, zarb: &mut ZArb) -> Result<(), BadContext> {
         let dir = self.dir as usize;
         // Awake cells at the start of the cycle. PBRAN/PTARG change only their own line's
         // cells, so the mask stays exact for the other lines.
@@ -805,10 +973,18 @@ impl Array {
         cnt.sleeping += 8 - n_awake;
         cnt.executed += n_act;
         cnt.predicated_off += n_awake - n_act;
-        for (p, &i) in LINE_CELLS[dir][l].iter().enumerate() {
-            if act >> i & 1 != 0 && (d.imm >> p) & 1 != 0 {
-                self.zstor(i as usize, p, d.rd, zarb);
-            }
+        // The line's acting cells by position, and of those the ones in the mask.
+        let by_pos = if dir == 0 {
+            (act >> (8 * l)) & 0xff
+        } else {
+            // Bit l of every byte, gathered into one byte (as in `bits`).
+            ((act >> l) & 0x0101_0101_0101_0101).wrapping_mul(0x0102_0408_1020_4080) >> 56
+        };
+        let mut send = by_pos & d.imm as u64 & 0xff;
+        while send != 0 {
+            let p = send.trailing_zeros() as usize;
+            send &= send - 1;
+            self.zstor(LINE_CELLS[dir][l][p] as usize, p, d.rd, zarb);
         }
     }
 
@@ -1131,8 +1307,15 @@ impl Array {
             return;
         }
         if d.sh != 0 {
-            for x in r.iter_mut() {
-                *x = shift(*x, d.shl, d.sh);
+            // One loop per direction (the test hoisted out of the lanes).
+            if d.shl {
+                for x in r.iter_mut() {
+                    *x = shift(*x, true, d.sh);
+                }
+            } else {
+                for x in r.iter_mut() {
+                    *x = shift(*x, false, d.sh);
+                }
             }
         }
         if d.wr {
@@ -1180,6 +1363,7 @@ impl Array {
 /// Fill a [`Latch`] line with a context (used by broadcasts).
 #[inline]
 pub fn set_line(l: &mut Latch, line: usize, raw: u32, dec: Dec) {
+    l.plan = None;
     l.hit[line] = true;
     l.raw[line] = raw;
     l.dec[line] = dec;
@@ -1210,6 +1394,21 @@ pub static LINE_MASK: [[u64; 8]; 2] = {
     }
     t
 };
+
+/// The cells of a set of lines (bit `l` = line `l`) in direction `dir` as a 64-bit mask.
+#[inline(always)]
+fn lines_lanes(dir: usize, lines: u8) -> u64 {
+    if dir == 0 {
+        // Row lines: line l is byte l. Spread bit l to byte l, widen to 0xff.
+        let x = (lines as u64).wrapping_mul(0x0101_0101_0101_0101) & 0x8040_2010_0804_0201;
+        const LO7: u64 = 0x7f7f_7f7f_7f7f_7f7f;
+        let nz = ((((x & LO7) + LO7) | x) & !LO7) >> 7;
+        nz.wrapping_mul(0xff)
+    } else {
+        // Column lines: line l is bit l of every byte.
+        (lines as u64).wrapping_mul(0x0101_0101_0101_0101)
+    }
+}
 
 /// Bit i set where `v[i]` is 1, for bytes that are 0 or 1 (the invariant of the flag and
 /// awake arrays). Eight bytes at a time (SWAR): one multiply gathers byte j's bit 0 at bit

@@ -5,7 +5,7 @@
 //! command stream to both.
 
 use super::array::{
-    set_line, Array, BadContext, CellCounters, CtxLines, Dec, Latch, ZArb, CELLS, LINE_CELLS,
+    set_line, Array, BadContext, CellCounters, CtxLines, Dec, Latch, Plan, ZArb, CELLS, LINE_CELLS,
 };
 use super::memory::MemPort;
 use super::state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest, ZWrite};
@@ -174,7 +174,7 @@ impl ContextMemory {
         let e = &mut self.by_ctx[(block & 1) * self.depth + ctx % self.depth];
         e.raw[set & 7] = w;
         e.dec[set & 7] = Dec::from_word_or_invalid(w);
-        e.uniform = e.raw.iter().all(|&x| x == e.raw[0]);
+        e.update();
     }
     fn reset(&mut self) {
         self.raw.fill(0);
@@ -467,6 +467,8 @@ impl Module {
 
         // --- Reads of the start-of-cycle state by this cycle's command (§4.1, §4.2, §4.7).
         let mut now_valid = false;
+        // A cbcast whose contexts latch straight from the CM (see below).
+        let mut direct = false;
         if self.stage_valid {
             std::mem::swap(&mut self.now, &mut self.stage);
             self.stage_valid = false;
@@ -479,7 +481,19 @@ impl Module {
             }
             Some(Mop::Rcawk) => st.rd_data = self.array.awake_count(),
             Some(Mop::Cbcast) => {
-                self.fill_broadcast(w, false, false);
+                if BC_SCOPE.get(w) == 0
+                    && !now_valid
+                    && !self.array.reference()
+                    && !(self.dma.st.busy && self.dma.st.kind == DmaKind::Ldctx)
+                {
+                    // To all lines, with no ldctx writing the CM this cycle: the CM rows go
+                    // straight to the context registers at the end of the cycle (as in
+                    // `cycle_quiet`), no copy through the latch.
+                    self.stats.broadcasts += 1;
+                    direct = true;
+                } else {
+                    self.fill_broadcast(w, false, false);
+                }
                 now_valid = true;
             }
             Some(Mop::Sbcb) => {
@@ -579,7 +593,13 @@ impl Module {
         }
 
         // --- End of cycle: context registers, Z requests.
-        self.array.latch(now_valid.then_some(&*self.now));
+        if direct {
+            let dir = BC_RC.get(w) as usize;
+            self.array
+                .latch_lines(dir == 1, self.cm.lines(dir, BC_CTX.get(w) as usize));
+        } else {
+            self.array.latch(now_valid.then_some(&*self.now));
+        }
         self.latch_zreq(&zarb);
         self.last_z = zc;
         self.last_status = st;
@@ -711,11 +731,13 @@ impl Module {
             l.hit = [true; 8];
             l.raw = src.raw;
             l.dec = src.dec;
+            l.plan = Some(src.plan);
         } else {
             l.hit = [false; 8];
             l.raw = [0; 8];
             l.dec = [Dec::KEEPP; 8];
             set_line(l, lines.start, src.raw[lines.start], src.dec[lines.start]);
+            l.plan = Some(Plan::single(lines.start, &src.dec[lines.start]));
         }
         if l.fb_any {
             l.fba = [0; CELLS];
