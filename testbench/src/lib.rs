@@ -1,4 +1,5 @@
 //! The testbench library: what the `morpho` CLI and the test suites share (lockstep
 //! comparison, waveform diffing, random program generators, progress reporting).
 
+pub mod bench_engines;
 pub mod progress;

@@ -2,44 +2,84 @@
 
 use super::{write_output, CliError};
 use model::sim::bench_mac;
+use std::path::PathBuf;
+use testbench::bench_engines::{run_bench, BenchOptions, EngineKind, FrameKind};
 
-/// What to benchmark.
+/// What to benchmark besides the frames.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Target {
-    /// The behavioural model on a busy synthetic kernel: all 64 cells run MAC loops while
-    /// the TinyRISC issues a broadcast every cycle.
+    /// Only the behavioural model on a busy synthetic kernel: all 64 cells run MAC loops
+    /// while the TinyRISC issues a broadcast every cycle.
     Model,
 }
 
-/// Measure simulated array-cycles per second of host time (use a release build).
+/// Measure simulated cycles per second of host time (use a release build).
+///
+/// Without a target: the render kernel on small frames on every engine — the behavioural
+/// model (whole frame), the rust-hdl RTL (stepped), and the exported Verilog under
+/// Verilator (-fno-gate) and Icarus. The slow engines run the frame's first --cycles cycles,
+/// replaying the command beats and memory reads recorded from the model, and are checked
+/// against the model every cycle. Prints per frame: cycles, wall time, cycles/s, the model's
+/// speed-up over each engine, the targets (model >= 20x Verilator, >= 500x RTL, >= 20 M
+/// cycles/s), and the reference renderer's Mpixel/s. Verilator's C++ build is timed apart.
 #[derive(clap::Args, Debug)]
-#[command(after_help = "Example:
+#[command(after_help = "Examples:
+  cargo run --release -p testbench --bin morpho -- bench
+  cargo run --release -p testbench --bin morpho -- bench --engines model,rtl --cycles 20000 --json
   cargo run --release -p testbench --bin morpho -- bench model --cycles 5000000")]
 pub struct Args {
-    /// What to benchmark
-    #[arg(value_enum, default_value_t = Target::Model)]
-    target: Target,
+    /// `model`: only the synthetic MAC kernel on the model (no frames)
+    #[arg(value_enum)]
+    target: Option<Target>,
 
-    /// Simulated cycles to run
-    #[arg(long, value_name = "N", default_value_t = 2_000_000)]
-    cycles: u64,
+    /// Simulated cycles: of the MAC kernel, or that the RTL, Verilator and Icarus run per
+    /// frame [default: 2000000 for `model`, 4000 for frames]
+    #[arg(long, value_name = "N")]
+    cycles: Option<u64>,
+
+    /// Frames to simulate (64x64 each)
+    #[arg(long, value_enum, value_delimiter = ',', default_values_t = [FrameKind::Ball, FrameKind::Fill])]
+    frames: Vec<FrameKind>,
+
+    /// Engines to run
+    #[arg(long, value_enum, value_delimiter = ',',
+          default_values_t = [EngineKind::Model, EngineKind::Rtl, EngineKind::Verilator, EngineKind::Icarus])]
+    engines: Vec<EngineKind>,
+
+    /// Repeat the model (and the reference renderer) for at least this long, best run counts
+    #[arg(long, value_name = "S", default_value_t = 1.0)]
+    min_seconds: f64,
+
+    /// Keep the Verilog, testbench, stimulus and simulator builds in DIR
+    #[arg(long, value_name = "DIR")]
+    work_dir: Option<PathBuf>,
 
     /// Print the result as JSON
     #[arg(long)]
     json: bool,
 }
 
+fn to_json<T: serde::Serialize>(r: &T) -> Result<String, CliError> {
+    Ok(
+        serde_json::to_string_pretty(r).map_err(|e| CliError::Internal(format!("JSON: {e}")))?
+            + "\n",
+    )
+}
+
 pub fn run(args: Args) -> Result<(), CliError> {
-    if args.cycles == 0 {
+    if args.cycles == Some(0) {
         return Err(CliError::Usage("--cycles must be at least 1".into()));
     }
+    if !(args.min_seconds >= 0.0 && args.min_seconds <= 3600.0) {
+        return Err(CliError::Usage(
+            "--min-seconds must be within 0..=3600".into(),
+        ));
+    }
     match args.target {
-        Target::Model => {
-            let r = bench_mac(args.cycles);
+        Some(Target::Model) => {
+            let r = bench_mac(args.cycles.unwrap_or(2_000_000));
             let text = if args.json {
-                serde_json::to_string_pretty(&r)
-                    .map_err(|e| CliError::Internal(format!("JSON: {e}")))?
-                    + "\n"
+                to_json(&r)?
             } else {
                 format!(
                     "model, MAC kernel: {} cycles in {:.3} s = {:.2} M array-cycles/s \
@@ -56,6 +96,27 @@ pub fn run(args: Args) -> Result<(), CliError> {
                     }
                 )
             };
+            write_output(None, text.as_bytes())
+        }
+        None => {
+            if args.frames.is_empty() || args.engines.is_empty() {
+                return Err(CliError::Usage(
+                    "--frames and --engines need at least one".into(),
+                ));
+            }
+            testbench::progress::install_interrupt_handler();
+            let mut frames = args.frames.clone();
+            frames.dedup();
+            let opts = BenchOptions {
+                frames,
+                engines: args.engines.clone(),
+                cycles: args.cycles.unwrap_or(4000),
+                min_model_seconds: args.min_seconds,
+                work_dir: args.work_dir.clone(),
+            };
+            // Everything that fails here is a simulator or tool failure (the inputs are built in).
+            let r = run_bench(&opts).map_err(CliError::Internal)?;
+            let text = if args.json { to_json(&r)? } else { r.table() };
             write_output(None, text.as_bytes())
         }
     }

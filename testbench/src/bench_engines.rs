@@ -1,0 +1,964 @@
+//! `morpho bench`: the same frame of the render kernel simulated on every engine — the
+//! behavioural model, the rust-hdl RTL (stepped), and the exported Verilog under Verilator
+//! and Icarus — and the reference renderer's throughput, measured in one run.
+//!
+//! The model runs the whole frame. The three hardware engines are far slower, so they run
+//! the first `cycles` cycles of the same frame, replaying a stimulus recorded from the model
+//! run: per cycle the command-bus beat and the memory read data the module gets (the RTL
+//! gets no TinyRISC of its own). Every hardware engine's per-cycle status outputs and memory
+//! reads are checked against the model's on the way, so the figures are for the same work.
+
+use hdl::harness::RtlModule;
+use hdl::RtlConfig;
+use kernels::setup::SetupOptions;
+use kernels::Strategy;
+use model::image::{MemoryImage, Segment};
+use model::sim::{Command, Config, MemPort, Memory, Module, Status, TinyRisc};
+use scene::render::{RenderOptions as SceneOptions, RenderStats, Renderer};
+use scene::{Camera, Lighting, Projection, RenderSettings, Shading, TriangleSource};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command as Process;
+use std::time::{Duration, Instant};
+
+/// Image size of both bench frames (small, so that the slow engines cover a useful part).
+pub const FRAME_SIZE: (u32, u32) = (64, 64);
+
+/// The targets of issue 10 (reported, never asserted in tests).
+pub const TARGET_VS_VERILATOR: f64 = 20.0;
+pub const TARGET_VS_RTL: f64 = 500.0;
+pub const TARGET_MODEL_CYCLES_PER_S: f64 = 20e6;
+
+/// A bench frame.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FrameKind {
+    /// The built-in ball (icosphere level 2, 320 faces), front view
+    Ball,
+    /// Fill-bound: two large overlapping triangles (builtin:overlap) covering most pixels
+    Fill,
+}
+
+impl FrameKind {
+    pub fn scene(self) -> &'static str {
+        match self {
+            FrameKind::Ball => "builtin:icosphere:2",
+            FrameKind::Fill => "builtin:overlap",
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            FrameKind::Ball => "ball",
+            FrameKind::Fill => "fill",
+        }
+    }
+}
+
+/// A simulation engine.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum EngineKind {
+    /// The behavioural model (the whole frame)
+    Model,
+    /// The rust-hdl RTL, stepped with rust_hdl simulate
+    Rtl,
+    /// The exported Verilog under Verilator (-fno-gate)
+    Verilator,
+    /// The exported Verilog under Icarus (iverilog + vvp)
+    Icarus,
+}
+
+impl EngineKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            EngineKind::Model => "model",
+            EngineKind::Rtl => "rtl",
+            EngineKind::Verilator => "verilator",
+            EngineKind::Icarus => "icarus",
+        }
+    }
+}
+
+/// A frame ready to simulate: the kernel image with its scene data and the machine
+/// configuration.
+pub struct Frame {
+    pub kind: FrameKind,
+    pub width: u32,
+    pub height: u32,
+    pub triangles: u64,
+    pub image: MemoryImage,
+    pub cfg: Config,
+}
+
+/// Project, light and set up the frame's scene as `kernels::render` does (front view,
+/// Gouraud, strategy 2), in the source's triangle order (no shape sort).
+pub fn build_frame(kind: FrameKind) -> Result<Frame, String> {
+    let (w, h) = FRAME_SIZE;
+    let spec = kind.scene();
+    let err = |e: &dyn std::fmt::Display| format!("{spec}: {e}");
+    let mut stream = scene::open_scene(spec).map_err(|e| err(&e))?;
+    let camera = Camera::for_scene(
+        &Projection::orthographic(scene::View::Front),
+        &stream.bounds,
+        stream.viewport.as_ref(),
+        Some((w, h)),
+        0.05,
+    )
+    .map_err(|e| err(&e))?;
+    let mut lighting = Lighting::default_for(&camera);
+    lighting.shading = Shading::Gouraud;
+    let sopts = SceneOptions {
+        subpixel_bits: kernels::format::subpixel_bits(w, h),
+        ..SceneOptions::default()
+    };
+    let renderer = Renderer::new(&camera, &lighting, sopts).map_err(|e| err(&e))?;
+    let mut stats = RenderStats::default();
+    let (mut tris, mut screen) = (Vec::new(), Vec::new());
+    loop {
+        tris.clear();
+        if stream.next_batch(4096, &mut tris).map_err(|e| err(&e))? == 0 {
+            break;
+        }
+        for t in &tris {
+            renderer.prepare(t, &mut screen, &mut stats);
+        }
+    }
+    let (m, _, _) = kernels::render::machine_for_triangles(
+        &screen,
+        w,
+        h,
+        Strategy::S2,
+        &SetupOptions::default(),
+    )
+    .map_err(|e| err(&e))?;
+    // The loaded memory as an image (up to its last non-zero word), to start fresh runs.
+    let words = m.memory().words();
+    let end = words.iter().rposition(|&x| x != 0).map_or(0, |i| i + 1);
+    let image = MemoryImage {
+        entry: m.risc().pc,
+        segments: vec![Segment {
+            addr: 0,
+            words: words[..end].to_vec(),
+        }],
+    };
+    Ok(Frame {
+        kind,
+        width: w,
+        height: h,
+        triangles: screen.len() as u64,
+        image,
+        cfg: *m.config(),
+    })
+}
+
+/// One engine on one frame.
+#[derive(Clone, Debug, Serialize)]
+pub struct EngineResult {
+    pub engine: EngineKind,
+    /// "frame" (the whole frame) or "window" (the first `cycles` cycles).
+    pub span: &'static str,
+    pub cycles: u64,
+    /// Host wall time of the simulation (best run for the model; for Verilator and
+    /// Icarus the simulator process, including its start-up).
+    pub seconds: f64,
+    pub cycles_per_second: f64,
+    /// The model's frame cycles/s divided by this engine's.
+    pub model_ratio: f64,
+    /// Verilator's C++ build or Icarus' compile (once, shared by the frames).
+    pub compile_seconds: Option<f64>,
+    /// Simulator start-up (a run of 0 cycles), included in `seconds`.
+    pub startup_seconds: Option<f64>,
+    /// Runs timed (model: the best is reported).
+    pub runs: u32,
+}
+
+/// Everything measured on one frame.
+#[derive(Clone, Debug, Serialize)]
+pub struct FrameResult {
+    pub frame: FrameKind,
+    pub scene: &'static str,
+    pub width: u32,
+    pub height: u32,
+    pub triangles: u64,
+    /// Cycles of the whole frame (model).
+    pub frame_cycles: u64,
+    /// Cycles the hardware engines ran (the first ones of the frame).
+    pub window_cycles: u64,
+    pub engines: Vec<EngineResult>,
+    /// model ÷ Verilator and model ÷ RTL (frame cycles/s over window cycles/s).
+    pub model_over_verilator: Option<f64>,
+    pub model_over_rtl: Option<f64>,
+    /// The reference renderer (scene crate, f64) on the same frame.
+    pub reference_mpixels_per_second: f64,
+    pub reference_fragments: u64,
+}
+
+/// The report of `morpho bench`.
+#[derive(Clone, Debug, Serialize)]
+pub struct BenchReport {
+    pub machine: String,
+    pub build: &'static str,
+    pub frames: Vec<FrameResult>,
+    pub targets: Targets,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Targets {
+    pub model_over_verilator_min: f64,
+    pub model_over_rtl_min: f64,
+    pub model_cycles_per_second_min: f64,
+    /// Per target: met on every frame measured (None: not measured).
+    pub model_over_verilator_met: Option<bool>,
+    pub model_over_rtl_met: Option<bool>,
+    pub model_cycles_per_second_met: Option<bool>,
+}
+
+/// Options of [`run_bench`].
+#[derive(Clone, Debug)]
+pub struct BenchOptions {
+    pub frames: Vec<FrameKind>,
+    pub engines: Vec<EngineKind>,
+    /// Cycles the hardware engines run.
+    pub cycles: u64,
+    /// Minimum host time the model (and the reference) is timed for, repeating the frame.
+    pub min_model_seconds: f64,
+    /// Scratch directory for the Verilog runs (`None`: a fresh one under the temp dir).
+    pub work_dir: Option<PathBuf>,
+}
+
+/// What the hardware engines replay: per cycle the command beat and memory read data, and
+/// what the model's module showed (to check the engines against).
+pub struct Stimulus {
+    pub cmds: Vec<Command>,
+    /// `mem_rdata` per cycle: the word the DMA read, 0 when it did not read.
+    pub rdata: Vec<u32>,
+    /// The address the DMA read in the cycle.
+    pub reads: Vec<Option<u32>>,
+    pub status: Vec<Status>,
+}
+
+/// A memory port that notes the cycle's read.
+struct Recording<'a> {
+    mem: &'a mut Memory,
+    read: Option<(u32, u32)>,
+}
+
+impl MemPort for Recording<'_> {
+    fn read(&mut self, addr: u32) -> Option<u32> {
+        let v = self.mem.get(addr);
+        self.read = Some((addr, v.unwrap_or(0)));
+        v
+    }
+    fn write(&mut self, addr: u32, value: u32) -> bool {
+        self.mem.set(addr, value)
+    }
+}
+
+/// Run the frame's first `cycles` cycles on the model (TinyRISC + module, as
+/// `Machine::step`) and record the stimulus.
+pub fn record_stimulus(frame: &Frame, cycles: u64) -> Result<Stimulus, String> {
+    let mut mem = Memory::new(frame.cfg.mem_words);
+    mem.load(&frame.image)
+        .map_err(|(a, n)| format!("image segment at {a:#x} ({n} words) does not fit"))?;
+    let mut risc = TinyRisc::new(frame.image.entry);
+    let mut module = Module::new(&frame.cfg.module());
+    let n = cycles as usize;
+    let mut s = Stimulus {
+        cmds: Vec::with_capacity(n),
+        rdata: Vec::with_capacity(n),
+        reads: Vec::with_capacity(n),
+        status: Vec::with_capacity(n),
+    };
+    for c in 0..cycles {
+        if risc.halted() {
+            break;
+        }
+        let pre = module.status();
+        let issue = risc
+            .begin_cycle(&pre, &mem)
+            .map_err(|e| format!("model, cycle {c}: {e:?}"))?;
+        let mut port = Recording {
+            mem: &mut mem,
+            read: None,
+        };
+        let st = module
+            .cycle(&issue.cmd, &mut port)
+            .map_err(|e| format!("model, cycle {c}: {e:?}"))?;
+        let read = port.read;
+        risc.end_cycle(&issue, &st, &mut mem);
+        s.cmds.push(issue.cmd);
+        s.rdata.push(read.map_or(0, |r| r.1));
+        s.reads.push(read.map(|r| r.0));
+        s.status.push(st);
+    }
+    Ok(s)
+}
+
+/// The status fields every engine must show as the model does in a cycle.
+fn status_key(s: &Status) -> [u32; 6] {
+    [
+        s.dma_busy as u32,
+        s.dma_set as u32,
+        s.dma_is_fb as u32,
+        s.array_busy as u32,
+        s.zclr_busy as u32,
+        s.rd_data,
+    ]
+}
+const STATUS_NAMES: [&str; 6] = [
+    "dma_busy",
+    "dma_set",
+    "dma_is_fb",
+    "array_busy",
+    "zclr_busy",
+    "rd_data",
+];
+
+fn check_cycle(
+    engine: &str,
+    c: usize,
+    got: [u32; 6],
+    read: Option<u32>,
+    stim: &Stimulus,
+) -> Result<(), String> {
+    let want = status_key(&stim.status[c]);
+    for k in 0..6 {
+        if got[k] != want[k] {
+            return Err(format!(
+                "{engine} disagrees with the model at cycle {c}: {} = {:#x}, model {:#x}",
+                STATUS_NAMES[k], got[k], want[k]
+            ));
+        }
+    }
+    if read != stim.reads[c] {
+        return Err(format!(
+            "{engine} disagrees with the model at cycle {c}: memory read {read:x?}, model {:x?}",
+            stim.reads[c]
+        ));
+    }
+    Ok(())
+}
+
+/// The model on the whole frame, repeated until `min_seconds` have passed (at least 3
+/// runs): the fastest run.
+pub fn time_model_frame(frame: &Frame, min_seconds: f64) -> Result<(u64, f64, u32), String> {
+    let (mut best, mut cycles, mut runs) = (f64::INFINITY, 0, 0u32);
+    let t_all = Instant::now();
+    while runs < 3 || t_all.elapsed().as_secs_f64() < min_seconds {
+        let mut m = model::sim::Machine::with_image(&frame.cfg, &frame.image)
+            .map_err(|e| format!("model: {e}"))?;
+        let t0 = Instant::now();
+        let r = m
+            .run(frame.cfg.max_cycles)
+            .map_err(|e| format!("model: {e}"))?;
+        best = best.min(t0.elapsed().as_secs_f64());
+        if !r.halted() {
+            return Err(format!(
+                "model: the frame did not halt in {} cycles",
+                r.cycles
+            ));
+        }
+        cycles = r.cycles;
+        runs += 1;
+        if crate::progress::interrupted() {
+            break;
+        }
+    }
+    Ok((cycles, best, runs))
+}
+
+/// The model on the first `cycles` cycles of the frame (the hardware engines' window).
+pub fn time_model_window(
+    frame: &Frame,
+    cycles: u64,
+    min_seconds: f64,
+) -> Result<(u64, f64, u32), String> {
+    let (mut best, mut ran, mut runs) = (f64::INFINITY, 0, 0u32);
+    let t_all = Instant::now();
+    while runs < 3 || t_all.elapsed().as_secs_f64() < min_seconds {
+        let mut m = model::sim::Machine::with_image(&frame.cfg, &frame.image)
+            .map_err(|e| format!("model: {e}"))?;
+        let t0 = Instant::now();
+        let r = m.run(cycles).map_err(|e| format!("model: {e}"))?;
+        best = best.min(t0.elapsed().as_secs_f64());
+        ran = r.cycles;
+        runs += 1;
+        if crate::progress::interrupted() {
+            break;
+        }
+    }
+    Ok((ran, best, runs))
+}
+
+/// The RTL on the stimulus (memory reads served from it, checked every cycle).
+pub fn time_rtl(
+    frame: &Frame,
+    stim: &Stimulus,
+    progress: &crate::progress::Progress,
+) -> Result<(u64, f64), String> {
+    let cfg = rtl_config(frame)?;
+    let mut rtl = RtlModule::new(cfg).map_err(|e| format!("RTL: {e}"))?;
+    let t0 = Instant::now();
+    for c in 0..stim.cmds.len() {
+        let mut read = None;
+        let st = rtl
+            .cycle(&stim.cmds[c], &mut |addr, we, _| {
+                if we {
+                    0
+                } else {
+                    read = Some(addr);
+                    stim.rdata[c]
+                }
+            })
+            .map_err(|e| format!("RTL, cycle {c}: {e}"))?;
+        check_cycle("RTL", c, status_key(&st), read, stim)?;
+        if c % 256 == 255 {
+            progress.inc(256);
+            if crate::progress::interrupted() {
+                return Err("interrupted".into());
+            }
+        }
+    }
+    progress.inc(stim.cmds.len() as u64 % 256);
+    Ok((stim.cmds.len() as u64, t0.elapsed().as_secs_f64()))
+}
+
+fn rtl_config(frame: &Frame) -> Result<RtlConfig, String> {
+    if frame.cfg.cm_depth != 64 {
+        return Err(format!(
+            "the RTL has 64 contexts per set; the frame's context memory has {}",
+            frame.cfg.cm_depth
+        ));
+    }
+    Ok(RtlConfig {
+        zbuf_width: frame.width as usize,
+        zbuf_height: frame.height as usize,
+        fb_depth: frame.cfg.fb_depth,
+    })
+}
+
+// ---------------------------------------------------------------- Verilog engines -------
+
+/// Outputs the testbench prints every cycle, before the clock edge (as the RTL harness reads
+/// its status): the model's status fields, then the memory port.
+const TB_OUTPUTS: [&str; 9] = [
+    "dma_busy",
+    "dma_set",
+    "dma_is_fb",
+    "array_busy",
+    "zclr_busy",
+    "rd_data",
+    "mem_re",
+    "mem_we",
+    "mem_addr",
+];
+
+/// The testbench: per cycle, inputs from `stim.hex` (129 bits: cmd_valid, cmd_instr,
+/// cmd_rs, cmd_rt, mem_rdata) while the clock is low, outputs printed, rising edge, falling
+/// edge; `+cycles=N` cycles (at most `max`). Wider than `hdl::eda::Testbench`'s 128 bits.
+fn testbench_verilog(max: usize) -> String {
+    let mut v = String::new();
+    let _ = writeln!(v, "`timescale 1ns/1ps\nmodule tb;");
+    let _ = writeln!(v, "  reg clock = 1'b0;\n  reg cmd_valid = 0;");
+    let _ = writeln!(
+        v,
+        "  reg [31:0] cmd_instr = 0, cmd_rs = 0, cmd_rt = 0, mem_rdata = 0;"
+    );
+    let _ = writeln!(
+        v,
+        "  wire dma_busy, dma_set, dma_is_fb, array_busy, zclr_busy, mem_re, mem_we;"
+    );
+    let _ = writeln!(v, "  wire [31:0] rd_data, mem_addr, mem_wdata;");
+    let _ = writeln!(v, "  reg [128:0] stim [0:{}];", max.max(1) - 1);
+    let _ = writeln!(v, "  integer c, n;");
+    let _ = writeln!(
+        v,
+        "  top dut(.clock(clock), .cmd_valid(cmd_valid), .cmd_instr(cmd_instr), \
+         .cmd_rs(cmd_rs), .cmd_rt(cmd_rt), .mem_rdata(mem_rdata), .dma_busy(dma_busy), \
+         .dma_set(dma_set), .dma_is_fb(dma_is_fb), .array_busy(array_busy), \
+         .zclr_busy(zclr_busy), .rd_data(rd_data), .mem_addr(mem_addr), .mem_re(mem_re), \
+         .mem_we(mem_we), .mem_wdata(mem_wdata));"
+    );
+    let _ = writeln!(v, "  initial begin");
+    let _ = writeln!(v, "    if (!$value$plusargs(\"cycles=%d\", n)) n = 0;");
+    let _ = writeln!(v, "    if (n > 0) $readmemh(\"stim.hex\", stim, 0, n - 1);");
+    let _ = writeln!(v, "    for (c = 0; c < n; c = c + 1) begin");
+    let _ = writeln!(
+        v,
+        "      {{cmd_valid, cmd_instr, cmd_rs, cmd_rt, mem_rdata}} = stim[c];"
+    );
+    let fmt: Vec<&str> = TB_OUTPUTS.iter().map(|_| "%h").collect();
+    let _ = writeln!(
+        v,
+        "      #4 $display(\"S %0d {}\", c, {});",
+        fmt.join(" "),
+        TB_OUTPUTS.join(", ")
+    );
+    let _ = writeln!(v, "      #1 clock = 1'b1;\n      #5 clock = 1'b0;");
+    let _ = writeln!(
+        v,
+        "    end\n    $display(\"DONE %0d\", n);\n    $finish;\n  end"
+    );
+    let _ = writeln!(v, "endmodule");
+    v
+}
+
+fn stimulus_hex(stim: &Stimulus) -> String {
+    let mut s = String::with_capacity(36 * stim.cmds.len());
+    for (c, r) in stim.cmds.iter().zip(&stim.rdata) {
+        let _ = writeln!(
+            s,
+            "{:x}{:08x}{:08x}{:08x}{:08x}",
+            c.valid as u8, c.instr, c.rs, c.rt, r
+        );
+    }
+    s
+}
+
+/// Check the simulator's `S` lines against the model.
+fn check_verilog_output(engine: &str, stdout: &str, stim: &Stimulus) -> Result<(), String> {
+    let mut seen = 0usize;
+    for line in stdout.lines().filter(|l| l.starts_with("S ")) {
+        let f: Vec<&str> = line.split_whitespace().collect();
+        let bad = || format!("{engine}: unparsable output line `{line}` (X or Z?)");
+        if f.len() != 2 + TB_OUTPUTS.len() {
+            return Err(bad());
+        }
+        let c: usize = f[1].parse().map_err(|_| bad())?;
+        let mut v = [0u32; 9];
+        for k in 0..9 {
+            v[k] = u32::from_str_radix(f[2 + k], 16).map_err(|_| bad())?;
+        }
+        if c != seen || c >= stim.cmds.len() {
+            return Err(format!("{engine}: output for cycle {c}, expected {seen}"));
+        }
+        let read = (v[6] != 0 && v[7] == 0).then_some(v[8]);
+        check_cycle(engine, c, [v[0], v[1], v[2], v[3], v[4], v[5]], read, stim)?;
+        seen += 1;
+    }
+    if seen != stim.cmds.len() {
+        return Err(format!(
+            "{engine}: {seen} cycles of output, expected {}",
+            stim.cmds.len()
+        ));
+    }
+    Ok(())
+}
+
+/// A compiled Verilog simulator for the frames' configuration.
+pub struct VerilogSim {
+    pub engine: EngineKind,
+    pub compile_seconds: f64,
+    /// Command to run, with the run directory as current directory.
+    program: PathBuf,
+    args: Vec<String>,
+}
+
+fn run_tool(what: &str, cmd: &mut Process) -> Result<String, String> {
+    let out = cmd.output().map_err(|e| {
+        format!(
+            "{what}: cannot start: {e} (install the tools: {})",
+            hdl::eda::INSTALL_SCRIPT
+        )
+    })?;
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    if !out.status.success() {
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let tail: Vec<&str> = stderr.lines().rev().take(20).collect();
+        let tail: Vec<&str> = tail.into_iter().rev().collect();
+        return Err(format!(
+            "{what} failed ({}):\n{}",
+            out.status,
+            tail.join("\n")
+        ));
+    }
+    Ok(stdout)
+}
+
+/// Export the Verilog for `frame`'s configuration and compile it with the testbench for up
+/// to `max_cycles` cycles, in `dir`.
+pub fn compile_verilog(
+    engine: EngineKind,
+    frame: &Frame,
+    max_cycles: usize,
+    dir: &Path,
+) -> Result<VerilogSim, String> {
+    let io = |e: std::io::Error| format!("{}: {e}", dir.display());
+    std::fs::create_dir_all(dir).map_err(io)?;
+    let verilog = hdl::export_verilog(&rtl_config(frame)?).map_err(|e| format!("export: {e}"))?;
+    let dut = dir.join("morphosys.v");
+    std::fs::write(&dut, verilog).map_err(io)?;
+    let tb = dir.join("tb.v");
+    std::fs::write(&tb, testbench_verilog(max_cycles)).map_err(io)?;
+    let t0 = Instant::now();
+    let (program, args) = match engine {
+        EngineKind::Icarus => {
+            let vvp = dir.join("sim.vvp");
+            run_tool(
+                "iverilog",
+                Process::new("iverilog")
+                    .args(["-g2005", "-s", "tb", "-o"])
+                    .arg(&vvp)
+                    .arg(&tb)
+                    .arg(&dut),
+            )?;
+            (
+                PathBuf::from("vvp"),
+                vec!["-n".into(), vvp.display().to_string()],
+            )
+        }
+        EngineKind::Verilator => {
+            let mdir = dir.join("obj_dir");
+            // The three-way check's flags: -fno-gate (Debian's 5.006 miscompiles the export
+            // with gate optimisation), timing mode for the testbench's delays.
+            run_tool(
+                "verilator",
+                Process::new("verilator")
+                    .args([
+                        "--binary",
+                        "-j",
+                        "1",
+                        "-Wno-fatal",
+                        "-Wno-lint",
+                        "-Wno-style",
+                        "-fno-gate",
+                        "--top-module",
+                        "tb",
+                        "-o",
+                        "simv",
+                        "--Mdir",
+                    ])
+                    .arg(&mdir)
+                    .arg(&tb)
+                    .arg(&dut)
+                    .current_dir(dir),
+            )?;
+            (mdir.join("simv"), vec![])
+        }
+        _ => return Err(format!("{} is not a Verilog simulator", engine.name())),
+    };
+    Ok(VerilogSim {
+        engine,
+        compile_seconds: t0.elapsed().as_secs_f64(),
+        program,
+        args,
+    })
+}
+
+impl VerilogSim {
+    fn run(&self, dir: &Path, cycles: usize) -> Result<(String, f64), String> {
+        let t0 = Instant::now();
+        let out = run_tool(
+            self.engine.name(),
+            Process::new(&self.program)
+                .args(&self.args)
+                .arg(format!("+cycles={cycles}"))
+                .current_dir(dir),
+        )?;
+        Ok((out, t0.elapsed().as_secs_f64()))
+    }
+
+    /// Replay `stim` in `dir` (which receives stim.hex): cycles run, seconds (simulator
+    /// process), start-up seconds (a 0-cycle run).
+    pub fn time(&self, stim: &Stimulus, dir: &Path) -> Result<(u64, f64, f64), String> {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        std::fs::write(dir.join("stim.hex"), stimulus_hex(stim))
+            .map_err(|e| format!("{}: {e}", dir.display()))?;
+        let (_, startup) = self.run(dir, 0)?;
+        let (out, secs) = self.run(dir, stim.cmds.len())?;
+        check_verilog_output(self.engine.name(), &out, stim)?;
+        Ok((stim.cmds.len() as u64, secs, startup))
+    }
+}
+
+// ---------------------------------------------------------------- the whole bench -------
+
+/// The reference renderer on the frame's scene, repeated for at least `min_seconds`:
+/// fragments (covered pixels) per second of its render time, and fragments per frame.
+pub fn time_reference(kind: FrameKind, min_seconds: f64) -> Result<(f64, u64), String> {
+    let settings = RenderSettings {
+        size: Some(FRAME_SIZE),
+        options: SceneOptions {
+            subpixel_bits: kernels::format::subpixel_bits(FRAME_SIZE.0, FRAME_SIZE.1),
+            ..SceneOptions::default()
+        },
+        ..RenderSettings::default()
+    };
+    let (mut frags, mut secs, mut per_frame) = (0u64, 0f64, 0u64);
+    let t_all = Instant::now();
+    let mut runs = 0;
+    while runs < 3 || t_all.elapsed().as_secs_f64() < min_seconds {
+        let out =
+            scene::render_scene(kind.scene(), &settings).map_err(|e| format!("reference: {e}"))?;
+        frags += out.stats.fragments;
+        secs += out.stats.render_seconds;
+        per_frame = out.stats.fragments;
+        runs += 1;
+        if crate::progress::interrupted() {
+            break;
+        }
+    }
+    Ok((frags as f64 / secs.max(1e-9) / 1e6, per_frame))
+}
+
+/// Run the bench.
+pub fn run_bench(o: &BenchOptions) -> Result<BenchReport, String> {
+    let frames: Vec<Frame> = o
+        .frames
+        .iter()
+        .map(|&k| build_frame(k))
+        .collect::<Result<_, _>>()?;
+    let has = |e| o.engines.contains(&e);
+    let hw_cycles: u64 = frames.len() as u64 * o.cycles;
+    let progress = crate::progress::Progress::new(
+        hw_cycles * o.engines.iter().filter(|&&e| e == EngineKind::Rtl).count() as u64,
+        "RTL cycles",
+        "bench",
+    );
+    let stims: Vec<Stimulus> = frames
+        .iter()
+        .map(|f| record_stimulus(f, o.cycles))
+        .collect::<Result<_, _>>()?;
+    let work = match &o.work_dir {
+        Some(d) => d.clone(),
+        None => std::env::temp_dir().join(format!("morpho-bench-{}", std::process::id())),
+    };
+    // One simulator build per Verilog engine serves every frame (same configuration).
+    let same_cfg = frames.windows(2).all(|w| {
+        (w[0].width, w[0].height, w[0].cfg.fb_depth) == (w[1].width, w[1].height, w[1].cfg.fb_depth)
+    });
+    if !same_cfg {
+        return Err("bench frames must share one configuration".into());
+    }
+    let max_stim = stims.iter().map(|s| s.cmds.len()).max().unwrap_or(0);
+    let mut sims = Vec::new();
+    for e in [EngineKind::Verilator, EngineKind::Icarus] {
+        if has(e) {
+            if let Some(f) = frames.first() {
+                progress.set_message(format!("compiling for {}", e.name()));
+                sims.push(compile_verilog(e, f, max_stim, &work.join(e.name()))?);
+            }
+        }
+    }
+    let mut results = Vec::new();
+    for (f, stim) in frames.iter().zip(&stims) {
+        let name = f.kind.name();
+        let mut engines = Vec::new();
+        progress.set_message(format!("{name}: model"));
+        let (frame_cycles, secs, runs) = time_model_frame(f, o.min_model_seconds)?;
+        let model_cps = frame_cycles as f64 / secs.max(1e-12);
+        let row = |engine, span, cycles: u64, seconds: f64, runs| EngineResult {
+            engine,
+            span,
+            cycles,
+            seconds,
+            cycles_per_second: cycles as f64 / seconds.max(1e-12),
+            model_ratio: model_cps / (cycles as f64 / seconds.max(1e-12)),
+            compile_seconds: None,
+            startup_seconds: None,
+            runs,
+        };
+        if has(EngineKind::Model) {
+            engines.push(row(EngineKind::Model, "frame", frame_cycles, secs, runs));
+            let (c, s, r) =
+                time_model_window(f, stim.cmds.len() as u64, o.min_model_seconds / 4.0)?;
+            engines.push(row(EngineKind::Model, "window", c, s, r));
+        }
+        if has(EngineKind::Rtl) {
+            progress.set_message(format!("{name}: rtl"));
+            let (c, s) = time_rtl(f, stim, &progress)?;
+            engines.push(row(EngineKind::Rtl, "window", c, s, 1));
+        }
+        for sim in &sims {
+            progress.set_message(format!("{name}: {}", sim.engine.name()));
+            let (c, s, startup) = sim.time(stim, &work.join(sim.engine.name()).join(name))?;
+            let mut r = row(sim.engine, "window", c, s, 1);
+            r.compile_seconds = Some(sim.compile_seconds);
+            r.startup_seconds = Some(startup);
+            engines.push(r);
+        }
+        progress.set_message(format!("{name}: reference"));
+        let (mpix, frags) = time_reference(f.kind, o.min_model_seconds / 4.0)?;
+        let ratio = |e| {
+            engines
+                .iter()
+                .find(|r: &&EngineResult| r.engine == e)
+                .map(|r| r.model_ratio)
+        };
+        results.push(FrameResult {
+            frame: f.kind,
+            scene: f.kind.scene(),
+            width: f.width,
+            height: f.height,
+            triangles: f.triangles,
+            frame_cycles,
+            window_cycles: stim.cmds.len() as u64,
+            model_over_verilator: ratio(EngineKind::Verilator),
+            model_over_rtl: ratio(EngineKind::Rtl),
+            engines,
+            reference_mpixels_per_second: mpix,
+            reference_fragments: frags,
+        });
+    }
+    progress.finish();
+    if o.work_dir.is_none() {
+        let _ = std::fs::remove_dir_all(&work);
+    }
+    let all = |v: Vec<Option<bool>>| -> Option<bool> {
+        let v: Vec<bool> = v.into_iter().flatten().collect();
+        (!v.is_empty()).then(|| v.iter().all(|&b| b))
+    };
+    let targets = Targets {
+        model_over_verilator_min: TARGET_VS_VERILATOR,
+        model_over_rtl_min: TARGET_VS_RTL,
+        model_cycles_per_second_min: TARGET_MODEL_CYCLES_PER_S,
+        model_over_verilator_met: all(results
+            .iter()
+            .map(|r| r.model_over_verilator.map(|x| x >= TARGET_VS_VERILATOR))
+            .collect()),
+        model_over_rtl_met: all(results
+            .iter()
+            .map(|r| r.model_over_rtl.map(|x| x >= TARGET_VS_RTL))
+            .collect()),
+        model_cycles_per_second_met: all(results
+            .iter()
+            .map(|r| {
+                r.engines
+                    .iter()
+                    .find(|e| e.engine == EngineKind::Model && e.span == "frame")
+                    .map(|e| e.cycles_per_second >= TARGET_MODEL_CYCLES_PER_S)
+            })
+            .collect()),
+    };
+    Ok(BenchReport {
+        machine: machine_description(),
+        build: if cfg!(debug_assertions) {
+            "debug (use --release for real figures)"
+        } else {
+            "release"
+        },
+        frames: results,
+        targets,
+    })
+}
+
+/// CPU model and core count of the host.
+pub fn machine_description() -> String {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| std::env::consts::ARCH.to_string());
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    format!("{cpu}, {cores} cores")
+}
+
+fn si(x: f64) -> String {
+    if x >= 1e6 {
+        format!("{:.2} M", x / 1e6)
+    } else if x >= 1e3 {
+        format!("{:.2} k", x / 1e3)
+    } else {
+        format!("{x:.1} ")
+    }
+}
+
+fn mark(met: Option<bool>) -> &'static str {
+    match met {
+        Some(true) => "met",
+        Some(false) => "MISSED",
+        None => "not measured",
+    }
+}
+
+impl BenchReport {
+    /// The tables `morpho bench` prints.
+    pub fn table(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "machine: {}; build: {}", self.machine, self.build);
+        for f in &self.frames {
+            let _ = writeln!(
+                s,
+                "\nframe {}: {} at {}x{}, {} triangles, {} cycles; hardware engines on its first {} cycles",
+                f.frame.name(),
+                f.scene,
+                f.width,
+                f.height,
+                f.triangles,
+                f.frame_cycles,
+                f.window_cycles
+            );
+            let _ = writeln!(
+                s,
+                "{:<10} {:<7} {:>9} {:>10} {:>12} {:>12} {:>10}",
+                "engine", "span", "cycles", "wall s", "cycles/s", "model/this", "compile s"
+            );
+            for e in &f.engines {
+                let _ = writeln!(
+                    s,
+                    "{:<10} {:<7} {:>9} {:>10.4} {:>12} {:>11.1}x {:>10}",
+                    e.engine.name(),
+                    e.span,
+                    e.cycles,
+                    e.seconds,
+                    si(e.cycles_per_second),
+                    e.model_ratio,
+                    e.compile_seconds
+                        .map_or(String::new(), |c| format!("{c:.1}"))
+                );
+            }
+            if let Some(r) = f.model_over_verilator {
+                let _ = writeln!(
+                    s,
+                    "model/Verilator = {r:.1}x (target >= {TARGET_VS_VERILATOR}x: {})",
+                    mark(Some(r >= TARGET_VS_VERILATOR))
+                );
+            }
+            if let Some(r) = f.model_over_rtl {
+                let _ = writeln!(
+                    s,
+                    "model/RTL = {r:.0}x (target >= {TARGET_VS_RTL}x: {})",
+                    mark(Some(r >= TARGET_VS_RTL))
+                );
+            }
+            if let Some(m) = f
+                .engines
+                .iter()
+                .find(|e| e.engine == EngineKind::Model && e.span == "frame")
+            {
+                let _ = writeln!(
+                    s,
+                    "model: {}cycles/s (target >= {}cycles/s: {})",
+                    si(m.cycles_per_second),
+                    si(TARGET_MODEL_CYCLES_PER_S),
+                    mark(Some(m.cycles_per_second >= TARGET_MODEL_CYCLES_PER_S))
+                );
+            }
+            let _ = writeln!(
+                s,
+                "reference renderer: {:.1} Mpixel/s ({} fragments per frame)",
+                f.reference_mpixels_per_second, f.reference_fragments
+            );
+        }
+        let t = &self.targets;
+        let _ = writeln!(
+            s,
+            "\ntargets: model/Verilator >= {}x {}; model/RTL >= {}x {}; model >= {}cycles/s {}",
+            t.model_over_verilator_min,
+            mark(t.model_over_verilator_met),
+            t.model_over_rtl_min,
+            mark(t.model_over_rtl_met),
+            si(t.model_cycles_per_second_min),
+            mark(t.model_cycles_per_second_met)
+        );
+        s
+    }
+}
+
+/// Minimum time a bench measurement is repeated for by default.
+pub const DEFAULT_MIN_SECONDS: Duration = Duration::from_secs(1);
