@@ -1012,9 +1012,15 @@ impl Array {
             return;
         }
         let mut r = self.alu_lanes(d, outs);
+        // The lane mask as bytes, once for every blended write below.
+        let m = if act == u64::MAX {
+            [0xff; CELLS]
+        } else {
+            lanes8(act)
+        };
         if d.op == CMPAB {
             // Compare to flags: Z, N only, no shift (docs/isa.md).
-            self.write_flags(&r, act);
+            self.write_flags(&r, act, &m);
             return;
         }
         if d.sh != 0 {
@@ -1030,19 +1036,18 @@ impl Array {
             }
         }
         if d.wr {
-            cnt.overflow16 += self.write_reg(d.rd as usize & 15, &r, act) as u64;
+            cnt.overflow16 += self.write_reg(d.rd as usize & 15, &r, act, &m) as u64;
         }
         if d.wo {
             if act == u64::MAX {
                 self.out = r;
             } else {
-                let m = lanes8(act);
                 for i in 0..CELLS {
                     let m32 = m[i] as i8 as i32 as u32;
                     self.out[i] = (self.out[i] & !m32) | (r[i] & m32);
                 }
             }
-            self.write_flags(&r, act);
+            self.write_flags(&r, act, &m);
         }
     }
 
@@ -1085,7 +1090,8 @@ impl Array {
 
     /// `r[rd] ← S[15:0]` on the lanes of `act`; returns the number of 16-bit overflow events.
     #[inline(always)]
-    fn write_reg(&mut self, rd: usize, r: &[u32; CELLS], act: u64) -> u32 {
+    /// `m` is `act` as byte lanes ([`lanes8`]).
+    fn write_reg(&mut self, rd: usize, r: &[u32; CELLS], act: u64, m: &[u8; CELLS]) -> u32 {
         let regs = &mut self.regs[rd];
         let mut ovf = 0u32;
         if act == u64::MAX {
@@ -1094,7 +1100,6 @@ impl Array {
                 ovf += overflows16(r[i]) as u32;
             }
         } else {
-            let m = lanes8(act);
             for i in 0..CELLS {
                 let m16 = m[i] as i8 as i16 as u16;
                 regs[i] = (regs[i] & !m16) | (r[i] as u16 & m16);
@@ -1106,7 +1111,7 @@ impl Array {
 
     /// `Z ← (S == 0)`, `N ← S[31]` on the lanes of `act`.
     #[inline(always)]
-    fn write_flags(&mut self, r: &[u32; CELLS], act: u64) {
+    fn write_flags(&mut self, r: &[u32; CELLS], act: u64, m: &[u8; CELLS]) {
         let q = narrow_saturating(r);
         if act == u64::MAX {
             for i in 0..CELLS {
@@ -1114,7 +1119,6 @@ impl Array {
                 self.n[i] = (q[i] < 0) as u8;
             }
         } else {
-            let m = lanes8(act);
             for i in 0..CELLS {
                 let a = m[i] & 1;
                 self.z[i] = (self.z[i] & !a) | (a & (q[i] == 0) as u8);
@@ -1398,6 +1402,22 @@ pub static LINE_MASK: [[u64; 8]; 2] = {
 /// The cells of a set of lines (bit `l` = line `l`) in direction `dir` as a 64-bit mask.
 #[inline(always)]
 fn lines_lanes(dir: usize, lines: u8) -> u64 {
+    LINES_LANES[dir & 1][lines as usize]
+}
+
+/// [`lines_lanes`] for every set of lines.
+static LINES_LANES: [[u64; 256]; 2] = {
+    let mut t = [[0u64; 256]; 2];
+    let mut m = 0;
+    while m < 256 {
+        t[0][m] = lines_lanes_calc(0, m as u8);
+        t[1][m] = lines_lanes_calc(1, m as u8);
+        m += 1;
+    }
+    t
+};
+
+const fn lines_lanes_calc(dir: usize, lines: u8) -> u64 {
     if dir == 0 {
         // Row lines: line l is byte l. Spread bit l to byte l, widen to 0xff.
         let x = (lines as u64).wrapping_mul(0x0101_0101_0101_0101) & 0x8040_2010_0804_0201;
