@@ -1,8 +1,9 @@
 //! `morpho bench`: every engine runs the same frames and the report is well-formed JSON.
 //!
-//! Cost: about 1.5 min on 2 busy cores, nearly all of it Verilator's C++ build of the
-//! exported module (one build serves both frames); Icarus' compile is ~10 s; the engines
-//! themselves run 300 cycles per frame. Needs the tools of scripts/install-tools.sh.
+//! Cost: about 60 s on 2 cores (137 s with other builds loading them), nearly all of it
+//! Verilator's C++ build of the exported module (one build serves both frames); the
+//! engines themselves run 300 cycles per frame (Icarus: ~2 s). Needs the tools of
+//! scripts/install-tools.sh.
 
 mod cli_common;
 use cli_common::*;

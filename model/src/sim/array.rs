@@ -7,7 +7,8 @@
 //! [`Array::exec_line`] runs one line's 8 cells (the reference, line by line as the spec
 //! reads), and the fast path runs each distinct context of a cycle once over all 64 cells,
 //! with the per-cell booleans as 64-bit masks (see "Fast path" below and
-//! [`Array::execute`]).
+//! [`Array::execute`]), by a [`Plan`] of the broadcast's lines worked out when the contexts
+//! were written to the context memory.
 
 // Lane loops index several arrays in step: plain index loops read best and vectorise.
 #![allow(clippy::needless_range_loop)]

@@ -484,7 +484,7 @@ impl Module {
                 if BC_SCOPE.get(w) == 0
                     && !now_valid
                     && !self.array.reference()
-                    && !(self.dma.st.busy && self.dma.st.kind == DmaKind::Ldctx)
+                    && (!self.dma.st.busy || self.dma.st.kind != DmaKind::Ldctx)
                 {
                     // To all lines, with no ldctx writing the CM this cycle: the CM rows go
                     // straight to the context registers at the end of the cycle (as in
