@@ -2,6 +2,7 @@
 //! comparison, waveform diffing, random program generators, progress reporting).
 
 pub mod lockstep;
+pub mod bench_engines;
 pub mod progress;
 pub mod randprog;
 pub mod render_rtl;
