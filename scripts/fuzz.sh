@@ -8,17 +8,15 @@
 # git). A crash fails the script; libFuzzer leaves the input in fuzz/artifacts/TARGET/ —
 # fix the reader, then add the input to testbench/tests/corpus/ with its expected message.
 #
-# Adding the VCD reader's target (testbench::wavediff): add `testbench = { path =
-# "../testbench" }` to fuzz/Cargo.toml, a [[bin]] `vcd` with fuzz_targets/vcd.rs calling the
-# reader on the bytes, a `vcd)` line in seeds_for below (e.g. testbench/tests/corpus/vcd
-# and waves/), and `vcd` to ALL.
+# The VCD reader's target compiles testbench/src/wavediff.rs on its own (#[path]), so the
+# fuzz build does not pull in the RTL.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
 
 SECONDS_PER_TARGET=${1:-15}
 shift || true
-ALL=(ply tri asm_contexts asm_program image_hex)
+ALL=(ply tri asm_contexts asm_program image_hex vcd)
 TARGETS=("${@:-${ALL[@]}}")
 
 export RUSTC_BOOTSTRAP=1
@@ -38,6 +36,7 @@ seeds_for() {
         asm_contexts) echo testbench/tests/corpus/ctx kernels/asm/sample.ctx ;;
         asm_program) echo testbench/tests/corpus/asm kernels/asm/sample.s ;;
         image_hex) echo testbench/tests/corpus/image ;;
+        vcd) echo fuzz/seeds/vcd ;;
         *) echo "fuzz.sh: unknown target $1" >&2; exit 2 ;;
     esac
 }

@@ -621,6 +621,15 @@ impl Chunker<'_, '_, '_> {
     /// One kernel run over `batches` (`last`: no more follow).
     fn run(&mut self, batches: &[Box<pack::Batch>], last: bool) -> Result<(), KernelError> {
         let opts = self.opts;
+        let cap = opts.chunk_batches.max(2) + 64;
+        // A packer step can overshoot CHUNK_BATCHES (a triangle of many pieces): split,
+        // keeping S2's pairs of batches together.
+        let step = match opts.strategy {
+            Strategy::S2 => cap & !1,
+            Strategy::S1 => cap,
+        };
+        // More than one kernel run: this call is split, or more calls follow.
+        let chunked = !last || batches.len() > step;
         if self.engine.is_none() {
             // A scene of one chunk gets the plain kernel (cycles as without chunking),
             // specialised to the scene (all its pieces are known by now). A chunked scene
@@ -631,10 +640,10 @@ impl Chunker<'_, '_, '_> {
                 unroll: opts.unroll,
                 refill: opts.refill,
                 frac_bits: opts.setup.frac_bits,
-                reentrant: !last,
+                reentrant: chunked,
                 ..gen::KernelParams::default()
             };
-            let params = if opts.full_kernel || !last {
+            let params = if opts.full_kernel || chunked {
                 general
             } else {
                 self.analysis.params(&general)
@@ -660,11 +669,8 @@ impl Chunker<'_, '_, '_> {
             let words = |n: usize| {
                 kernel.data_base as u64 + (HEADER_WORDS + n as u32 * gen::BATCH_WORDS) as u64
             };
-            let data_end = words(if last {
-                batches.len()
-            } else {
-                CHUNK_BATCHES + 64
-            });
+            // Every run's data is at most `step` batches.
+            let data_end = words(if last { batches.len().min(step) } else { step });
             if data_end > 1 << 28 {
                 return Err(KernelError::Unsupported(format!(
                     "scene data needs {data_end} words of external memory (the model has at most 256 Mi)"
@@ -687,17 +693,10 @@ impl Chunker<'_, '_, '_> {
             self.engine = Some((self.factory)(&setup)?);
             self.kernel = Some(setup.kernel);
         }
-        let cap = opts.chunk_batches.max(2) + 64;
         let clear = format::clear_word(opts.background);
         let triangles = self.triangles;
         let poll = &mut *self.poll;
         let engine = self.engine.as_mut().expect("engine");
-        // A packer step can overshoot CHUNK_BATCHES (a triangle of many pieces): split,
-        // keeping S2's pairs of batches together.
-        let step = match opts.strategy {
-            Strategy::S2 => cap & !1,
-            Strategy::S1 => cap,
-        };
         // An empty scene is one run on no batches: the kernel still clears the Z-buffer to
         // the background (`chunks` of an empty slice would run nothing).
         let empty = batches.is_empty().then_some(batches);

@@ -1,8 +1,8 @@
 //! The testbench library: what the `morpho` CLI and the test suites share (lockstep
 //! comparison, waveform diffing, random program generators, progress reporting).
 
-pub mod lockstep;
 pub mod bench_engines;
+pub mod lockstep;
 pub mod progress;
 pub mod randprog;
 pub mod render_rtl;

@@ -4,7 +4,7 @@
 //! clean. Ctrl-C sets a flag that run loops poll ([`interrupted`]) so they can stop at a
 //! cycle boundary and close their VCDs; a second Ctrl-C exits at once (status 130).
 
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressState, ProgressStyle};
 use std::io::IsTerminal;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Once;
@@ -48,9 +48,10 @@ impl Progress {
         let bar = ProgressBar::with_draw_target(Some(total), target());
         bar.set_style(
             ProgressStyle::with_template(&format!(
-                "{{msg}} [{{bar:32}}] {{human_pos}}/{{human_len}} {unit} ({{per_sec}}, eta {{eta}})"
+                "{{msg}} [{{bar:20}}] {{human_pos}}/{{human_len}} {unit} {{rate}} eta {{eta}}"
             ))
             .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .with_key("rate", rate)
             .progress_chars("=> "),
         );
         bar.set_message(what.to_string());
@@ -63,9 +64,10 @@ impl Progress {
         let bar = ProgressBar::with_draw_target(None, target());
         bar.set_style(
             ProgressStyle::with_template(&format!(
-                "{{spinner}} {{msg}} {{human_pos}} {unit} ({{per_sec}}, {{elapsed}})"
+                "{{spinner}} {{msg}} {{human_pos}} {unit} {{rate}} {{elapsed}}"
             ))
-            .unwrap_or_else(|_| ProgressStyle::default_spinner()),
+            .unwrap_or_else(|_| ProgressStyle::default_spinner())
+            .with_key("rate", rate),
         );
         bar.set_message(what.to_string());
         bar.enable_steady_tick(Duration::from_millis(200));
@@ -110,6 +112,18 @@ impl Drop for Progress {
             self.bar.finish_and_clear();
         }
     }
+}
+
+/// Whole units per second, with k/M suffixes (indicatif's `per_sec` prints 4 decimals).
+fn rate(state: &ProgressState, w: &mut dyn std::fmt::Write) {
+    let r = state.per_sec();
+    let _ = if r >= 1e6 {
+        write!(w, "{:.1}M/s", r / 1e6)
+    } else if r >= 1e4 {
+        write!(w, "{:.0}k/s", r / 1e3)
+    } else {
+        write!(w, "{r:.0}/s")
+    };
 }
 
 fn target() -> ProgressDrawTarget {
