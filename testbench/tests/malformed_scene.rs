@@ -4,40 +4,6 @@
 mod cli_common;
 use cli_common::*;
 
-/// A corpus case: the file under `testbench/tests/corpus/READER/` and every line `morpho`
-/// must print on stderr, each after `error: PATH` (so `:LINE:COL: …` or `: byte N: …`).
-type Case = (&'static str, &'static [&'static str]);
-
-/// Runs `morpho ARGS… PATH` on every case: exit 1, nothing on stdout, exactly the expected
-/// stderr, and no panic (checked by `cli_common::morpho`). Every corpus file must be listed.
-fn check(reader: &str, args: &[&str], cases: &[Case]) {
-    let dir = root().join("testbench/tests/corpus").join(reader);
-    let mut listed: Vec<&str> = cases.iter().map(|c| c.0).collect();
-    listed.sort();
-    let mut files: Vec<String> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().into_string().unwrap())
-        .collect();
-    files.sort();
-    assert_eq!(files, listed, "corpus/{reader}: files and table differ");
-    let mut failures = Vec::new();
-    for (file, lines) in cases {
-        let path = format!("testbench/tests/corpus/{reader}/{file}");
-        let r = morpho(&[args, &[path.as_str()]].concat());
-        let want: String = lines
-            .iter()
-            .map(|l| format!("error: {path}{l}\n"))
-            .collect();
-        if r.code != 1 || r.stderr != want || !r.stdout.is_empty() {
-            failures.push(format!(
-                "{path}: exit {} (want 1)\n  got:  {}  want: {}",
-                r.code, r.stderr, want
-            ));
-        }
-    }
-    assert!(failures.is_empty(), "{}", failures.join("\n"));
-}
-
 const PLY: &[Case] = &[
     ("bad_element_count.ply", &[":3:16: bad header: element count `-3` is not a non-negative integer"]),
     ("bad_number.ply", &[":11:1: element `vertex` row 1 property `x`: bad number `1.0.0`: not a number"]),
