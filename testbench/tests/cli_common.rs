@@ -56,6 +56,27 @@ pub fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// Assembles the sample kernel (`kernels/asm/sample.s` with `sample.ctx`) quietly into
+/// `out` (the format follows the extension).
+pub fn asm_sample(out: &Path) {
+    ok(&[
+        "asm",
+        "kernels/asm/sample.s",
+        "--contexts",
+        "kernels/asm/sample.ctx",
+        "-o",
+        s(out),
+        "-q",
+    ]);
+}
+
+/// The sample kernel assembled into `D/sample.hex`; returns that path.
+pub fn sample_image(d: &Path) -> PathBuf {
+    let hex = d.join("sample.hex");
+    asm_sample(&hex);
+    hex
+}
+
 /// A corpus case: the file under `testbench/tests/corpus/READER/` and every line `morpho`
 /// must print on stderr, each after `error: PATH` (so `:LINE:COL: …` or `: byte N: …`).
 pub type Case = (&'static str, &'static [&'static str]);

@@ -4,24 +4,10 @@ mod cli_common;
 use cli_common::*;
 use model::image::{MemoryImage, Segment};
 
-fn sample_hex(d: &std::path::Path) -> std::path::PathBuf {
-    let hex = d.join("sample.hex");
-    ok(&[
-        "asm",
-        "kernels/asm/sample.s",
-        "-c",
-        "kernels/asm/sample.ctx",
-        "-q",
-        "-o",
-        s(&hex),
-    ]);
-    hex
-}
-
 #[test]
 fn listing_reassembles_to_the_same_image() {
     let d = scratch("listing");
-    let hex = sample_hex(&d);
+    let hex = sample_image(&d);
     let r = ok(&["disasm", s(&hex)]);
     let text = &r.stdout;
     for needle in [
@@ -56,15 +42,7 @@ fn listing_reassembles_to_the_same_image() {
 fn binary_images_need_explicit_regions() {
     let d = scratch("binregions");
     let bin = d.join("s.bin");
-    ok(&[
-        "asm",
-        "kernels/asm/sample.s",
-        "-c",
-        "kernels/asm/sample.ctx",
-        "-q",
-        "-o",
-        s(&bin),
-    ]);
+    asm_sample(&bin);
     let plain = ok(&["disasm", s(&bin)]).stdout;
     assert!(
         !plain.contains("set 39,0"),
@@ -96,7 +74,7 @@ fn binary_images_need_explicit_regions() {
 #[test]
 fn ctx_source_reassembles() {
     let d = scratch("ctxsrc");
-    let hex = sample_hex(&d);
+    let hex = sample_image(&d);
     let ctx = d.join("back.ctx");
     ok(&["disasm", s(&hex), "--ctx-source", "-o", s(&ctx)]);
     let text = std::fs::read_to_string(&ctx).unwrap();

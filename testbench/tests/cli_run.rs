@@ -3,20 +3,6 @@
 mod cli_common;
 use cli_common::*;
 
-fn sample_image(d: &std::path::Path) -> std::path::PathBuf {
-    let hex = d.join("sample.hex");
-    ok(&[
-        "asm",
-        "kernels/asm/sample.s",
-        "--contexts",
-        "kernels/asm/sample.ctx",
-        "-o",
-        s(&hex),
-        "-q",
-    ]);
-    hex
-}
-
 #[test]
 fn run_model_halts_and_reports() {
     let d = scratch("run-model");

@@ -8,16 +8,7 @@ fn run_lockstep_report_equals_the_model_report() {
     // Every RTL cycle of the sample program is compared with the model; on success the
     // report is the model's (same JSON as --engine model).
     let d = scratch("run-lockstep");
-    let hex = d.join("sample.hex");
-    ok(&[
-        "asm",
-        "kernels/asm/sample.s",
-        "--contexts",
-        "kernels/asm/sample.ctx",
-        "-o",
-        s(&hex),
-        "-q",
-    ]);
+    let hex = sample_image(&d);
     let m = ok(&["run", s(&hex), "--json"]);
     let l = ok(&["run", s(&hex), "--engine", "lockstep", "--json"]);
     let mv: serde_json::Value = serde_json::from_str(&m.stdout).unwrap();

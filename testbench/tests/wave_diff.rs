@@ -7,16 +7,7 @@ use cli_common::*;
 /// Assembles the sample kernel and runs it on both engines with a small Z-buffer (the RTL
 /// runs ~2 k cycles/s); returns (model VCD, RTL VCD).
 fn sample_runs(d: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
-    let hex = d.join("sample.hex");
-    ok(&[
-        "asm",
-        "kernels/asm/sample.s",
-        "--contexts",
-        "kernels/asm/sample.ctx",
-        "-o",
-        s(&hex),
-        "-q",
-    ]);
+    let hex = sample_image(d);
     let (m, r) = (d.join("model.vcd"), d.join("rtl.vcd"));
     for (engine, vcd) in [("model", &m), ("rtl", &r)] {
         ok(&[
