@@ -75,31 +75,65 @@ pub struct Case {
     pub expect: Expect,
 }
 
-fn case(
-    name: &'static str,
-    checks: &'static str,
-    size: (u32, u32),
-    tris: Vec<[V; 3]>,
-    expect: Expect,
-) -> Case {
+/// A case on a 64 × 64 screen, default lighting, expected to match the reference; the
+/// builder methods below change that.
+fn case(name: &'static str, checks: &'static str, tris: Vec<[V; 3]>) -> Case {
     Case {
         name,
         checks,
-        size,
+        size: (64, 64),
         tris,
         light: Light::Default,
-        expect,
+        expect: Expect::Match,
     }
+}
+
+impl Case {
+    fn size(self, w: u32, h: u32) -> Case {
+        Case {
+            size: (w, h),
+            ..self
+        }
+    }
+
+    fn expect(self, expect: Expect) -> Case {
+        Case { expect, ..self }
+    }
+
+    fn light(self, light: Light) -> Case {
+        Case { light, ..self }
+    }
+}
+
+/// A triangle facing the viewer at depth 0 with red, green and blue corners.
+fn rgb([a, b, c]: [[f64; 2]; 3]) -> [V; 3] {
+    [
+        v(a[0], a[1], 0.0, RED),
+        v(b[0], b[1], 0.0, GREEN),
+        v(c[0], c[1], 0.0, BLUE),
+    ]
+}
+
+/// A triangle facing the viewer in one colour.
+fn flat(p: [[f64; 3]; 3], c: [f64; 3]) -> [V; 3] {
+    p.map(|[x, y, z]| v(x, y, z, c))
+}
+
+/// A vertex with its own normal.
+fn vn(p: [f64; 3], n: [f64; 3], c: [f64; 3]) -> V {
+    V { p, n, c }
 }
 
 /// A reference triangle so that an image is never empty by accident.
 fn anchor(w: f64, h: f64) -> [V; 3] {
-    [
-        v(2.0, 2.0, 0.0, GREY),
-        v(w * 0.3, 3.0, 0.0, GREY),
-        v(3.0, h * 0.3, 0.0, GREY),
-    ]
+    flat(
+        [[2.0, 2.0, 0.0], [w * 0.3, 3.0, 0.0], [3.0, h * 0.3, 0.0]],
+        GREY,
+    )
 }
+
+/// The triangle most lighting and non-finite cases use (red, green, blue corners).
+const LIT: [[f64; 2]; 3] = [[5.0, 5.0], [60.0, 8.0], [20.0, 58.0]];
 
 /// The suite.
 pub fn cases() -> Vec<Case> {
@@ -108,321 +142,178 @@ pub fn cases() -> Vec<Case> {
         case(
             "zero-area",
             "repeated vertex: zero area, rejected before setup, covers nothing",
-            (64, 64),
-            vec![[
-                v(10.0, 10.0, 0.0, RED),
-                v(10.0, 10.0, 0.0, GREEN),
-                v(40.0, 50.0, 0.0, BLUE),
-            ]],
-            Expect::Empty,
-        ),
+            vec![rgb([[10.0, 10.0], [10.0, 10.0], [40.0, 50.0]])],
+        )
+        .expect(Expect::Empty),
         case(
             "collinear",
             "three distinct collinear vertices: zero area, covers nothing",
-            (64, 64),
-            vec![[
-                v(5.0, 5.0, 0.0, RED),
-                v(20.0, 20.0, 0.0, GREEN),
-                v(50.0, 50.0, 0.0, BLUE),
-            ]],
-            Expect::Empty,
-        ),
+            vec![rgb([[5.0, 5.0], [20.0, 20.0], [50.0, 50.0]])],
+        )
+        .expect(Expect::Empty),
         case(
             "one-pixel",
             "a triangle covering exactly one pixel centre (30.5, 20.5)",
-            (64, 64),
             vec![
-                [
-                    v(30.2, 20.2, 0.0, RED),
-                    v(30.9, 20.3, 0.0, GREEN),
-                    v(30.4, 20.9, 0.0, BLUE),
-                ],
+                rgb([[30.2, 20.2], [30.9, 20.3], [30.4, 20.9]]),
                 anchor(w, h),
             ],
-            Expect::Match,
         ),
         case(
             "sub-pixel",
             "a triangle inside one pixel that covers no centre: no fragment",
-            (64, 64),
             vec![
-                [
-                    v(30.0, 20.0, 0.0, RED),
-                    v(30.3, 20.0, 0.0, GREEN),
-                    v(30.0, 20.3, 0.0, BLUE),
-                ],
+                rgb([[30.0, 20.0], [30.3, 20.0], [30.0, 20.3]]),
                 anchor(w, h),
             ],
-            Expect::Match,
         ),
         case(
             "sliver-vertical",
             "a 1 × 2000 px sliver (piece cuts by rows, one-pixel spans)",
-            (16, 2000),
-            vec![[
-                v(7.0, 0.0, 0.0, RED),
-                v(8.0, 0.0, 0.0, GREEN),
-                v(7.5, 2000.0, 0.0, BLUE),
-            ]],
-            Expect::Match,
-        ),
+            vec![rgb([[7.0, 0.0], [8.0, 0.0], [7.5, 2000.0]])],
+        )
+        .size(16, 2000),
         case(
             "sliver-horizontal",
             "a 2000 × 1 px sliver (one-row pieces, window cuts)",
-            (2000, 16),
-            vec![[
-                v(0.0, 7.0, 0.0, RED),
-                v(0.0, 8.0, 0.0, GREEN),
-                v(2000.0, 7.5, 0.0, BLUE),
-            ]],
-            Expect::Match,
-        ),
+            vec![rgb([[0.0, 7.0], [0.0, 8.0], [2000.0, 7.5]])],
+        )
+        .size(2000, 16),
         case(
             "near-horizontal",
             "an edge rising 1 px over 1000 (q = 0, rr ≪ D)",
-            (1024, 32),
-            vec![[
-                v(0.0, 10.0, 0.0, RED),
-                v(1000.0, 11.0, 0.0, GREEN),
-                v(10.0, 25.0, 0.0, BLUE),
-            ]],
-            Expect::Match,
-        ),
+            vec![rgb([[0.0, 10.0], [1000.0, 11.0], [10.0, 25.0]])],
+        )
+        .size(1024, 32),
         case(
             "near-vertical",
             "an edge moving 1 px over 1000 rows (|q| large on the other edge)",
-            (32, 1024),
-            vec![[
-                v(10.0, 0.0, 0.0, RED),
-                v(11.0, 1000.0, 0.0, GREEN),
-                v(25.0, 10.0, 0.0, BLUE),
-            ]],
-            Expect::Match,
-        ),
+            vec![rgb([[10.0, 0.0], [11.0, 1000.0], [25.0, 10.0]])],
+        )
+        .size(32, 1024),
         case(
             "max-coordinate",
             "vertices at 2047, the largest coordinate with S = 4 (D, E in 16 bits)",
-            (2047, 2047),
             vec![
-                [
-                    v(2047.0, 2047.0, 0.0, RED),
-                    v(2000.0, 2047.0, 0.0, GREEN),
-                    v(2047.0, 1990.0, 0.0, BLUE),
-                ],
+                rgb([[2047.0, 2047.0], [2000.0, 2047.0], [2047.0, 1990.0]]),
                 [
                     v(0.0, 0.0, 0.0, GREEN),
                     v(2047.0, 0.0, 0.0, RED),
                     v(0.0, 6.0, 0.0, BLUE),
                 ],
             ],
-            Expect::Match,
-        ),
+        )
+        .size(2047, 2047),
         case(
             "partly-off-screen",
             "vertices beyond every side: clipped by the row range and the x window",
-            (64, 64),
-            vec![[
-                v(-40.0, 30.0, 0.0, RED),
-                v(100.0, -20.0, 0.0, GREEN),
-                v(50.0, 120.0, 0.0, BLUE),
-            ]],
-            Expect::Match,
+            vec![rgb([[-40.0, 30.0], [100.0, -20.0], [50.0, 120.0]])],
         ),
         case(
             "far-off-screen",
             "a vertex 20 000 px off screen: cut into pieces that fit, clipped",
-            (64, 64),
-            vec![[
-                v(-20000.0, 30.0, 0.0, RED),
-                v(60.0, 5.0, 0.0, GREEN),
-                v(50.0, 60.0, 0.0, BLUE),
-            ]],
-            Expect::Match,
+            vec![rgb([[-20000.0, 30.0], [60.0, 5.0], [50.0, 60.0]])],
         ),
         case(
             "wholly-off-screen",
             "a triangle entirely right of the screen: rejected on the host (off-screen)",
-            (64, 64),
-            vec![[
-                v(70.0, 10.0, 0.0, RED),
-                v(90.0, 10.0, 0.0, GREEN),
-                v(80.0, 30.0, 0.0, BLUE),
-            ]],
-            Expect::Empty,
-        ),
+            vec![rgb([[70.0, 10.0], [90.0, 10.0], [80.0, 30.0]])],
+        )
+        .expect(Expect::Empty),
         case(
             "coincident",
             "two identical triangles, red then green: depth tie, the first drawn (red) wins",
-            (64, 64),
             vec![
-                [
-                    v(5.0, 5.0, 0.0, RED),
-                    v(60.0, 8.0, 0.0, RED),
-                    v(20.0, 58.0, 0.0, RED),
-                ],
-                [
-                    v(5.0, 5.0, 0.0, GREEN),
-                    v(60.0, 8.0, 0.0, GREEN),
-                    v(20.0, 58.0, 0.0, GREEN),
-                ],
+                flat([[5.0, 5.0, 0.0], [60.0, 8.0, 0.0], [20.0, 58.0, 0.0]], RED),
+                flat(
+                    [[5.0, 5.0, 0.0], [60.0, 8.0, 0.0], [20.0, 58.0, 0.0]],
+                    GREEN,
+                ),
             ],
-            Expect::Match,
         ),
         case(
             "coplanar-overlap",
             "two different coplanar triangles overlapping: a tie won by either (edge case)",
-            (64, 64),
             vec![
-                [
-                    v(2.0, 2.0, 0.0, RED),
-                    v(62.0, 10.0, 0.0, RED),
-                    v(20.0, 62.0, 0.0, RED),
-                ],
-                [
-                    v(10.0, 60.0, 0.0, GREEN),
-                    v(60.0, 40.0, 0.0, GREEN),
-                    v(30.0, 5.0, 0.0, GREEN),
-                ],
+                flat([[2.0, 2.0, 0.0], [62.0, 10.0, 0.0], [20.0, 62.0, 0.0]], RED),
+                flat(
+                    [[10.0, 60.0, 0.0], [60.0, 40.0, 0.0], [30.0, 5.0, 0.0]],
+                    GREEN,
+                ),
             ],
-            Expect::TieAnyWinner,
-        ),
+        )
+        .expect(Expect::TieAnyWinner),
         case(
             "depth-extremes",
             "depths 0 and 1 (the scene's far and near limits) and a triangle spanning both",
-            (64, 64),
             vec![
-                [
-                    v(2.0, 2.0, -1.0, RED),
-                    v(62.0, 2.0, -1.0, RED),
-                    v(2.0, 62.0, -1.0, RED),
-                ],
-                [
-                    v(62.0, 62.0, 1.0, GREEN),
-                    v(2.0, 62.0, 1.0, GREEN),
-                    v(62.0, 2.0, 1.0, GREEN),
-                ],
-                [
-                    v(10.0, 30.0, -1.0, BLUE),
-                    v(54.0, 20.0, 1.0, BLUE),
-                    v(30.0, 50.0, 0.0, BLUE),
-                ],
+                flat(
+                    [[2.0, 2.0, -1.0], [62.0, 2.0, -1.0], [2.0, 62.0, -1.0]],
+                    RED,
+                ),
+                flat(
+                    [[62.0, 62.0, 1.0], [2.0, 62.0, 1.0], [62.0, 2.0, 1.0]],
+                    GREEN,
+                ),
+                flat(
+                    [[10.0, 30.0, -1.0], [54.0, 20.0, 1.0], [30.0, 50.0, 0.0]],
+                    BLUE,
+                ),
             ],
-            Expect::Match,
         ),
-        Case {
-            light: Light::Shininess(200.0),
-            ..case(
-                "specular-200",
-                "specular exponent 200: a sharp highlight on curved normals",
-                (64, 64),
-                vec![[
-                    V {
-                        p: [2.0, 2.0, 0.0],
-                        n: [-0.6, 0.6, 0.5],
-                        c: GREY,
-                    },
-                    V {
-                        p: [62.0, 4.0, 0.0],
-                        n: [0.6, 0.6, 0.5],
-                        c: GREY,
-                    },
-                    V {
-                        p: [30.0, 62.0, 0.0],
-                        n: [0.0, -0.7, 0.7],
-                        c: GREY,
-                    },
-                ]],
-                Expect::Match,
-            )
-        },
-        Case {
-            light: Light::Intensity(0.0),
-            ..case(
-                "zero-light",
-                "no light and no ambient: black triangles (covered, colour 0)",
-                (64, 64),
-                vec![[
-                    v(5.0, 5.0, 0.0, RED),
-                    v(60.0, 8.0, 0.0, GREEN),
-                    v(20.0, 58.0, 0.0, BLUE),
-                ]],
-                Expect::Match,
-            )
-        },
-        Case {
-            light: Light::Intensity(1000.0),
-            ..case(
-                "huge-light",
-                "light intensity ×1000: every channel saturates at 255 on the host",
-                (64, 64),
-                vec![[
-                    v(5.0, 5.0, 0.0, RED),
-                    v(60.0, 8.0, 0.0, GREEN),
-                    v(20.0, 58.0, 0.0, BLUE),
-                ]],
-                Expect::Match,
-            )
-        },
+        case(
+            "specular-200",
+            "specular exponent 200: a sharp highlight on curved normals",
+            vec![[
+                vn([2.0, 2.0, 0.0], [-0.6, 0.6, 0.5], GREY),
+                vn([62.0, 4.0, 0.0], [0.6, 0.6, 0.5], GREY),
+                vn([30.0, 62.0, 0.0], [0.0, -0.7, 0.7], GREY),
+            ]],
+        )
+        .light(Light::Shininess(200.0)),
+        case(
+            "zero-light",
+            "no light and no ambient: black triangles (covered, colour 0)",
+            vec![rgb(LIT)],
+        )
+        .light(Light::Intensity(0.0)),
+        case(
+            "huge-light",
+            "light intensity ×1000: every channel saturates at 255 on the host",
+            vec![rgb(LIT)],
+        )
+        .light(Light::Intensity(1000.0)),
         case(
             "zero-normal",
             "zero-length normals: replaced by +z (scene crate), lit like a front face",
-            (64, 64),
-            vec![[
-                V {
-                    p: [5.0, 5.0, 0.0],
-                    n: [0.0; 3],
-                    c: RED,
-                },
-                V {
-                    p: [60.0, 8.0, 0.0],
-                    n: [0.0; 3],
-                    c: GREEN,
-                },
-                V {
-                    p: [20.0, 58.0, 0.0],
-                    n: [0.0; 3],
-                    c: BLUE,
-                },
-            ]],
-            Expect::Match,
+            vec![rgb(LIT).map(|x| V { n: [0.0; 3], ..x })],
         ),
         case(
             "nan-position",
             "a NaN coordinate: rejected at load (non-finite value, with line:column)",
-            (64, 64),
-            vec![[
-                v(f64::NAN, 5.0, 0.0, RED),
-                v(60.0, 8.0, 0.0, GREEN),
-                v(20.0, 58.0, 0.0, BLUE),
-            ]],
-            Expect::LoadError,
-        ),
+            vec![rgb([[f64::NAN, 5.0], LIT[1], LIT[2]])],
+        )
+        .expect(Expect::LoadError),
         case(
             "inf-colour",
             "an infinite colour: rejected at load",
-            (64, 64),
             vec![[
                 v(5.0, 5.0, 0.0, [f64::INFINITY, 0.0, 0.0]),
                 v(60.0, 8.0, 0.0, GREEN),
                 v(20.0, 58.0, 0.0, BLUE),
             ]],
-            Expect::LoadError,
-        ),
+        )
+        .expect(Expect::LoadError),
         case(
             "inf-normal",
             "an infinite normal: rejected at load",
-            (64, 64),
             vec![[
-                V {
-                    p: [5.0, 5.0, 0.0],
-                    n: [0.0, f64::NEG_INFINITY, 1.0],
-                    c: RED,
-                },
+                vn([5.0, 5.0, 0.0], [0.0, f64::NEG_INFINITY, 1.0], RED),
                 v(60.0, 8.0, 0.0, GREEN),
                 v(20.0, 58.0, 0.0, BLUE),
             ]],
-            Expect::LoadError,
-        ),
+        )
+        .expect(Expect::LoadError),
     ];
     v_.shrink_to_fit();
     v_
