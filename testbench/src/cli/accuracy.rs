@@ -1,9 +1,9 @@
 //! `morpho accuracy`: the kernel's error against the f64 reference set against its run
 //! time, over strategy × sub-pixel bits × fraction bits × shading (docs/kernels.md §11).
 
-use super::{write_output, CliError};
+use super::{parse_strategies, write_output, CliError};
 use kernels::accuracy::{run as run_grid, Grid};
-use kernels::{KernelError, RenderOptions, Strategy};
+use kernels::{KernelError, RenderOptions};
 use scene::Shading;
 use std::path::PathBuf;
 
@@ -76,15 +76,7 @@ fn kernel_error(e: KernelError) -> CliError {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let strategies = args
-        .strategies
-        .iter()
-        .map(|s| match s {
-            1 => Ok(Strategy::S1),
-            2 => Ok(Strategy::S2),
-            _ => Err(CliError::Usage(format!("strategy {s}: 1 or 2"))),
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let strategies = parse_strategies(&args.strategies)?;
     let shadings = args
         .shading
         .iter()

@@ -202,6 +202,19 @@ pub fn write_output(path: Option<&Path>, bytes: &[u8]) -> Result<(), CliError> {
     }
 }
 
+/// Kernel strategy numbers (`--strategies 1,2`) as strategies; anything else is a usage
+/// error.
+pub fn parse_strategies(numbers: &[u32]) -> Result<Vec<kernels::Strategy>, CliError> {
+    numbers
+        .iter()
+        .map(|s| match s {
+            1 => Ok(kernels::Strategy::S1),
+            2 => Ok(kernels::Strategy::S2),
+            _ => Err(CliError::Usage(format!("strategy {s}: 1 or 2"))),
+        })
+        .collect()
+}
+
 /// A word address: decimal or 0x hex.
 pub fn parse_addr(s: &str) -> Result<u32, String> {
     let t = s.trim();

@@ -1,9 +1,8 @@
 //! `morpho stats`: the source's results (SOURCE.md §6) next to the kernel's, on icospheres
 //! of matched triangle counts.
 
-use super::{write_output, CliError};
+use super::{parse_strategies, write_output, CliError};
 use kernels::stats::{run_stats, table, StatsOptions};
-use kernels::Strategy;
 
 /// Compare the kernel with the source's table: fps and triangles/s at --clock-mhz, plus
 /// fragments/cycle and cycles/triangle, for strategies 1 and 2.
@@ -46,15 +45,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if let Some(l) = args.levels.iter().find(|&&l| l > 8) {
         return Err(CliError::Usage(format!("icosphere level {l}: at most 8")));
     }
-    let strategies = args
-        .strategies
-        .iter()
-        .map(|s| match s {
-            1 => Ok(Strategy::S1),
-            2 => Ok(Strategy::S2),
-            _ => Err(CliError::Usage(format!("strategy {s}: 1 or 2"))),
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+    let strategies = parse_strategies(&args.strategies)?;
     let opts = StatsOptions {
         size: args.size,
         clock_mhz: args.clock_mhz,
