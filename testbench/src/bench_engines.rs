@@ -340,32 +340,56 @@ fn check_cycle(
     Ok(())
 }
 
-/// The model on the whole frame, repeated until `min_seconds` have passed (at least 3
-/// runs): the fastest run.
-pub fn time_model_frame(frame: &Frame, min_seconds: f64) -> Result<(u64, f64, u32), String> {
-    let (mut best, mut cycles, mut runs) = (f64::INFINITY, 0, 0u32);
+/// Calls `once` at least 3 times and until `min_seconds` have passed (fewer on Ctrl-C,
+/// never none); the number of calls. The first error ends it.
+fn repeat_timed(
+    min_seconds: f64,
+    mut once: impl FnMut() -> Result<(), String>,
+) -> Result<u32, String> {
+    let mut runs = 0u32;
     let t_all = Instant::now();
     while runs < 3 || t_all.elapsed().as_secs_f64() < min_seconds {
-        let mut m = model::sim::Machine::with_image(&frame.cfg, &frame.image)
-            .map_err(|e| format!("model: {e}"))?;
-        let t0 = Instant::now();
-        let r = m
-            .run(frame.cfg.max_cycles)
-            .map_err(|e| format!("model: {e}"))?;
-        best = best.min(t0.elapsed().as_secs_f64());
-        if !r.halted() {
-            return Err(format!(
-                "model: the frame did not halt in {} cycles",
-                r.cycles
-            ));
-        }
-        cycles = r.cycles;
+        once()?;
         runs += 1;
         if crate::progress::interrupted() {
             break;
         }
     }
-    Ok((cycles, best, runs))
+    Ok(runs)
+}
+
+/// The model on the first `cycles` cycles of the frame, repeated (see [`repeat_timed`]):
+/// cycles run, the fastest run's seconds and the number of runs. With `must_halt`, a run
+/// that does not halt is an error.
+fn time_model(
+    frame: &Frame,
+    cycles: u64,
+    must_halt: bool,
+    min_seconds: f64,
+) -> Result<(u64, f64, u32), String> {
+    let (mut best, mut ran) = (f64::INFINITY, 0);
+    let runs = repeat_timed(min_seconds, || {
+        let mut m = model::sim::Machine::with_image(&frame.cfg, &frame.image)
+            .map_err(|e| format!("model: {e}"))?;
+        let t0 = Instant::now();
+        let r = m.run(cycles).map_err(|e| format!("model: {e}"))?;
+        best = best.min(t0.elapsed().as_secs_f64());
+        if must_halt && !r.halted() {
+            return Err(format!(
+                "model: the frame did not halt in {} cycles",
+                r.cycles
+            ));
+        }
+        ran = r.cycles;
+        Ok(())
+    })?;
+    Ok((ran, best, runs))
+}
+
+/// The model on the whole frame, repeated until `min_seconds` have passed (at least 3
+/// runs): the fastest run.
+pub fn time_model_frame(frame: &Frame, min_seconds: f64) -> Result<(u64, f64, u32), String> {
+    time_model(frame, frame.cfg.max_cycles, true, min_seconds)
 }
 
 /// The model on the first `cycles` cycles of the frame (the hardware engines' window).
@@ -374,21 +398,7 @@ pub fn time_model_window(
     cycles: u64,
     min_seconds: f64,
 ) -> Result<(u64, f64, u32), String> {
-    let (mut best, mut ran, mut runs) = (f64::INFINITY, 0, 0u32);
-    let t_all = Instant::now();
-    while runs < 3 || t_all.elapsed().as_secs_f64() < min_seconds {
-        let mut m = model::sim::Machine::with_image(&frame.cfg, &frame.image)
-            .map_err(|e| format!("model: {e}"))?;
-        let t0 = Instant::now();
-        let r = m.run(cycles).map_err(|e| format!("model: {e}"))?;
-        best = best.min(t0.elapsed().as_secs_f64());
-        ran = r.cycles;
-        runs += 1;
-        if crate::progress::interrupted() {
-            break;
-        }
-    }
-    Ok((ran, best, runs))
+    time_model(frame, cycles, false, min_seconds)
 }
 
 /// The RTL on the stimulus (memory reads served from it, checked every cycle).
@@ -686,19 +696,14 @@ pub fn time_reference(kind: FrameKind, min_seconds: f64) -> Result<(f64, u64), S
         ..RenderSettings::default()
     };
     let (mut frags, mut secs, mut per_frame) = (0u64, 0f64, 0u64);
-    let t_all = Instant::now();
-    let mut runs = 0;
-    while runs < 3 || t_all.elapsed().as_secs_f64() < min_seconds {
+    repeat_timed(min_seconds, || {
         let out =
             scene::render_scene(kind.scene(), &settings).map_err(|e| format!("reference: {e}"))?;
         frags += out.stats.fragments;
         secs += out.stats.render_seconds;
         per_frame = out.stats.fragments;
-        runs += 1;
-        if crate::progress::interrupted() {
-            break;
-        }
-    }
+        Ok(())
+    })?;
     Ok((frags as f64 / secs.max(1e-9) / 1e6, per_frame))
 }
 
