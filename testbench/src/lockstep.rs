@@ -422,10 +422,8 @@ impl Lockstep {
                 ("mem_wdata", s.mem_wdata as u64),
             ]
         };
-        for ((n, m), (_, r)) in status(ms).into_iter().zip(status(rs)) {
-            if m != r {
-                return d(Block::Status, n, m, r);
-            }
+        if let Some((n, m, r)) = first_diff(status(ms), status(rs)) {
+            return d(Block::Status, n, m, r);
         }
         // The registered outputs at the start of the next cycle (the stall rules read them).
         let (mn, u) = (self.model.status(), self.rtl.design());
@@ -467,10 +465,8 @@ impl Lockstep {
                 ("remaining", s.remaining as u64),
             ]
         };
-        for ((n, m), (_, r)) in dma(&md).into_iter().zip(dma(&rd)) {
-            if m != r {
-                return d(Block::Dma, n, m, r);
-            }
+        if let Some((n, m, r)) = first_diff(dma(&md), dma(&rd)) {
+            return d(Block::Dma, n, m, r);
         }
         let (mz, rz) = (self.model.last_zcycle(), self.rtl.zcycle());
         for p in 0..2 {
@@ -484,10 +480,8 @@ impl Lockstep {
                     ("colour", r.colour as u64),
                 ]
             };
-            for ((n, m), (_, r)) in f(mz.req[p]).into_iter().zip(f(rz.req[p])) {
-                if m != r {
-                    return d(Block::Zbuf, &format!("req{p}_{n}"), m, r);
-                }
+            if let Some((n, m, r)) = first_diff(f(mz.req[p]), f(rz.req[p])) {
+                return d(Block::Zbuf, &format!("req{p}_{n}"), m, r);
             }
             let g = |w: Option<model::sim::ZWrite>| {
                 let x = w.unwrap_or_default();
@@ -498,10 +492,8 @@ impl Lockstep {
                     ("colour", x.colour as u64),
                 ]
             };
-            for ((n, m), (_, r)) in g(mz.writes[p]).into_iter().zip(g(rz.writes[p])) {
-                if m != r {
-                    return d(Block::Zbuf, &format!("w{p}_{n}"), m, r);
-                }
+            if let Some((n, m, r)) = first_diff(g(mz.writes[p]), g(rz.writes[p])) {
+                return d(Block::Zbuf, &format!("w{p}_{n}"), m, r);
             }
         }
         let z = self.model.zbuf();
@@ -601,12 +593,21 @@ fn cell_diff(m: &CellState, r: &CellState) -> (String, u64, u64) {
             ("dir", c.dir as u64),
         ]
     };
-    for ((n, a), (_, b)) in f(m).into_iter().zip(f(r)) {
-        if a != b {
-            return (n.to_string(), a, b);
-        }
+    match first_diff(f(m), f(r)) {
+        Some((n, a, b)) => (n.to_string(), a, b),
+        None => ("?".to_string(), 0, 0),
     }
-    ("?".to_string(), 0, 0)
+}
+
+/// The first of the same named fields whose values differ: (name, model, RTL).
+fn first_diff<const N: usize>(
+    m: [(&'static str, u64); N],
+    r: [(&'static str, u64); N],
+) -> Option<(&'static str, u64, u64)> {
+    m.into_iter()
+        .zip(r)
+        .find(|((_, a), (_, b))| a != b)
+        .map(|((n, a), (_, b))| (n, a, b))
 }
 
 fn risc_error(e: RiscError) -> String {
