@@ -5,7 +5,7 @@
 # The toolchain is stable: RUSTC_BOOTSTRAP=1 lets cargo-fuzz pass its nightly-only flags.
 # Seeds: the malformed-input corpus (testbench/tests/corpus/), valid files (fuzz/seeds/,
 # kernels/asm/) and what earlier runs found (a working corpus under the target dir, not in
-# git). A crash fails the script; libFuzzer leaves the input in fuzz/artifacts/TARGET/ —
+# git). A crash, or an input running over 30 s (a hang), fails the script; libFuzzer leaves the input in fuzz/artifacts/TARGET/ —
 # fix the reader, then add the input to testbench/tests/corpus/ with its expected message.
 #
 # The VCD reader's target compiles testbench/src/wavediff.rs on its own (#[path]), so the
@@ -63,15 +63,16 @@ for t in "${TARGETS[@]}"; do
     done
     log=$CARGO_TARGET_DIR/fuzz-$t.log
     if cargo fuzz run -a -O "$t" "$corpus" -- \
-        -max_total_time="$SECONDS_PER_TARGET" -max_len=16384 -rss_limit_mb=2048 \
+        -max_total_time="$SECONDS_PER_TARGET" -max_len=16384 -rss_limit_mb=2048 -timeout=30 \
         -print_final_stats=1 >"$log" 2>&1; then
         result=ok
     else
         result="FAILED (see $log; input in fuzz/artifacts/$t/)"
         status=1
     fi
-    runs=$(grep -o 'Done [0-9]* runs' "$log" | grep -o '[0-9]*' | tail -n1)
-    runs=${runs:-$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -n1)}
+    # (|| true: no match is not an error under pipefail, e.g. after a crash)
+    runs=$(grep -o 'Done [0-9]* runs' "$log" | grep -o '[0-9]*' | tail -n1 || true)
+    runs=${runs:-$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$log" | grep -o '[0-9]*$' | tail -n1 || true)}
     summary+=("$(printf '%-14s %10s executions in %3s s  %s' "$t" "${runs:-?}" "$SECONDS_PER_TARGET" "$result")")
     echo "${summary[-1]}"
 done

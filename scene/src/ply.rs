@@ -262,6 +262,8 @@ fn parse_header<R: Read>(input: &mut Input<R>) -> Result<PlyHeader> {
     let mut comments = Vec::new();
     let mut obj_info = Vec::new();
     let mut elements: Vec<ElementDef> = Vec::new();
+    // Line of each element's declaration, for errors found at `end_header`.
+    let mut element_lines: Vec<u64> = Vec::new();
     loop {
         if input.offset() > MAX_HEADER_BYTES {
             let line = input.here().line;
@@ -340,6 +342,7 @@ fn parse_header<R: Read>(input: &mut Input<R>) -> Result<PlyHeader> {
                 if elements.len() >= MAX_HEADER_ITEMS {
                     return Err(bad(kw, format!("more than {MAX_HEADER_ITEMS} elements")));
                 }
+                element_lines.push(lineno);
                 elements.push(ElementDef {
                     name: name.to_string(),
                     count,
@@ -408,6 +411,23 @@ fn parse_header<R: Read>(input: &mut Input<R>) -> Result<PlyHeader> {
                         ErrorKind::BadHeader("no `format` line before `end_header`".into()),
                     ));
                 };
+                // Rows without properties occupy no bytes in the binary formats: a forged
+                // count would make readers loop for ever without consuming input.
+                if let Some((e, line)) = elements
+                    .iter()
+                    .zip(&element_lines)
+                    .find(|(e, _)| e.count > 0 && e.properties.is_empty())
+                {
+                    return Err(header_err(
+                        input,
+                        *line,
+                        1,
+                        ErrorKind::BadHeader(format!(
+                            "element `{}` declares {} rows but no properties",
+                            e.name, e.count
+                        )),
+                    ));
+                }
                 return Ok(PlyHeader {
                     format,
                     comments,

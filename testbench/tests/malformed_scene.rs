@@ -8,6 +8,7 @@ const PLY: &[Case] = &[
     ("bad_element_count.ply", &[":3:16: bad header: element count `-3` is not a non-negative integer"]),
     ("bad_number.ply", &[":11:1: element `vertex` row 1 property `x`: bad number `1.0.0`: not a number"]),
     ("bad_type.ply", &[":4:10: bad header: unknown property type `flaot`"]),
+    ("empty_element_forged_count.ply", &[":7:1: bad header: element `pad` declares 4000000000 rows but no properties"]),
     ("bad_version.ply", &[":2:14: unsupported PLY version `2.0` (only 1.0 is defined)"]),
     ("binary_big_endian_inf.ply", &[": byte 198: element `vertex` row 2 property `z`: non-finite value inf for `z`"]),
     ("binary_index_out_of_range.ply", &[": byte 214: element `face` row 0 property `vertex_indices`: vertex index -1 out of range (the file has 3 vertices)"]),
