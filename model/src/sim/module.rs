@@ -213,9 +213,20 @@ impl FrameBuffer {
     pub fn depth(&self) -> usize {
         self.depth
     }
+    /// Entry `addr mod depth` of a bank, as an index into [`FrameBuffer::bank`].
+    #[inline]
+    fn entry(&self, addr: u64) -> usize {
+        // The depth is a power of two in every real configuration (a mask, not a division),
+        // whatever else a test may pick.
+        if self.depth.is_power_of_two() {
+            addr as usize & (self.depth - 1)
+        } else {
+            (addr % self.depth as u64) as usize
+        }
+    }
     #[inline]
     fn index(&self, set: usize, bank: usize, addr: u64) -> usize {
-        ((set & 1) * 2 + (bank & 1)) * self.depth + (addr % self.depth as u64) as usize
+        ((set & 1) * 2 + (bank & 1)) * self.depth + self.entry(addr)
     }
     /// Entry `addr mod depth` of a bank.
     #[inline]
@@ -539,7 +550,8 @@ impl Module {
         });
 
         // --- Cells execute their context registers (§4.3).
-        let zarb = self.execute_array()?;
+        let mut zarb = ZArb::default();
+        self.execute_array(&mut zarb)?;
 
         // --- Z-buffer: commit last cycle's requests, port 0 first (§4.7); then the clear.
         let zc = self.commit_z();
@@ -623,10 +635,9 @@ impl Module {
 
     /// The cells execute their context registers (§4.3); the Z requests they form.
     #[inline(always)]
-    fn execute_array(&mut self) -> Result<ZArb, ModuleError> {
-        let mut zarb = ZArb::default();
-        match self.array.execute(&mut self.stats.cells, &mut zarb) {
-            Ok(()) => Ok(zarb),
+    fn execute_array(&mut self, zarb: &mut ZArb) -> Result<(), ModuleError> {
+        match self.array.execute(&mut self.stats.cells, zarb) {
+            Ok(()) => Ok(()),
             Err(BadContext { cell, word }) => {
                 let reason = Context::decode(word)
                     .err()
@@ -703,7 +714,8 @@ impl Module {
         } else if cmd.valid {
             self.fill_broadcast(w, false, false);
         }
-        let zarb = self.execute_array()?;
+        let mut zarb = ZArb::default();
+        self.execute_array(&mut zarb)?;
         if all_lines {
             // A cbcast to all lines: the CM rows go straight to the context registers (the
             // DMA is idle, so the CM is the same as at the start of the cycle).
@@ -761,20 +773,23 @@ impl Module {
             let set = BC_FBSET.get(w) as usize;
             let addr = BC_ADDR.get(w) as u64;
             let dist = BC_DIST.get(w);
+            let (b0, b1) = (self.fb.bank(set, 0), self.fb.bank(set, 1));
             for line in lines {
+                let cells = &LINE_CELLS[dir][line];
                 for p in 0..8 {
-                    let cell = LINE_CELLS[dir][line][p] as usize;
+                    let cell = cells[p] as usize;
                     // dist 0: one datum; 1: one per line; 2: one per cell (§4.2 "FB data").
                     let off = match dist {
                         1 => line as u64,
                         2 => p as u64,
                         _ => 0,
                     };
+                    let e = self.fb.entry(addr + off);
                     if bank0 {
-                        l.fba[cell] = self.fb.get(set, 0, addr + off);
+                        l.fba[cell] = b0[e];
                     }
                     if bank1 {
-                        l.fbb[cell] = self.fb.get(set, 1, addr + off);
+                        l.fbb[cell] = b1[e];
                     }
                 }
             }
