@@ -574,15 +574,10 @@ impl Array {
                 self.fb_any = l.fb_any;
             }
             None => {
-                if self.loaded {
-                    self.loaded = false;
-                    self.dir = false;
-                    self.line_hit = [false; 8];
-                    self.line_raw = [0; 8];
-                    self.line_dec = [Dec::KEEPP; 8];
-                    self.uniform = false;
-                    self.plan = Plan::ALL_KEEPP;
-                }
+                // Only `loaded` matters: with it clear nothing reads the line contexts
+                // (execution runs KEEPP, [`Array::cell`] reports no context) and the next
+                // latch overwrites them all.
+                self.loaded = false;
                 if self.fb_any {
                     self.fba = [0; CELLS];
                     self.fbb = [0; CELLS];
@@ -673,7 +668,8 @@ impl Array {
                 // ZSTOR and invalid words: the general path below (per line, in line order).
                 ZSTOR | OP_INVALID => {}
                 _ => {
-                    let outs = if reads_outs(&d) {
+                    // The plan of a uniform broadcast: one group, this context.
+                    let outs = if self.plan.reads_outs {
                         self.outs()
                     } else {
                         [0; CELLS]
@@ -729,7 +725,7 @@ impl Array {
                 continue;
             }
             let d = self.line_dec[first as usize];
-            if p.ngroups > 2 {
+            if p.ngroups > 3 {
                 // Many distinct contexts: per-line lanes are cheaper than several 64-lane passes.
                 let mut m = lines;
                 while m != 0 {
