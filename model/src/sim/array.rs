@@ -306,6 +306,8 @@ pub struct CtxLines {
     /// All 8 words are the same.
     pub uniform: bool,
     pub plan: Plan,
+    /// `single[l]`: the plan of a broadcast of set `l` to line `l` only ([`Plan::single`]).
+    pub single: [Plan; 8],
 }
 
 impl CtxLines {
@@ -314,12 +316,14 @@ impl CtxLines {
         dec: [Dec::KEEPP; 8],
         uniform: true,
         plan: Plan::ALL_KEEPP,
+        single: [Plan::ALL_KEEPP; 8],
     };
 
     /// Recompute the derived fields after a write to `raw` / `dec`.
     pub fn update(&mut self) {
         self.uniform = self.raw.iter().all(|&x| x == self.raw[0]);
         self.plan = Plan::of(&self.raw, &self.dec);
+        self.single = std::array::from_fn(|l| Plan::single(l, &self.dec[l]));
     }
 }
 

@@ -5,7 +5,7 @@
 //! command stream to both.
 
 use super::array::{
-    set_line, Array, BadContext, CellCounters, CtxLines, Dec, Latch, Plan, ZArb, CELLS, LINE_CELLS,
+    set_line, Array, BadContext, CellCounters, CtxLines, Dec, Latch, ZArb, CELLS, LINE_CELLS,
 };
 use super::memory::MemPort;
 use super::state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest, ZWrite};
@@ -762,7 +762,7 @@ impl Module {
             l.raw = [0; 8];
             l.dec = [Dec::KEEPP; 8];
             set_line(l, lines.start, src.raw[lines.start], src.dec[lines.start]);
-            l.plan = Some(Plan::single(lines.start, &src.dec[lines.start]));
+            l.plan = Some(src.single[lines.start]);
         }
         if l.fb_any {
             l.fba = [0; CELLS];
