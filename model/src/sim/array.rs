@@ -319,11 +319,13 @@ impl CtxLines {
         single: [Plan::ALL_KEEPP; 8],
     };
 
-    /// Recompute the derived fields after a write to `raw` / `dec`.
-    pub fn update(&mut self) {
+    /// Recompute the derived fields after a write to `raw[set]` / `dec[set]`.
+    pub fn update(&mut self, set: usize) {
         self.uniform = self.raw.iter().all(|&x| x == self.raw[0]);
         self.plan = Plan::of(&self.raw, &self.dec);
-        self.single = std::array::from_fn(|l| Plan::single(l, &self.dec[l]));
+        // A single-line plan depends on its own set only.
+        let set = set & 7;
+        self.single[set] = Plan::single(set, &self.dec[set]);
     }
 }
 

@@ -187,7 +187,7 @@ impl ContextMemory {
         let e = &mut self.by_ctx[(block & 1) * self.depth + ctx % self.depth];
         e.raw[set & 7] = w;
         e.dec[set & 7] = Dec::from_word_or_invalid(w);
-        e.update();
+        e.update(set & 7);
     }
     fn reset(&mut self) {
         self.raw.fill(0);
