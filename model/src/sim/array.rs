@@ -306,6 +306,8 @@ pub struct CtxLines {
     /// All 8 words are the same.
     pub uniform: bool,
     pub plan: Plan,
+    /// `single[l]`: the plan of a broadcast of set `l` to line `l` only ([`Plan::single`]).
+    pub single: [Plan; 8],
 }
 
 impl CtxLines {
@@ -314,12 +316,16 @@ impl CtxLines {
         dec: [Dec::KEEPP; 8],
         uniform: true,
         plan: Plan::ALL_KEEPP,
+        single: [Plan::ALL_KEEPP; 8],
     };
 
-    /// Recompute the derived fields after a write to `raw` / `dec`.
-    pub fn update(&mut self) {
+    /// Recompute the derived fields after a write to `raw[set]` / `dec[set]`.
+    pub fn update(&mut self, set: usize) {
         self.uniform = self.raw.iter().all(|&x| x == self.raw[0]);
         self.plan = Plan::of(&self.raw, &self.dec);
+        // A single-line plan depends on its own set only.
+        let set = set & 7;
+        self.single[set] = Plan::single(set, &self.dec[set]);
     }
 }
 
@@ -574,15 +580,10 @@ impl Array {
                 self.fb_any = l.fb_any;
             }
             None => {
-                if self.loaded {
-                    self.loaded = false;
-                    self.dir = false;
-                    self.line_hit = [false; 8];
-                    self.line_raw = [0; 8];
-                    self.line_dec = [Dec::KEEPP; 8];
-                    self.uniform = false;
-                    self.plan = Plan::ALL_KEEPP;
-                }
+                // Only `loaded` matters: with it clear nothing reads the line contexts
+                // (execution runs KEEPP, [`Array::cell`] reports no context) and the next
+                // latch overwrites them all.
+                self.loaded = false;
                 if self.fb_any {
                     self.fba = [0; CELLS];
                     self.fbb = [0; CELLS];
@@ -673,7 +674,8 @@ impl Array {
                 // ZSTOR and invalid words: the general path below (per line, in line order).
                 ZSTOR | OP_INVALID => {}
                 _ => {
-                    let outs = if reads_outs(&d) {
+                    // The plan of a uniform broadcast: one group, this context.
+                    let outs = if self.plan.reads_outs {
                         self.outs()
                     } else {
                         [0; CELLS]
@@ -729,7 +731,7 @@ impl Array {
                 continue;
             }
             let d = self.line_dec[first as usize];
-            if p.ngroups > 2 {
+            if p.ngroups > 3 {
                 // Many distinct contexts: per-line lanes are cheaper than several 64-lane passes.
                 let mut m = lines;
                 while m != 0 {
