@@ -3,42 +3,11 @@
 //! per binary: the allocator is global. Cost: about 10 s (three model renders of 0.1–0.3 M triangles).
 
 use kernels::{render, Engine, RenderOptions};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-struct Counting;
-static CURRENT: AtomicUsize = AtomicUsize::new(0);
-static PEAK: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        let p = unsafe { System.alloc(l) };
-        if !p.is_null() {
-            let now = CURRENT.fetch_add(l.size(), Ordering::SeqCst) + l.size();
-            PEAK.fetch_max(now, Ordering::SeqCst);
-        }
-        p
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) };
-        CURRENT.fetch_sub(l.size(), Ordering::SeqCst);
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, new: usize) -> *mut u8 {
-        let q = unsafe { System.realloc(p, l, new) };
-        if !q.is_null() {
-            if new >= l.size() {
-                let now = CURRENT.fetch_add(new - l.size(), Ordering::SeqCst) + (new - l.size());
-                PEAK.fetch_max(now, Ordering::SeqCst);
-            } else {
-                CURRENT.fetch_sub(l.size() - new, Ordering::SeqCst);
-            }
-        }
-        q
-    }
-}
-
-#[global_allocator]
-static A: Counting = Counting;
+// The scene crate's counting allocator (installs itself as this binary's global allocator).
+#[path = "../../scene/tests/support/counting_alloc.rs"]
+mod counting_alloc;
+use counting_alloc::peak_during;
 
 /// Peak heap growth (bytes) while rendering `n` streamed triangles; the batch count.
 fn peak_render(n: u64, chunk_batches: usize) -> (usize, u64) {
@@ -49,10 +18,9 @@ fn peak_render(n: u64, chunk_batches: usize) -> (usize, u64) {
         chunk_batches,
         ..RenderOptions::default()
     };
-    let base = CURRENT.load(Ordering::SeqCst);
-    PEAK.store(base, Ordering::SeqCst);
-    let out = render(&format!("builtin:icostream:{n}"), &opts).expect("render");
-    let peak = PEAK.load(Ordering::SeqCst) - base;
+    let mut out = None;
+    let peak = peak_during(|| out = Some(render(&format!("builtin:icostream:{n}"), &opts)));
+    let out = out.expect("ran").expect("render");
     let k = out.report.kernel.expect("kernel stats");
     assert_eq!(out.report.triangles, n);
     (peak, k.batches)
