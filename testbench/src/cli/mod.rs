@@ -11,7 +11,6 @@ pub mod fuzz_equiv;
 pub mod info;
 pub mod render;
 pub mod run;
-pub mod run_rtl;
 pub mod stats;
 pub mod stiff;
 pub mod wave_diff;

@@ -142,10 +142,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 }
                 _ => CliError::input(format!("{path}: {e}")),
             })?,
-        Engine::Rtl => {
-            super::run_rtl::run_image_rtl_until(&image, &cfg, args.vcd.as_deref(), &mut keep_going)
-                .map_err(|e| CliError::input(format!("{path}: {e}")))?
-        }
+        Engine::Rtl => testbench::render_rtl::run_image_rtl_until(
+            &image,
+            &cfg,
+            args.vcd.as_deref(),
+            &mut keep_going,
+        )
+        .map_err(|e| CliError::input(format!("{path}: {e}")))?,
         Engine::Lockstep => run_lockstep(&args, &image, &cfg, &path)?,
     };
     bar.finish();
