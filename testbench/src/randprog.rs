@@ -306,13 +306,20 @@ pub fn leaf_op() -> impl Strategy<Value = Op> {
     ]
 }
 
-/// A body operation: mostly leaves, sometimes a short counted loop.
+/// A body operation: mostly a leaf, sometimes (1 in 11) a short counted loop. The loop
+/// count is an `Option`, so a loop shrinks to its first operation (`None`) rather than to an
+/// unrelated leaf, as `prop_oneof!` would. The body comes first in the tuple: proptest
+/// shrinks a tuple's elements in order and does not go back, so the loop body is already
+/// minimal when dropping the loop is tried.
 pub fn op() -> impl Strategy<Value = Op> {
-    prop_oneof![
-        10 => leaf_op(),
-        1 => (1u8..6, prop::collection::vec(leaf_op(), 1..8))
-            .prop_map(|(n, body)| Op::Loop { n, body }),
-    ]
+    (
+        prop::collection::vec(leaf_op(), 1..8),
+        prop::option::weighted(1.0 / 11.0, 1u8..6),
+    )
+        .prop_map(|(mut body, n)| match n {
+            Some(n) => Op::Loop { n, body },
+            None => body.swap_remove(0),
+        })
 }
 
 /// A whole program with a body of `ops` operations (before loops expand).
