@@ -29,6 +29,9 @@ use std::sync::Arc;
 
 /// Full comparison of CM, FB and Z-buffer at least this often (cycles).
 pub const FULL_EVERY: u64 = 64;
+/// Cycles between two polls of [`Lockstep::run_until`] (as the RTL engine's, under a second
+/// of lockstep), so progress moves and Ctrl-C answers promptly.
+pub const POLL_CYCLES: u64 = crate::render_rtl::RTL_POLL_CYCLES;
 /// Commands kept for the divergence report.
 const HISTORY: usize = 16;
 
@@ -203,6 +206,8 @@ pub struct Lockstep {
     last_cmd: Command,
     wave: Option<Wave>,
     same_pixel: u64,
+    /// The last [`Lockstep::run_until`] was stopped by its poll hook.
+    interrupted: bool,
 }
 
 fn mop(cmd: &Command) -> Option<Mop> {
@@ -244,6 +249,7 @@ impl Lockstep {
             last_cmd: Command::default(),
             wave: None,
             same_pixel: 0,
+            interrupted: false,
         })
     }
 
@@ -279,6 +285,8 @@ impl Lockstep {
         RunReport {
             outcome: if self.risc.halted() {
                 Outcome::Halted
+            } else if self.interrupted {
+                Outcome::Interrupted
             } else {
                 Outcome::CycleLimit
             },
@@ -564,9 +572,25 @@ impl Lockstep {
 
     /// Run until halt, `max_cycles` or the first divergence.
     pub fn run(&mut self, max_cycles: u64) -> Result<Verdict, LockstepError> {
+        self.run_until(max_cycles, &mut |_| true)
+    }
+
+    /// [`Lockstep::run`] calling `keep_going(cycles run)` every [`POLL_CYCLES`] cycles; when
+    /// it returns false the run stops at that cycle boundary and the report says
+    /// [`Outcome::Interrupted`].
+    pub fn run_until(
+        &mut self,
+        max_cycles: u64,
+        keep_going: &mut dyn FnMut(u64) -> bool,
+    ) -> Result<Verdict, LockstepError> {
+        self.interrupted = false;
         while !self.risc.halted() && self.cycle < max_cycles {
             if let Some(d) = self.step(true)? {
                 return Ok(Verdict::Diverged(Box::new(d)));
+            }
+            if self.cycle.is_multiple_of(POLL_CYCLES) && !keep_going(self.cycle) {
+                self.interrupted = true;
+                break;
             }
         }
         Ok(Verdict::Agree(self.report(max_cycles)))
@@ -688,8 +712,20 @@ pub fn run_lockstep(
     setup: Option<&RtlSetup>,
     waves: Option<&WaveOptions>,
 ) -> Result<Verdict, LockstepError> {
+    run_lockstep_until(image, cfg, setup, waves, &mut |_| true)
+}
+
+/// [`run_lockstep`] with the poll hook of [`Lockstep::run_until`] (`morpho run --engine
+/// lockstep`: progress and Ctrl-C).
+pub fn run_lockstep_until(
+    image: &MemoryImage,
+    cfg: &Config,
+    setup: Option<&RtlSetup>,
+    waves: Option<&WaveOptions>,
+    keep_going: &mut dyn FnMut(u64) -> bool,
+) -> Result<Verdict, LockstepError> {
     let mut ls = Lockstep::new(image, cfg, setup)?;
-    let v = ls.run(cfg.max_cycles)?;
+    let v = ls.run_until(cfg.max_cycles, keep_going)?;
     ls.finish()?;
     match v {
         Verdict::Diverged(mut d) => {

@@ -95,3 +95,68 @@ fn ctrl_c_stops_an_rtl_run_cleanly() {
     // ~55 bytes per cycle: ~5 k cycles, about a second of RTL simulation.
     interrupt_run("int-rtl", "rtl", 300 << 10);
 }
+
+/// True once process `pid` catches SIGINT (bit 1 of `SigCgt` in /proc/PID/status): the
+/// Ctrl-C handler is installed, so a SIGINT no longer kills it outright.
+fn catches_sigint(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/status"))
+        .ok()
+        .and_then(|t| {
+            t.lines()
+                .find_map(|l| l.strip_prefix("SigCgt:"))
+                .and_then(|m| u64::from_str_radix(m.trim(), 16).ok())
+        })
+        .is_some_and(|mask| mask & (1 << (2 - 1)) != 0)
+}
+
+#[test]
+fn ctrl_c_stops_a_lockstep_run_cleanly() {
+    // Lockstep writes no VCD to watch: wait for the handler, let it run some polls
+    // (~0.3 s each), interrupt. Costs about 2 s.
+    let d = scratch("int-lockstep");
+    let (src, hex) = (d.join("f.s"), d.join("f.hex"));
+    std::fs::write(&src, FOREVER).unwrap();
+    ok(&["asm", s(&src), "-o", s(&hex), "-q"]);
+    let child = Command::new(MORPHO)
+        .args(["run", s(&hex), "--engine", "lockstep"])
+        .args(["--max-cycles", "1000000000000"])
+        .current_dir(&d)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn morpho");
+    let t0 = Instant::now();
+    while !catches_sigint(child.id()) {
+        assert!(t0.elapsed() < Duration::from_secs(60), "no Ctrl-C handler");
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(1000));
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("run kill");
+    assert!(kill.success());
+    let t_int = Instant::now();
+    let out = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    // It stops at the next poll, well within the time a full run would take.
+    assert!(t_int.elapsed() < Duration::from_secs(30), "slow to stop");
+    let n: u64 = stderr
+        .split("interrupted by Ctrl-C at cycle ")
+        .nth(1)
+        .and_then(|r| r.lines().next())
+        .and_then(|n| n.trim().parse().ok())
+        .unwrap_or_else(|| panic!("no stopping cycle in: {stderr}"));
+    // Stopped at a poll boundary, after at least one poll.
+    assert!(n > 0 && n % testbench::lockstep::POLL_CYCLES == 0, "{n}");
+    assert!(
+        stdout.starts_with(&format!(
+            "interrupted after {n} cycles (of at most 1000000000000)"
+        )),
+        "{stdout}"
+    );
+    assert!(!d.join("waves").exists(), "no divergence waves");
+}

@@ -87,8 +87,9 @@ fn run_lockstep(
     image: &MemoryImage,
     cfg: &Config,
     path: &str,
+    keep_going: &mut dyn FnMut(u64) -> bool,
 ) -> Result<model::sim::RunReport, CliError> {
-    use testbench::lockstep::{run_lockstep, LockstepError, Verdict, WaveOptions};
+    use testbench::lockstep::{run_lockstep_until, LockstepError, Verdict, WaveOptions};
     if args.vcd.is_some() {
         return Err(CliError::Usage(
             "--vcd is for the model and rtl engines; lockstep writes waves/ on a divergence \
@@ -106,7 +107,7 @@ fn run_lockstep(
         name,
         window: args.vcd_window,
     };
-    match run_lockstep(image, cfg, None, Some(&waves)) {
+    match run_lockstep_until(image, cfg, None, Some(&waves), keep_going) {
         Ok(Verdict::Agree(r)) => Ok(r),
         Ok(Verdict::Diverged(d)) => Err(CliError::input(format!("{path}: {d}"))),
         Err(LockstepError::Input(e)) => Err(CliError::input(format!("{path}: {e}"))),
@@ -149,7 +150,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             &mut keep_going,
         )
         .map_err(|e| CliError::input(format!("{path}: {e}")))?,
-        Engine::Lockstep => run_lockstep(&args, &image, &cfg, &path)?,
+        Engine::Lockstep => run_lockstep(&args, &image, &cfg, &path, &mut keep_going)?,
     };
     bar.finish();
     let text = if args.json {
