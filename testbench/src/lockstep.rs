@@ -13,14 +13,14 @@
 //! them (DMA busy, wfb/wfbi commit, zclr), and everything in full every [`FULL_EVERY`]
 //! cycles and at the end. The first difference is a [`Divergence`].
 
+use crate::drive::{self, Driven, Driver, Fault, Port};
 use hdl::harness::{RtlError, RtlModule};
-use hdl::RtlConfig;
 use model::image::MemoryImage;
 use model::isa::{Instr, Mop};
 use model::sim::state::{CellState, Command, Status};
 use model::sim::wave::Wave;
 use model::sim::{
-    Config, Counters, MemPort, Memory, Module, ModuleError, Outcome, RiscError, RunReport, TinyRisc,
+    Config, Counters, Memory, Module, ModuleError, Outcome, RiscError, RunReport, TinyRisc,
 };
 use std::collections::VecDeque;
 use std::fmt;
@@ -164,43 +164,48 @@ pub enum Verdict {
     Diverged(Box<Divergence>),
 }
 
-/// Memory port of the model's module that records its access.
-struct Recorder<'a> {
-    mem: &'a mut Memory,
+/// Both engines on one command beat: the RTL first, its read served from the
+/// start-of-cycle memory and its write compared, not made; then the model on the memory.
+struct Both<'a> {
+    model: &'a mut Module,
+    rtl: &'a mut RtlModule,
+    /// The RTL's outputs in the cycle.
+    rtl_status: Status,
 }
 
-impl MemPort for Recorder<'_> {
-    fn read(&mut self, addr: u32) -> Option<u32> {
-        self.mem.get(addr)
-    }
-    fn write(&mut self, addr: u32, value: u32) -> bool {
-        self.mem.set(addr, value)
-    }
+enum BothError {
+    Rtl(RtlError),
+    Model(ModuleError),
 }
 
-/// The RTL configuration matching a model configuration (the RTL has 64 contexts per set).
-pub fn rtl_config(cfg: &Config) -> Result<RtlConfig, LockstepError> {
-    if cfg.cm_depth != 64 {
-        return Err(LockstepError::Input(format!(
-            "the RTL has 64 contexts per set; context-memory depth {} runs on the model only",
-            cfg.cm_depth
-        )));
+impl Driven for Both<'_> {
+    type Error = BothError;
+    fn pre_status(&self) -> Status {
+        self.model.status()
     }
-    Ok(RtlConfig {
-        zbuf_width: cfg.z_width as usize,
-        zbuf_height: cfg.z_height as usize,
-        fb_depth: cfg.fb_depth,
-    })
+    fn drive(&mut self, cmd: &Command, port: &mut Port) -> Result<Status, BothError> {
+        let mem = port.memory();
+        self.rtl_status = self
+            .rtl
+            .cycle(cmd, &mut |addr, we, _| {
+                if we {
+                    0
+                } else {
+                    mem.get(addr).unwrap_or(0)
+                }
+            })
+            .map_err(BothError::Rtl)?;
+        self.model.cycle(cmd, port).map_err(BothError::Model)
+    }
 }
 
 /// The two engines and the shared memory.
 pub struct Lockstep {
     cfg: Config,
-    mem: Memory,
-    risc: TinyRisc,
+    /// The TinyRISC, the shared memory and the cycle count.
+    drv: Driver,
     model: Module,
     rtl: RtlModule,
-    cycle: u64,
     history: VecDeque<HistoryEntry>,
     /// Last cycle's command (a wfb/wfbi commits in its second cycle).
     last_cmd: Command,
@@ -227,24 +232,16 @@ impl Lockstep {
     ) -> Result<Lockstep, LockstepError> {
         cfg.validate()
             .map_err(|e| LockstepError::Input(e.to_string()))?;
-        let mut rtl = RtlModule::new(rtl_config(cfg)?)?;
+        let mut rtl = RtlModule::new(drive::rtl_config(cfg).map_err(LockstepError::Input)?)?;
         if let Some(s) = setup {
             s(&mut rtl);
         }
-        let mut mem = Memory::new(cfg.mem_words);
-        mem.load(image).map_err(|(addr, len)| {
-            LockstepError::Input(format!(
-                "image segment at {addr:#x} ({len} words) does not fit a memory of {} words",
-                cfg.mem_words
-            ))
-        })?;
+        let drv = Driver::new(image, cfg.mem_words).map_err(LockstepError::Input)?;
         Ok(Lockstep {
             cfg: *cfg,
-            mem,
-            risc: TinyRisc::new(image.entry),
+            drv,
             model: Module::new(&cfg.module()),
             rtl,
-            cycle: 0,
             history: VecDeque::with_capacity(HISTORY + 1),
             last_cmd: Command::default(),
             wave: None,
@@ -254,7 +251,7 @@ impl Lockstep {
     }
 
     pub fn cycle(&self) -> u64 {
-        self.cycle
+        self.drv.cycle()
     }
     pub fn config(&self) -> &Config {
         &self.cfg
@@ -265,7 +262,7 @@ impl Lockstep {
         self.same_pixel
     }
     pub fn halted(&self) -> bool {
-        self.risc.halted()
+        self.drv.risc.halted()
     }
     pub fn model(&self) -> &Module {
         &self.model
@@ -274,28 +271,29 @@ impl Lockstep {
         &self.rtl
     }
     pub fn risc(&self) -> &TinyRisc {
-        &self.risc
+        &self.drv.risc
     }
     pub fn memory(&self) -> &Memory {
-        &self.mem
+        &self.drv.mem
     }
 
     /// The model's report of the run so far (the format of `morpho run --engine model`).
     pub fn report(&self, max_cycles: u64) -> RunReport {
+        let risc = &self.drv.risc;
         RunReport {
-            outcome: if self.risc.halted() {
+            outcome: if risc.halted() {
                 Outcome::Halted
             } else if self.interrupted {
                 Outcome::Interrupted
             } else {
                 Outcome::CycleLimit
             },
-            cycles: self.cycle,
+            cycles: self.drv.cycle(),
             max_cycles,
-            pc: self.risc.pc,
-            regs: *self.risc.regs(),
+            pc: risc.pc,
+            regs: *risc.regs(),
             counters: Counters {
-                risc: *self.risc.stats(),
+                risc: *risc.stats(),
                 module: *self.model.stats(),
             },
         }
@@ -315,7 +313,7 @@ impl Lockstep {
     /// Final samples and flush of the VCDs.
     pub fn finish(&mut self) -> Result<(), LockstepError> {
         if let Some(mut w) = self.wave.take() {
-            w.finish(self.cycle, &self.risc, &self.model)
+            w.finish(self.drv.cycle(), &self.drv.risc, &self.model)
                 .map_err(|e| LockstepError::Vcd(e.to_string()))?;
         }
         self.rtl.finish()?;
@@ -325,53 +323,49 @@ impl Lockstep {
     fn input_error(&self, what: String) -> LockstepError {
         LockstepError::Input(format!(
             "cycle {}, pc {:#x}: {what}",
-            self.cycle, self.risc.pc
+            self.drv.cycle(),
+            self.drv.risc.pc
         ))
     }
 
     /// Run one cycle on both engines. With `compare`, returns the first difference.
     /// Does nothing once the program has halted.
     pub fn step(&mut self, compare: bool) -> Result<Option<Divergence>, LockstepError> {
-        if self.risc.halted() {
+        if self.drv.risc.halted() {
             return Ok(None);
         }
-        let pc = self.risc.pc;
-        let pre = self.model.status();
+        let (cycle, pc) = (self.drv.cycle(), self.drv.risc.pc);
         if let Some(w) = self.wave.as_mut() {
-            w.sample_state(self.cycle, &self.risc, &self.model)
+            w.sample_state(cycle, &self.drv.risc, &self.model)
                 .map_err(|e| LockstepError::Vcd(e.to_string()))?;
         }
-        let issue = match self.risc.begin_cycle(&pre, &self.mem) {
-            Ok(i) => i,
-            Err(e) => return Err(self.input_error(risc_error(e))),
+        let dma_before = (self.model.dma(), self.rtl.dma());
+        let mut both = Both {
+            model: &mut self.model,
+            rtl: &mut self.rtl,
+            rtl_status: Status::default(),
         };
-        let cmd = issue.cmd;
-        self.history.push_back(HistoryEntry {
-            cycle: self.cycle,
-            pc,
-            cmd,
-        });
+        let beat = match self.drv.step(&mut both) {
+            Ok(b) => b,
+            Err(f) => {
+                return Err(match f {
+                    Fault::Module(BothError::Rtl(e)) => e.into(),
+                    Fault::Module(BothError::Model(e)) => self.input_error(module_error(e)),
+                    Fault::Risc(e) => self.input_error(risc_error(e)),
+                    Fault::Memory { addr, write } => self.input_error(format!(
+                        "{} at address {addr:#x} outside memory",
+                        if write { "DMA write" } else { "DMA read" }
+                    )),
+                })
+            }
+        };
+        let (cmd, pre, mst, rst) = (beat.cmd, beat.pre, beat.status, both.rtl_status);
+        self.history.push_back(HistoryEntry { cycle, pc, cmd });
         if self.history.len() > HISTORY {
             self.history.pop_front();
         }
-        let dma_before = (self.model.dma(), self.rtl.dma());
-
-        // RTL first: its read sees the start-of-cycle memory, its write is compared, not made.
-        let mem = &self.mem;
-        let rst = self.rtl.cycle(&cmd, &mut |addr, we, _| {
-            if we {
-                0
-            } else {
-                mem.get(addr).unwrap_or(0)
-            }
-        })?;
-        let mst = match self.model.cycle(&cmd, &mut Recorder { mem: &mut self.mem }) {
-            Ok(s) => s,
-            Err(e) => return Err(self.input_error(module_error(e))),
-        };
-        self.risc.end_cycle(&issue, &mst, &mut self.mem);
         if let Some(w) = self.wave.as_mut() {
-            w.sample_cycle(&cmd, !issue.issued, &mst, &self.model.last_zcycle())
+            w.sample_cycle(&cmd, !beat.issued, &mst, &self.model.last_zcycle())
                 .map_err(|e| LockstepError::Vcd(e.to_string()))?;
         }
 
@@ -380,7 +374,7 @@ impl Lockstep {
         }
         let mut div = None;
         if compare {
-            let full = self.cycle % FULL_EVERY == FULL_EVERY - 1 || self.risc.halted();
+            let full = cycle % FULL_EVERY == FULL_EVERY - 1 || self.drv.risc.halted();
             let dma_active = dma_before.0.busy || dma_before.1.busy;
             let cm = full || dma_active;
             let fb = full
@@ -391,9 +385,8 @@ impl Lockstep {
             div = self.compare(&mst, &rst, cm, fb, zfull);
         }
         self.last_cmd = cmd;
-        self.cycle += 1;
         Ok(div.map(|(block, cell, signal, model, rtl)| Divergence {
-            cycle: self.cycle - 1,
+            cycle,
             pc,
             block,
             cell,
@@ -584,11 +577,12 @@ impl Lockstep {
         keep_going: &mut dyn FnMut(u64) -> bool,
     ) -> Result<Verdict, LockstepError> {
         self.interrupted = false;
-        while !self.risc.halted() && self.cycle < max_cycles {
+        while self.drv.running(max_cycles) {
             if let Some(d) = self.step(true)? {
                 return Ok(Verdict::Diverged(Box::new(d)));
             }
-            if self.cycle.is_multiple_of(POLL_CYCLES) && !keep_going(self.cycle) {
+            let cycle = self.drv.cycle();
+            if cycle.is_multiple_of(POLL_CYCLES) && !keep_going(cycle) {
                 self.interrupted = true;
                 break;
             }

@@ -9,17 +9,17 @@
 //! commits. Two model counters have no RTL observable and stay 0: 16-bit overflow events and
 //! Z-port conflicts (arbitration happens before a request is latched).
 
+use crate::drive::{self, Driver, Fault};
 use hdl::harness::{RtlError, RtlModule};
-use hdl::RtlConfig;
 use kernels::render::{
     add_risc_counters, EngineOutput, EngineSetup, KernelEngine, ModelEngine, Poll,
 };
 use kernels::KernelError;
 use model::image::MemoryImage;
 use model::isa::{Context, Instr, RcOp};
-use model::sim::state::{CellState, Command, Status};
+use model::sim::state::{CellState, Command};
 use model::sim::{
-    Config, Counters, Memory, ModuleStats, Outcome, RiscCounters, RiscError, RunReport, TinyRisc,
+    Config, Counters, Memory, ModuleStats, Outcome, RiscCounters, RiscError, RunReport,
 };
 use std::path::Path;
 
@@ -39,14 +39,11 @@ pub enum RunEnd {
 /// The model's TinyRISC and external memory around the RTL module.
 pub struct RtlDriver {
     rtl: RtlModule,
-    mem: Memory,
-    risc: TinyRisc,
-    entry: u32,
+    drv: Driver,
     cfg: Config,
     stats: ModuleStats,
     /// TinyRISC counters of the runs before the last [`RtlDriver::restart`].
     risc_sum: RiscCounters,
-    cycle: u64,
     /// The last [`RtlDriver::run`] was stopped by its poll hook.
     interrupted: bool,
 }
@@ -55,43 +52,24 @@ impl RtlDriver {
     /// Loads `image` into a fresh memory of `cfg.mem_words` and a reset RTL module with
     /// `cfg`'s Z-buffer and frame buffer; streams the §6 VCD to `vcd`.
     pub fn new(image: &MemoryImage, cfg: &Config, vcd: Option<&Path>) -> Result<Self, String> {
-        let rcfg = RtlConfig {
-            zbuf_width: cfg.z_width as usize,
-            zbuf_height: cfg.z_height as usize,
-            fb_depth: cfg.fb_depth,
-        };
-        if cfg.cm_depth != 64 {
-            return Err(format!(
-                "the RTL has 64 contexts per set; context-memory depth {} runs on the model only",
-                cfg.cm_depth
-            ));
-        }
-        let mut rtl = RtlModule::new(rcfg).map_err(rtl_err)?;
+        let mut rtl = RtlModule::new(drive::rtl_config(cfg)?).map_err(rtl_err)?;
         if let Some(p) = vcd {
             rtl.trace_to(p).map_err(rtl_err)?;
         }
-        let mut mem = Memory::new(cfg.mem_words);
-        mem.load(image).map_err(|(addr, len)| {
-            format!(
-                "image segment at {addr:#x} ({len} words) does not fit a memory of {} words (--mem-words sets the size)",
-                cfg.mem_words
-            )
-        })?;
+        let drv = Driver::new(image, cfg.mem_words)
+            .map_err(|e| format!("{e} (--mem-words sets the size)"))?;
         Ok(RtlDriver {
             rtl,
-            mem,
-            risc: TinyRisc::new(image.entry),
-            entry: image.entry,
+            drv,
             cfg: *cfg,
             stats: ModuleStats::default(),
             risc_sum: RiscCounters::default(),
-            cycle: 0,
             interrupted: false,
         })
     }
 
     pub fn memory_mut(&mut self) -> &mut Memory {
-        &mut self.mem
+        &mut self.drv.mem
     }
 
     pub fn rtl(&self) -> &RtlModule {
@@ -100,29 +78,29 @@ impl RtlDriver {
 
     /// Cycles run since reset (over all restarts).
     pub fn cycles(&self) -> u64 {
-        self.cycle
+        self.drv.cycle()
     }
 
     /// Restarts the TinyRISC at the image's entry; the module (Z-buffer included), the
     /// memory and the cycle count carry on.
     pub fn restart(&mut self) {
-        add_risc_counters(&mut self.risc_sum, self.risc.stats());
-        self.risc = TinyRisc::new(self.entry);
+        let old = self.drv.restart();
+        add_risc_counters(&mut self.risc_sum, old.stats());
     }
 
     /// Runs until halt, `cfg.max_cycles` cycles in total, or `poll(cycles)` (called every
     /// [`RTL_POLL_CYCLES`] cycles) returning false.
     pub fn run(&mut self, poll: &mut dyn FnMut(u64) -> bool) -> Result<RunEnd, String> {
-        let max = self.cfg.max_cycles;
         self.interrupted = false;
-        while !self.risc.halted() && self.cycle < max {
+        while self.drv.running(self.cfg.max_cycles) {
             self.cycle_once()?;
-            if self.cycle.is_multiple_of(RTL_POLL_CYCLES) && !poll(self.cycle) {
+            let cycle = self.drv.cycle();
+            if cycle.is_multiple_of(RTL_POLL_CYCLES) && !poll(cycle) {
                 self.interrupted = true;
                 return Ok(RunEnd::Interrupted);
             }
         }
-        Ok(if self.risc.halted() {
+        Ok(if self.drv.risc.halted() {
             RunEnd::Halted
         } else {
             RunEnd::CycleLimit
@@ -130,54 +108,23 @@ impl RtlDriver {
     }
 
     fn cycle_once(&mut self) -> Result<(), String> {
-        let cycle = self.cycle;
-        // Start-of-cycle status: the busy flags are registered outputs.
-        let u = self.rtl.design();
-        let pre = Status {
-            dma_busy: u.dma_busy.val(),
-            dma_set: u.dma_set.val() as u8,
-            dma_is_fb: u.dma_is_fb.val(),
-            array_busy: u.array_busy.val(),
-            zclr_busy: u.zclr_busy.val(),
-            ..Status::default()
-        };
-        let issue = self
-            .risc
-            .begin_cycle(&pre, &self.mem)
-            .map_err(|e| risc_error(e, cycle))?;
+        let cycle = self.drv.cycle();
+        // The cells as they start the cycle (the TinyRISC's issue does not touch them).
         count_cells(&self.rtl.cells(), &mut self.stats);
-        count_command(&issue.cmd, &mut self.stats);
-        let mut bad_addr = None;
-        let mem = &mut self.mem;
-        let st = self
-            .rtl
-            .cycle(&issue.cmd, &mut |addr, we, wdata| {
-                let ok = if we {
-                    mem.set(addr, wdata)
-                } else {
-                    return mem.get(addr).unwrap_or_else(|| {
-                        bad_addr = Some(("DMA read", addr));
-                        0
-                    });
-                };
-                if !ok {
-                    bad_addr = Some(("DMA write", addr));
-                }
-                0
-            })
-            .map_err(rtl_err)?;
-        if let Some((what, addr)) = bad_addr {
-            return Err(format!(
-                "cycle {cycle}, pc {:#x}: {what} at address {addr:#x} outside memory ({} words)",
-                self.risc.dma_pc(),
-                self.mem.len()
-            ));
-        }
-        self.stats.dma.busy_cycles += st.dma_busy as u64;
+        let beat = self.drv.step(&mut self.rtl).map_err(|f| match f {
+            Fault::Risc(e) => risc_error(e, cycle),
+            Fault::Module(e) => rtl_err(e),
+            Fault::Memory { addr, write } => format!(
+                "cycle {cycle}, pc {:#x}: {} at address {addr:#x} outside memory ({} words)",
+                self.drv.risc.dma_pc(),
+                if write { "DMA write" } else { "DMA read" },
+                self.drv.mem.len()
+            ),
+        })?;
+        count_command(&beat.cmd, &mut self.stats);
+        self.stats.dma.busy_cycles += beat.status.dma_busy as u64;
         count_z(&self.rtl, &self.cfg, &mut self.stats);
-        self.risc.end_cycle(&issue, &st, &mut self.mem);
-        self.cycle += 1;
-        self.stats.cycles = self.cycle;
+        self.stats.cycles = self.drv.cycle();
         Ok(())
     }
 
@@ -185,19 +132,20 @@ impl RtlDriver {
     pub fn finish(&mut self) -> Result<RunReport, String> {
         self.rtl.finish().map_err(rtl_err)?;
         let mut risc = self.risc_sum;
-        add_risc_counters(&mut risc, self.risc.stats());
+        let r = &self.drv.risc;
+        add_risc_counters(&mut risc, r.stats());
         Ok(RunReport {
-            outcome: if self.risc.halted() {
+            outcome: if r.halted() {
                 Outcome::Halted
             } else if self.interrupted {
                 Outcome::Interrupted
             } else {
                 Outcome::CycleLimit
             },
-            cycles: self.cycle,
+            cycles: self.drv.cycle(),
             max_cycles: self.cfg.max_cycles,
-            pc: self.risc.pc,
-            regs: *self.risc.regs(),
+            pc: r.pc,
+            regs: *r.regs(),
             counters: Counters {
                 risc,
                 module: self.stats,
