@@ -380,6 +380,14 @@ pub struct Testbench {
     pub outputs: Vec<(String, usize)>,
     /// `$dumpfile` name (relative to the run directory), `None` for no VCD.
     pub vcd: Option<String>,
+    /// Print the outputs 4 ns into the cycle, before the rising edge (what the cycle shows,
+    /// as the RTL harness reads its status), instead of after the falling edge.
+    pub sample_before_edge: bool,
+    /// The cycle count is the `+cycles=N` plusarg at run time (default: the build's
+    /// capacity), so one build replays stimuli of any length up to it.
+    pub cycles_at_run_time: bool,
+    /// Stimulus lines keep their leading zeros (every line the full width).
+    pub padded_hex: bool,
 }
 
 /// Result of a simulation run.
@@ -402,6 +410,9 @@ impl Testbench {
             inputs: vec![],
             outputs: vec![],
             vcd: Some("tb.vcd".into()),
+            sample_before_edge: false,
+            cycles_at_run_time: false,
+            padded_hex: false,
         }
     }
 
@@ -420,11 +431,30 @@ impl Testbench {
         self
     }
 
+    /// See [`Testbench::sample_before_edge`].
+    pub fn sampled_before_edge(mut self) -> Self {
+        self.sample_before_edge = true;
+        self
+    }
+
+    /// See [`Testbench::cycles_at_run_time`].
+    pub fn with_cycles_at_run_time(mut self) -> Self {
+        self.cycles_at_run_time = true;
+        self
+    }
+
+    /// See [`Testbench::padded_hex`].
+    pub fn with_padded_hex(mut self) -> Self {
+        self.padded_hex = true;
+        self
+    }
+
     fn stim_width(&self) -> usize {
         self.inputs.iter().map(|x| x.1).sum::<usize>().max(1)
     }
 
-    /// The testbench module `tb` (Verilog-2005; runs under Icarus and Verilator --binary).
+    /// The testbench module `tb` (Verilog-2005; runs under Icarus and Verilator --binary) for
+    /// `cycles` cycles (with [`Testbench::cycles_at_run_time`]: at most `cycles`).
     pub fn verilog(&self, cycles: usize) -> String {
         let mut v = String::new();
         let w = self.stim_width();
@@ -437,7 +467,11 @@ impl Testbench {
             let _ = writeln!(v, "  wire [{}:0] out_{i};", width - 1);
         }
         let _ = writeln!(v, "  reg [{}:0] stim [0:{}];", w - 1, cycles.max(1) - 1);
-        let _ = writeln!(v, "  integer c;");
+        let _ = writeln!(
+            v,
+            "  integer c{};",
+            if self.cycles_at_run_time { ", n" } else { "" }
+        );
         let mut ports = vec![format!(".{0}({0})", self.clock)];
         for (i, (name, _)) in self.inputs.iter().enumerate() {
             ports.push(format!(".{name}(in_{i})"));
@@ -455,22 +489,36 @@ impl Testbench {
         if let Some(vcd) = &self.vcd {
             let _ = writeln!(v, "    $dumpfile(\"{vcd}\");\n    $dumpvars(0, tb);");
         }
-        let _ = writeln!(v, "    $readmemh(\"stim.hex\", stim);");
-        let _ = writeln!(v, "    for (c = 0; c < {cycles}; c = c + 1) begin");
+        if self.cycles_at_run_time {
+            let _ = writeln!(
+                v,
+                "    if (!$value$plusargs(\"cycles=%d\", n)) n = {cycles};\n    \
+                 if (n > 0) $readmemh(\"stim.hex\", stim, 0, n - 1);\n    \
+                 for (c = 0; c < n; c = c + 1) begin"
+            );
+        } else {
+            let _ = writeln!(v, "    $readmemh(\"stim.hex\", stim);");
+            let _ = writeln!(v, "    for (c = 0; c < {cycles}; c = c + 1) begin");
+        }
         if !self.inputs.is_empty() {
             let lhs: Vec<String> = (0..self.inputs.len()).map(|i| format!("in_{i}")).collect();
             let _ = writeln!(v, "      {{{}}} = stim[c];", lhs.join(", "));
         }
-        let _ = writeln!(
-            v,
-            "      #5 {} = 1'b1;\n      #5 {} = 1'b0;",
-            self.clock, self.clock
-        );
         let fmt: String = self.outputs.iter().map(|_| " %h").collect();
         let args: String = (0..self.outputs.len())
             .map(|i| format!(", out_{i}"))
             .collect();
-        let _ = writeln!(v, "      $display(\"OUT %0d{fmt}\", c{args});");
+        let display = format!("$display(\"OUT %0d{fmt}\", c{args});");
+        let clk = &self.clock;
+        if self.sample_before_edge {
+            let _ = writeln!(
+                v,
+                "      #4 {display}\n      #1 {clk} = 1'b1;\n      #5 {clk} = 1'b0;"
+            );
+        } else {
+            let _ = writeln!(v, "      #5 {clk} = 1'b1;\n      #5 {clk} = 1'b0;");
+            let _ = writeln!(v, "      {display}");
+        }
         let _ = writeln!(v, "    end\n    $finish;\n  end\nendmodule");
         v
     }
@@ -517,7 +565,14 @@ impl Testbench {
                 .collect();
             let text: String = digits.into_iter().collect();
             let trimmed = text.trim_start_matches('0');
-            let _ = writeln!(s, "{}", if trimmed.is_empty() { "0" } else { trimmed });
+            let line = if self.padded_hex {
+                &text
+            } else if trimmed.is_empty() {
+                "0"
+            } else {
+                trimmed
+            };
+            let _ = writeln!(s, "{line}");
         }
         if vectors.is_empty() {
             s.push_str("0\n");
@@ -525,11 +580,10 @@ impl Testbench {
         Ok(s)
     }
 
-    fn prepare(&self, vectors: &[Vec<u128>], dir: &Path) -> Result<PathBuf> {
+    fn write_verilog(&self, cycles: usize, dir: &Path) -> Result<PathBuf> {
         std::fs::create_dir_all(dir)?;
-        std::fs::write(dir.join("stim.hex"), self.stimulus_hex(vectors)?)?;
         let tb = dir.join("tb.v");
-        std::fs::write(&tb, self.verilog(vectors.len()))?;
+        std::fs::write(&tb, self.verilog(cycles))?;
         Ok(tb)
     }
 
@@ -561,43 +615,88 @@ impl Testbench {
     }
 }
 
-/// Compiles `dut_files` + the testbench with Icarus (`iverilog -g2005 -s tb`) and runs it
-/// with `vvp -n` inside `dir` (which receives tb.v, stim.hex, sim.vvp and the VCD).
-pub fn run_icarus_sim(
+/// A simulator built for a testbench (by [`build_icarus`] or [`build_verilator`]): runs it
+/// on stimuli of its capacity in any directory.
+#[derive(Clone, Debug)]
+pub struct SimBuild {
+    tb: Testbench,
+    tool: &'static str,
+    program: PathBuf,
+    args: Vec<PathBuf>,
+    /// Cycles the build holds (with [`Testbench::cycles_at_run_time`]: at most).
+    pub capacity: usize,
+    /// Wall time of compiling (iverilog / verilator + C++).
+    pub build_time: std::time::Duration,
+}
+
+impl SimBuild {
+    /// Writes `vectors` to `dir/stim.hex` and runs the simulation in `dir` (which receives
+    /// the VCD); `run_time` is the simulator process's wall time.
+    pub fn run(&self, vectors: &[Vec<u128>], dir: &Path) -> Result<SimRun> {
+        let n = vectors.len();
+        let fits = if self.tb.cycles_at_run_time {
+            n <= self.capacity
+        } else {
+            n == self.capacity
+        };
+        if !fits {
+            return Err(EdaError::Stimulus(format!(
+                "{n} cycles of stimulus for a build of {} cycles",
+                self.capacity
+            )));
+        }
+        std::fs::create_dir_all(dir)?;
+        std::fs::write(dir.join("stim.hex"), self.tb.stimulus_hex(vectors)?)?;
+        let mut cmd = Command::new(&self.program);
+        cmd.args(&self.args).current_dir(dir);
+        if self.tb.cycles_at_run_time {
+            cmd.arg(format!("+cycles={n}"));
+        }
+        let t0 = std::time::Instant::now();
+        let out = run(self.tool, &mut cmd)?;
+        let run_time = t0.elapsed();
+        let mut r = self.tb.parse(&text(&out.stdout), n, dir)?;
+        (r.build_time, r.run_time) = (self.build_time, run_time);
+        Ok(r)
+    }
+}
+
+/// Compiles `dut_files` + the testbench for `cycles` cycles with Icarus (`iverilog -g2005
+/// -s tb`) in `dir` (which receives tb.v and sim.vvp); runs with `vvp -n`.
+pub fn build_icarus(
     dut_files: &[&Path],
     tb: &Testbench,
-    vectors: &[Vec<u128>],
+    cycles: usize,
     dir: &Path,
-) -> Result<SimRun> {
-    let tb_file = tb.prepare(vectors, dir)?;
-    let vvp = dir.join("sim.vvp");
+) -> Result<SimBuild> {
+    let tb_file = tb.write_verilog(cycles, dir)?;
+    let vvp = std::path::absolute(dir.join("sim.vvp"))?;
     let mut files: Vec<&Path> = vec![&tb_file];
     files.extend_from_slice(dut_files);
     let t0 = std::time::Instant::now();
     run_iverilog_compile(&files, "tb", &vvp)?;
-    let t1 = std::time::Instant::now();
-    let out = run(
-        "vvp",
-        Command::new("vvp").arg("-n").arg(&vvp).current_dir(dir),
-    )?;
-    let t2 = std::time::Instant::now();
-    let mut r = tb.parse(&text(&out.stdout), vectors.len(), dir)?;
-    (r.build_time, r.run_time) = (t1 - t0, t2 - t1);
-    Ok(r)
+    Ok(SimBuild {
+        tb: tb.clone(),
+        tool: "vvp",
+        program: "vvp".into(),
+        args: vec!["-n".into(), vvp],
+        capacity: cycles,
+        build_time: t0.elapsed(),
+    })
 }
 
-/// Builds the testbench + DUT with `verilator --binary --trace` (Verilator 5 timing mode:
-/// `#` delays work, `$dumpfile`/`$dumpvars` write a VCD because of `--trace`) and runs it in
-/// `dir`. Build takes a few seconds even for tiny designs (C++ compile). `extra_args` go to
-/// verilator (e.g. `-fno-gate`, `-O0`).
-pub fn run_verilator_sim(
+/// Compiles the testbench + DUT for `cycles` cycles with `verilator --binary` (Verilator 5
+/// timing mode: `#` delays work; with `--trace` when the testbench has a VCD, so that
+/// `$dumpfile`/`$dumpvars` write it) in `dir` (build in `dir/obj_dir`). Takes a few seconds
+/// even for tiny designs (C++ compile). `extra_args` go to verilator (e.g. `-fno-gate`).
+pub fn build_verilator(
     dut_files: &[&Path],
     tb: &Testbench,
-    vectors: &[Vec<u128>],
+    cycles: usize,
     dir: &Path,
     extra_args: &[&str],
-) -> Result<SimRun> {
-    let tb_file = tb.prepare(vectors, dir)?;
+) -> Result<SimBuild> {
+    let tb_file = tb.write_verilog(cycles, dir)?;
     let mdir = dir.join("obj_dir");
     let mut cmd = Command::new("verilator");
     cmd.args([
@@ -619,12 +718,38 @@ pub fn run_verilator_sim(
         .current_dir(dir);
     let t0 = std::time::Instant::now();
     run("verilator", &mut cmd)?;
-    let t1 = std::time::Instant::now();
-    let out = run("simv", Command::new(mdir.join("simv")).current_dir(dir))?;
-    let t2 = std::time::Instant::now();
-    let mut r = tb.parse(&text(&out.stdout), vectors.len(), dir)?;
-    (r.build_time, r.run_time) = (t1 - t0, t2 - t1);
-    Ok(r)
+    Ok(SimBuild {
+        tb: tb.clone(),
+        tool: "simv",
+        program: std::path::absolute(mdir.join("simv"))?,
+        args: vec![],
+        capacity: cycles,
+        build_time: t0.elapsed(),
+    })
+}
+
+/// [`build_icarus`] for `vectors` and one [`SimBuild::run`] of them, in `dir`.
+pub fn run_icarus_sim(
+    dut_files: &[&Path],
+    tb: &Testbench,
+    vectors: &[Vec<u128>],
+    dir: &Path,
+) -> Result<SimRun> {
+    // Bad stimulus fails before the compile.
+    tb.stimulus_hex(vectors)?;
+    build_icarus(dut_files, tb, vectors.len(), dir)?.run(vectors, dir)
+}
+
+/// [`build_verilator`] for `vectors` and one [`SimBuild::run`] of them, in `dir`.
+pub fn run_verilator_sim(
+    dut_files: &[&Path],
+    tb: &Testbench,
+    vectors: &[Vec<u128>],
+    dir: &Path,
+    extra_args: &[&str],
+) -> Result<SimRun> {
+    tb.stimulus_hex(vectors)?;
+    build_verilator(dut_files, tb, vectors.len(), dir, extra_args)?.run(vectors, dir)
 }
 
 fn scratch_dir(what: &str) -> Result<PathBuf> {

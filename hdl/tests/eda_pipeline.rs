@@ -182,6 +182,44 @@ fn mac_matches_rust_hdl_under_icarus() {
     assert!(vars.contains(&("tb.dut.mul".into(), "prod".into())));
 }
 
+/// One Icarus build replays stimuli of any length up to its capacity (`+cycles=N`), the
+/// outputs sampled before the rising edge: the registered outputs of the cycle before.
+#[test]
+fn one_icarus_build_replays_any_length_sampled_before_the_edge() {
+    tools();
+    let dir = workdir("mac_icarus_runtime");
+    let v = mac_verilog(&dir);
+    let (stim, after) = mac_reference(300);
+    let tb = mac_testbench()
+        .without_vcd()
+        .sampled_before_edge()
+        .with_cycles_at_run_time()
+        .with_padded_hex();
+    let build = eda::build_icarus(&[&v], &tb, 300, &dir).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(build.capacity, 300);
+    for n in [0, 120, 300] {
+        let run = build
+            .run(&stim[..n], &dir.join(format!("run{n}")))
+            .unwrap_or_else(|e| panic!("{e}"));
+        let want: Vec<Vec<u128>> = (0..n)
+            .map(|c| {
+                if c == 0 {
+                    vec![0, 0]
+                } else {
+                    after[c - 1].clone()
+                }
+            })
+            .collect();
+        assert_eq!(run.outputs, want, "{n} cycles");
+        assert!(run.vcd.is_none());
+    }
+    let hex = tb.stimulus_hex(&[vec![0, 0, 0, 1]]).unwrap();
+    assert_eq!(hex, "00000001\n", "30 bits: 8 digits, leading zeros kept");
+    let mut long = stim.clone();
+    long.push(stim[0].clone());
+    assert!(matches!(build.run(&long, &dir), Err(EdaError::Stimulus(_))));
+}
+
 #[test]
 fn mac_matches_rust_hdl_under_verilator() {
     tools();

@@ -8,18 +8,19 @@
 //! gets no TinyRISC of its own). Every hardware engine's per-cycle status outputs and memory
 //! reads are checked against the model's on the way, so the figures are for the same work.
 
+use crate::drive::{self, Beat};
+use crate::threeway;
+use hdl::eda::{self, Testbench};
 use hdl::harness::RtlModule;
-use hdl::RtlConfig;
 use kernels::setup::SetupOptions;
 use kernels::Strategy;
 use model::image::{MemoryImage, Segment};
-use model::sim::{Command, Config, MemPort, Memory, Module, Status, TinyRisc};
+use model::sim::{Config, Module, Status};
 use scene::render::{RenderOptions as SceneOptions, RenderStats, Renderer};
 use scene::{Camera, Lighting, Projection, RenderSettings, Shading, TriangleSource};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::Command as Process;
 use std::time::{Duration, Instant};
 
 /// Image size of both bench frames (small, so that the slow engines cover a useful part).
@@ -230,69 +231,32 @@ pub struct BenchOptions {
 /// What the hardware engines replay: per cycle the command beat and memory read data, and
 /// what the model's module showed (to check the engines against).
 pub struct Stimulus {
-    pub cmds: Vec<Command>,
-    /// `mem_rdata` per cycle: the word the DMA read, 0 when it did not read.
-    pub rdata: Vec<u32>,
-    /// The address the DMA read in the cycle.
-    pub reads: Vec<Option<u32>>,
-    pub status: Vec<Status>,
+    /// The model's cycles (command, outputs, memory read).
+    pub beats: Vec<Beat>,
+    /// The module's inputs per cycle (`threeway::INPUTS`: the command, `mem_rdata`).
+    pub vectors: Vec<Vec<u128>>,
 }
 
-/// A memory port that notes the cycle's read.
-struct Recording<'a> {
-    mem: &'a mut Memory,
-    read: Option<(u32, u32)>,
-}
-
-impl MemPort for Recording<'_> {
-    fn read(&mut self, addr: u32) -> Option<u32> {
-        let v = self.mem.get(addr);
-        self.read = Some((addr, v.unwrap_or(0)));
-        v
+impl Stimulus {
+    /// Cycles recorded.
+    pub fn len(&self) -> usize {
+        self.beats.len()
     }
-    fn write(&mut self, addr: u32, value: u32) -> bool {
-        self.mem.set(addr, value)
+    pub fn is_empty(&self) -> bool {
+        self.beats.is_empty()
     }
 }
 
 /// Run the frame's first `cycles` cycles on the model (TinyRISC + module, as
 /// `Machine::step`) and record the stimulus.
 pub fn record_stimulus(frame: &Frame, cycles: u64) -> Result<Stimulus, String> {
-    let mut mem = Memory::new(frame.cfg.mem_words);
-    mem.load(&frame.image)
-        .map_err(|(a, n)| format!("image segment at {a:#x} ({n} words) does not fit"))?;
-    let mut risc = TinyRisc::new(frame.image.entry);
     let mut module = Module::new(&frame.cfg.module());
-    let n = cycles as usize;
-    let mut s = Stimulus {
-        cmds: Vec::with_capacity(n),
-        rdata: Vec::with_capacity(n),
-        reads: Vec::with_capacity(n),
-        status: Vec::with_capacity(n),
-    };
-    for c in 0..cycles {
-        if risc.halted() {
-            break;
-        }
-        let pre = module.status();
-        let issue = risc
-            .begin_cycle(&pre, &mem)
-            .map_err(|e| format!("model, cycle {c}: {e:?}"))?;
-        let mut port = Recording {
-            mem: &mut mem,
-            read: None,
-        };
-        let st = module
-            .cycle(&issue.cmd, &mut port)
-            .map_err(|e| format!("model, cycle {c}: {e:?}"))?;
-        let read = port.read;
-        risc.end_cycle(&issue, &st, &mut mem);
-        s.cmds.push(issue.cmd);
-        s.rdata.push(read.map_or(0, |r| r.1));
-        s.reads.push(read.map(|r| r.0));
-        s.status.push(st);
-    }
-    Ok(s)
+    let (beats, _) = threeway::record_beats(&frame.image, frame.cfg.mem_words, &mut module, cycles)
+        .map_err(|e| format!("model, {e}"))?;
+    Ok(Stimulus {
+        vectors: threeway::stimulus_vectors(&beats),
+        beats,
+    })
 }
 
 /// The status fields every engine must show as the model does in a cycle.
@@ -322,7 +286,7 @@ fn check_cycle(
     read: Option<u32>,
     stim: &Stimulus,
 ) -> Result<(), String> {
-    let want = status_key(&stim.status[c]);
+    let want = status_key(&stim.beats[c].status);
     for k in 0..6 {
         if got[k] != want[k] {
             return Err(format!(
@@ -331,10 +295,10 @@ fn check_cycle(
             ));
         }
     }
-    if read != stim.reads[c] {
+    let model_read = stim.beats[c].read.map(|r| r.0);
+    if read != model_read {
         return Err(format!(
-            "{engine} disagrees with the model at cycle {c}: memory read {read:x?}, model {:x?}",
-            stim.reads[c]
+            "{engine} disagrees with the model at cycle {c}: memory read {read:x?}, model {model_read:x?}"
         ));
     }
     Ok(())
@@ -407,18 +371,18 @@ pub fn time_rtl(
     stim: &Stimulus,
     progress: &crate::progress::Progress,
 ) -> Result<(u64, f64), String> {
-    let cfg = rtl_config(frame)?;
+    let cfg = drive::rtl_config(&frame.cfg)?;
     let mut rtl = RtlModule::new(cfg).map_err(|e| format!("RTL: {e}"))?;
     let t0 = Instant::now();
-    for c in 0..stim.cmds.len() {
+    for (c, beat) in stim.beats.iter().enumerate() {
         let mut read = None;
         let st = rtl
-            .cycle(&stim.cmds[c], &mut |addr, we, _| {
+            .cycle(&beat.cmd, &mut |addr, we, _| {
                 if we {
                     0
                 } else {
                     read = Some(addr);
-                    stim.rdata[c]
+                    beat.rdata()
                 }
             })
             .map_err(|e| format!("RTL, cycle {c}: {e}"))?;
@@ -430,128 +394,38 @@ pub fn time_rtl(
             }
         }
     }
-    progress.inc(stim.cmds.len() as u64 % 256);
-    Ok((stim.cmds.len() as u64, t0.elapsed().as_secs_f64()))
-}
-
-fn rtl_config(frame: &Frame) -> Result<RtlConfig, String> {
-    if frame.cfg.cm_depth != 64 {
-        return Err(format!(
-            "the RTL has 64 contexts per set; the frame's context memory has {}",
-            frame.cfg.cm_depth
-        ));
-    }
-    Ok(RtlConfig {
-        zbuf_width: frame.width as usize,
-        zbuf_height: frame.height as usize,
-        fb_depth: frame.cfg.fb_depth,
-    })
+    progress.inc(stim.len() as u64 % 256);
+    Ok((stim.len() as u64, t0.elapsed().as_secs_f64()))
 }
 
 // ---------------------------------------------------------------- Verilog engines -------
 
-/// Outputs the testbench prints every cycle, before the clock edge (as the RTL harness reads
-/// its status): the model's status fields, then the memory port.
-const TB_OUTPUTS: [&str; 9] = [
-    "dma_busy",
-    "dma_set",
-    "dma_is_fb",
-    "array_busy",
-    "zclr_busy",
-    "rd_data",
-    "mem_re",
-    "mem_we",
-    "mem_addr",
-];
+/// Outputs the testbench prints every cycle: the model's status fields, then the memory
+/// port (`threeway::OUTPUTS` but `mem_wdata`).
+const TB_OUTPUTS: &[(&str, usize)] = threeway::OUTPUTS.split_last().unwrap().1;
 
-/// The testbench: per cycle, inputs from `stim.hex` (129 bits: cmd_valid, cmd_instr,
-/// cmd_rs, cmd_rt, mem_rdata) while the clock is low, outputs printed, rising edge, falling
-/// edge; `+cycles=N` cycles (at most `max`). Wider than `hdl::eda::Testbench`'s 128 bits.
-fn testbench_verilog(max: usize) -> String {
-    let mut v = String::new();
-    let _ = writeln!(v, "`timescale 1ns/1ps\nmodule tb;");
-    let _ = writeln!(v, "  reg clock = 1'b0;\n  reg cmd_valid = 0;");
-    let _ = writeln!(
-        v,
-        "  reg [31:0] cmd_instr = 0, cmd_rs = 0, cmd_rt = 0, mem_rdata = 0;"
-    );
-    let _ = writeln!(
-        v,
-        "  wire dma_busy, dma_set, dma_is_fb, array_busy, zclr_busy, mem_re, mem_we;"
-    );
-    let _ = writeln!(v, "  wire [31:0] rd_data, mem_addr, mem_wdata;");
-    let _ = writeln!(v, "  reg [128:0] stim [0:{}];", max.max(1) - 1);
-    let _ = writeln!(v, "  integer c, n;");
-    let _ = writeln!(
-        v,
-        "  top dut(.clock(clock), .cmd_valid(cmd_valid), .cmd_instr(cmd_instr), \
-         .cmd_rs(cmd_rs), .cmd_rt(cmd_rt), .mem_rdata(mem_rdata), .dma_busy(dma_busy), \
-         .dma_set(dma_set), .dma_is_fb(dma_is_fb), .array_busy(array_busy), \
-         .zclr_busy(zclr_busy), .rd_data(rd_data), .mem_addr(mem_addr), .mem_re(mem_re), \
-         .mem_we(mem_we), .mem_wdata(mem_wdata));"
-    );
-    let _ = writeln!(v, "  initial begin");
-    let _ = writeln!(v, "    if (!$value$plusargs(\"cycles=%d\", n)) n = 0;");
-    let _ = writeln!(v, "    if (n > 0) $readmemh(\"stim.hex\", stim, 0, n - 1);");
-    let _ = writeln!(v, "    for (c = 0; c < n; c = c + 1) begin");
-    let _ = writeln!(
-        v,
-        "      {{cmd_valid, cmd_instr, cmd_rs, cmd_rt, mem_rdata}} = stim[c];"
-    );
-    let fmt: Vec<&str> = TB_OUTPUTS.iter().map(|_| "%h").collect();
-    let _ = writeln!(
-        v,
-        "      #4 $display(\"S %0d {}\", c, {});",
-        fmt.join(" "),
-        TB_OUTPUTS.join(", ")
-    );
-    let _ = writeln!(v, "      #1 clock = 1'b1;\n      #5 clock = 1'b0;");
-    let _ = writeln!(
-        v,
-        "    end\n    $display(\"DONE %0d\", n);\n    $finish;\n  end"
-    );
-    let _ = writeln!(v, "endmodule");
-    v
+/// Replays `stim.hex`, the cycle count given at run time (one build serves every frame and
+/// the 0-cycle start-up run), printing [`TB_OUTPUTS`] before the rising edge (as the RTL
+/// harness reads its status), no VCD.
+fn bench_testbench() -> Testbench {
+    threeway::testbench_of(TB_OUTPUTS, false)
+        .sampled_before_edge()
+        .with_cycles_at_run_time()
+        .with_padded_hex()
 }
 
-fn stimulus_hex(stim: &Stimulus) -> String {
-    let mut s = String::with_capacity(36 * stim.cmds.len());
-    for (c, r) in stim.cmds.iter().zip(&stim.rdata) {
-        let _ = writeln!(
-            s,
-            "{:x}{:08x}{:08x}{:08x}{:08x}",
-            c.valid as u8, c.instr, c.rs, c.rt, r
-        );
-    }
-    s
-}
-
-/// Check the simulator's `S` lines against the model.
-fn check_verilog_output(engine: &str, stdout: &str, stim: &Stimulus) -> Result<(), String> {
-    let mut seen = 0usize;
-    for line in stdout.lines().filter(|l| l.starts_with("S ")) {
-        let f: Vec<&str> = line.split_whitespace().collect();
-        let bad = || format!("{engine}: unparsable output line `{line}` (X or Z?)");
-        if f.len() != 2 + TB_OUTPUTS.len() {
-            return Err(bad());
-        }
-        let c: usize = f[1].parse().map_err(|_| bad())?;
-        let mut v = [0u32; 9];
-        for k in 0..9 {
-            v[k] = u32::from_str_radix(f[2 + k], 16).map_err(|_| bad())?;
-        }
-        if c != seen || c >= stim.cmds.len() {
-            return Err(format!("{engine}: output for cycle {c}, expected {seen}"));
-        }
-        let read = (v[6] != 0 && v[7] == 0).then_some(v[8]);
+/// Check the simulator's per-cycle outputs ([`TB_OUTPUTS`]) against the model.
+fn check_verilog_output(
+    engine: &str,
+    outputs: &[Vec<u128>],
+    stim: &Stimulus,
+) -> Result<(), String> {
+    let field = |name: &str| TB_OUTPUTS.iter().position(|o| o.0 == name).unwrap_or(0);
+    let (addr, re, we) = (field("mem_addr"), field("mem_re"), field("mem_we"));
+    for (c, v) in outputs.iter().enumerate() {
+        let v: Vec<u32> = v.iter().map(|&x| x as u32).collect();
+        let read = (v[re] != 0 && v[we] == 0).then_some(v[addr]);
         check_cycle(engine, c, [v[0], v[1], v[2], v[3], v[4], v[5]], read, stim)?;
-        seen += 1;
-    }
-    if seen != stim.cmds.len() {
-        return Err(format!(
-            "{engine}: {seen} cycles of output, expected {}",
-            stim.cmds.len()
-        ));
     }
     Ok(())
 }
@@ -560,30 +434,7 @@ fn check_verilog_output(engine: &str, stdout: &str, stim: &Stimulus) -> Result<(
 pub struct VerilogSim {
     pub engine: EngineKind,
     pub compile_seconds: f64,
-    /// Command to run, with the run directory as current directory.
-    program: PathBuf,
-    args: Vec<String>,
-}
-
-fn run_tool(what: &str, cmd: &mut Process) -> Result<String, String> {
-    let out = cmd.output().map_err(|e| {
-        format!(
-            "{what}: cannot start: {e} (install the tools: {})",
-            hdl::eda::INSTALL_SCRIPT
-        )
-    })?;
-    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
-    if !out.status.success() {
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        let tail: Vec<&str> = stderr.lines().rev().take(20).collect();
-        let tail: Vec<&str> = tail.into_iter().rev().collect();
-        return Err(format!(
-            "{what} failed ({}):\n{}",
-            out.status,
-            tail.join("\n")
-        ));
-    }
-    Ok(stdout)
+    build: eda::SimBuild,
 }
 
 /// Export the Verilog for `frame`'s configuration and compile it with the testbench for up
@@ -594,91 +445,35 @@ pub fn compile_verilog(
     max_cycles: usize,
     dir: &Path,
 ) -> Result<VerilogSim, String> {
-    let io = |e: std::io::Error| format!("{}: {e}", dir.display());
-    std::fs::create_dir_all(dir).map_err(io)?;
-    let verilog = hdl::export_verilog(&rtl_config(frame)?).map_err(|e| format!("export: {e}"))?;
-    let dut = dir.join("morphosys.v");
-    std::fs::write(&dut, verilog).map_err(io)?;
-    let tb = dir.join("tb.v");
-    std::fs::write(&tb, testbench_verilog(max_cycles)).map_err(io)?;
-    let t0 = Instant::now();
-    let (program, args) = match engine {
-        EngineKind::Icarus => {
-            let vvp = dir.join("sim.vvp");
-            run_tool(
-                "iverilog",
-                Process::new("iverilog")
-                    .args(["-g2005", "-s", "tb", "-o"])
-                    .arg(&vvp)
-                    .arg(&tb)
-                    .arg(&dut),
-            )?;
-            (
-                PathBuf::from("vvp"),
-                vec!["-n".into(), vvp.display().to_string()],
-            )
-        }
-        EngineKind::Verilator => {
-            let mdir = dir.join("obj_dir");
-            // The three-way check's flags: -fno-gate (Debian's 5.006 miscompiles the export
-            // with gate optimisation), timing mode for the testbench's delays.
-            run_tool(
-                "verilator",
-                Process::new("verilator")
-                    .args([
-                        "--binary",
-                        "-j",
-                        "1",
-                        "-Wno-fatal",
-                        "-Wno-lint",
-                        "-Wno-style",
-                        "-fno-gate",
-                        "--top-module",
-                        "tb",
-                        "-o",
-                        "simv",
-                        "--Mdir",
-                    ])
-                    .arg(&mdir)
-                    .arg(&tb)
-                    .arg(&dut)
-                    .current_dir(dir),
-            )?;
-            (mdir.join("simv"), vec![])
-        }
+    let dut = threeway::write_export(dir, &drive::rtl_config(&frame.cfg)?)?;
+    let tb = bench_testbench();
+    let build = match engine {
+        EngineKind::Icarus => eda::build_icarus(&[&dut], &tb, max_cycles, dir),
+        EngineKind::Verilator => threeway::build_verilator(&dut, &tb, max_cycles, dir, &[]),
         _ => return Err(format!("{} is not a Verilog simulator", engine.name())),
-    };
+    }
+    .map_err(|e| format!("{}: {e}", engine.name()))?;
     Ok(VerilogSim {
         engine,
-        compile_seconds: t0.elapsed().as_secs_f64(),
-        program,
-        args,
+        compile_seconds: build.build_time.as_secs_f64(),
+        build,
     })
 }
 
 impl VerilogSim {
-    fn run(&self, dir: &Path, cycles: usize) -> Result<(String, f64), String> {
-        let t0 = Instant::now();
-        let out = run_tool(
-            self.engine.name(),
-            Process::new(&self.program)
-                .args(&self.args)
-                .arg(format!("+cycles={cycles}"))
-                .current_dir(dir),
-        )?;
-        Ok((out, t0.elapsed().as_secs_f64()))
-    }
-
     /// Replay `stim` in `dir` (which receives stim.hex): cycles run, seconds (simulator
     /// process), start-up seconds (a 0-cycle run).
     pub fn time(&self, stim: &Stimulus, dir: &Path) -> Result<(u64, f64, f64), String> {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        std::fs::write(dir.join("stim.hex"), stimulus_hex(stim))
-            .map_err(|e| format!("{}: {e}", dir.display()))?;
-        let (_, startup) = self.run(dir, 0)?;
-        let (out, secs) = self.run(dir, stim.cmds.len())?;
-        check_verilog_output(self.engine.name(), &out, stim)?;
-        Ok((stim.cmds.len() as u64, secs, startup))
+        let name = self.engine.name();
+        let err = |e: eda::EdaError| format!("{name}: {e}");
+        let startup = self.build.run(&[], dir).map_err(err)?.run_time;
+        let r = self.build.run(&stim.vectors, dir).map_err(err)?;
+        check_verilog_output(name, &r.outputs, stim)?;
+        Ok((
+            stim.len() as u64,
+            r.run_time.as_secs_f64(),
+            startup.as_secs_f64(),
+        ))
     }
 }
 
@@ -736,7 +531,7 @@ pub fn run_bench(o: &BenchOptions) -> Result<BenchReport, String> {
     if !same_cfg {
         return Err("bench frames must share one configuration".into());
     }
-    let max_stim = stims.iter().map(|s| s.cmds.len()).max().unwrap_or(0);
+    let max_stim = stims.iter().map(|s| s.len()).max().unwrap_or(0);
     let mut sims = Vec::new();
     for e in [EngineKind::Verilator, EngineKind::Icarus] {
         if has(e) {
@@ -766,8 +561,7 @@ pub fn run_bench(o: &BenchOptions) -> Result<BenchReport, String> {
         };
         if has(EngineKind::Model) {
             engines.push(row(EngineKind::Model, "frame", frame_cycles, secs, runs));
-            let (c, s, r) =
-                time_model_window(f, stim.cmds.len() as u64, o.min_model_seconds / 4.0)?;
+            let (c, s, r) = time_model_window(f, stim.len() as u64, o.min_model_seconds / 4.0)?;
             engines.push(row(EngineKind::Model, "window", c, s, r));
         }
         if has(EngineKind::Rtl) {
@@ -798,7 +592,7 @@ pub fn run_bench(o: &BenchOptions) -> Result<BenchReport, String> {
             height: f.height,
             triangles: f.triangles,
             frame_cycles,
-            window_cycles: stim.cmds.len() as u64,
+            window_cycles: stim.len() as u64,
             model_over_verilator: ratio(EngineKind::Verilator),
             model_over_rtl: ratio(EngineKind::Rtl),
             engines,
@@ -967,3 +761,36 @@ impl BenchReport {
 
 /// Minimum time a bench measurement is repeated for by default.
 pub const DEFAULT_MIN_SECONDS: Duration = Duration::from_secs(1);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The replayed stimulus is the model's beats, one 33-digit line per cycle: valid,
+    /// instr, rs, rt, mem_rdata (leading zeros kept).
+    #[test]
+    fn stimulus_hex_is_one_fixed_width_line_per_model_cycle() {
+        let frame = build_frame(FrameKind::Fill).unwrap();
+        let stim = record_stimulus(&frame, 300).unwrap();
+        assert_eq!(stim.len(), 300);
+        let hex = bench_testbench().stimulus_hex(&stim.vectors).unwrap();
+        let want: String = stim
+            .beats
+            .iter()
+            .map(|b| {
+                let c = &b.cmd;
+                format!(
+                    "{:x}{:08x}{:08x}{:08x}{:08x}\n",
+                    c.valid as u8,
+                    c.instr,
+                    c.rs,
+                    c.rt,
+                    b.rdata()
+                )
+            })
+            .collect();
+        assert_eq!(hex, want);
+        assert!(stim.beats.iter().any(|b| !b.cmd.valid), "idle beats");
+        assert!(stim.beats.iter().any(|b| b.read.is_some()), "DMA reads");
+    }
+}

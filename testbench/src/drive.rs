@@ -9,7 +9,10 @@ use hdl::harness::{RtlError, RtlModule};
 use hdl::RtlConfig;
 use model::image::MemoryImage;
 use model::sim::state::{Command, Status};
-use model::sim::{Config, MemPort, Memory, Module, ModuleError, RiscError, TinyRisc};
+use model::sim::{
+    Config, Counters, MemPort, Memory, Module, ModuleError, ModuleStats, Outcome, RiscCounters,
+    RiscError, RunReport, TinyRisc,
+};
 
 /// A module the TinyRISC drives for one cycle at a time.
 pub trait Driven {
@@ -194,6 +197,33 @@ impl Driver {
             status,
             read,
         })
+    }
+
+    /// The run so far in the model's report format (`morpho run`), with the TinyRISC's
+    /// counters `risc` (summed over restarts) and the module's `module`; `interrupted`: a
+    /// poll hook stopped it.
+    pub fn report(
+        &self,
+        interrupted: bool,
+        max_cycles: u64,
+        risc: RiscCounters,
+        module: ModuleStats,
+    ) -> RunReport {
+        let r = &self.risc;
+        RunReport {
+            outcome: if r.halted() {
+                Outcome::Halted
+            } else if interrupted {
+                Outcome::Interrupted
+            } else {
+                Outcome::CycleLimit
+            },
+            cycles: self.cycle,
+            max_cycles,
+            pc: r.pc,
+            regs: *r.regs(),
+            counters: Counters { risc, module },
+        }
     }
 
     /// Steps `module` until halt or `max_cycles` cycles, returning every cycle's beat.

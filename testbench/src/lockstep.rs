@@ -19,9 +19,7 @@ use model::image::MemoryImage;
 use model::isa::{Instr, Mop};
 use model::sim::state::{CellState, Command, Status};
 use model::sim::wave::Wave;
-use model::sim::{
-    Config, Counters, Memory, Module, ModuleError, Outcome, RiscError, RunReport, TinyRisc,
-};
+use model::sim::{Config, Memory, Module, ModuleError, RiscError, RunReport, TinyRisc};
 use std::collections::VecDeque;
 use std::fmt;
 use std::path::{Path, PathBuf};
@@ -279,24 +277,12 @@ impl Lockstep {
 
     /// The model's report of the run so far (the format of `morpho run --engine model`).
     pub fn report(&self, max_cycles: u64) -> RunReport {
-        let risc = &self.drv.risc;
-        RunReport {
-            outcome: if risc.halted() {
-                Outcome::Halted
-            } else if self.interrupted {
-                Outcome::Interrupted
-            } else {
-                Outcome::CycleLimit
-            },
-            cycles: self.drv.cycle(),
+        self.drv.report(
+            self.interrupted,
             max_cycles,
-            pc: risc.pc,
-            regs: *risc.regs(),
-            counters: Counters {
-                risc: *risc.stats(),
-                module: *self.model.stats(),
-            },
-        }
+            *self.drv.risc.stats(),
+            *self.model.stats(),
+        )
     }
 
     /// Stream VCDs of both engines from the current cycle on.
@@ -570,7 +556,7 @@ impl Lockstep {
 
     /// [`Lockstep::run`] calling `keep_going(cycles run)` every [`POLL_CYCLES`] cycles; when
     /// it returns false the run stops at that cycle boundary and the report says
-    /// [`Outcome::Interrupted`].
+    /// [`Outcome::Interrupted`](model::sim::Outcome::Interrupted).
     pub fn run_until(
         &mut self,
         max_cycles: u64,

@@ -18,9 +18,7 @@ use kernels::KernelError;
 use model::image::MemoryImage;
 use model::isa::{Context, Instr, RcOp};
 use model::sim::state::{CellState, Command};
-use model::sim::{
-    Config, Counters, Memory, ModuleStats, Outcome, RiscCounters, RiscError, RunReport,
-};
+use model::sim::{Config, Memory, ModuleStats, RiscCounters, RiscError, RunReport};
 use std::path::Path;
 
 /// Cycles between two polls of [`RtlDriver::run`]: a quarter second of RTL, so progress
@@ -132,25 +130,10 @@ impl RtlDriver {
     pub fn finish(&mut self) -> Result<RunReport, String> {
         self.rtl.finish().map_err(rtl_err)?;
         let mut risc = self.risc_sum;
-        let r = &self.drv.risc;
-        add_risc_counters(&mut risc, r.stats());
-        Ok(RunReport {
-            outcome: if r.halted() {
-                Outcome::Halted
-            } else if self.interrupted {
-                Outcome::Interrupted
-            } else {
-                Outcome::CycleLimit
-            },
-            cycles: self.drv.cycle(),
-            max_cycles: self.cfg.max_cycles,
-            pc: r.pc,
-            regs: *r.regs(),
-            counters: Counters {
-                risc,
-                module: self.stats,
-            },
-        })
+        add_risc_counters(&mut risc, self.drv.risc.stats());
+        Ok(self
+            .drv
+            .report(self.interrupted, self.cfg.max_cycles, risc, self.stats))
     }
 }
 
@@ -165,7 +148,7 @@ pub fn run_image_rtl(
 }
 
 /// [`run_image_rtl`] calling `keep_going(cycles run)` every [`RTL_POLL_CYCLES`] cycles;
-/// when it returns false the run stops at that cycle boundary ([`Outcome::Interrupted`])
+/// when it returns false the run stops at that cycle boundary ([`Outcome::Interrupted`](model::sim::Outcome::Interrupted))
 /// and the VCD is closed with the state there.
 pub fn run_image_rtl_until(
     image: &MemoryImage,
@@ -399,6 +382,7 @@ pub fn compare_zbuffers(m: &EngineOutput, r: &EngineOutput, width: u32) -> Resul
 #[cfg(test)]
 mod tests {
     use super::*;
+    use model::sim::{Counters, Outcome};
 
     #[test]
     fn zbuffer_mismatch_names_the_first_pixel() {

@@ -13,12 +13,11 @@
 //! ([`ICARUS_MAP`], [`VERILATOR_MAP`]); [`ARCHITECTURAL`] selects the architectural signals
 //! for `wavediff`.
 
+use crate::drive::{Beat, Driven, Driver, Fault};
 use hdl::eda::{self, SimRun, Testbench};
 use hdl::harness::RtlModule;
 use hdl::RtlConfig;
 use model::image::MemoryImage;
-use model::sim::state::Status;
-use model::sim::{Memory, TinyRisc};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -99,76 +98,70 @@ pub fn record_stimulus(
     if let Some(p) = dump {
         rtl.dump_to(p).map_err(rtl_err)?;
     }
-    let mut mem = Memory::new(mem_words);
-    mem.load(image).map_err(|(addr, len)| {
-        format!("image segment at {addr:#x} ({len} words) does not fit {mem_words} words")
-    })?;
-    let mut risc = TinyRisc::new(image.entry);
-    let mut vectors = vec![];
-    let mut cycle = 0u64;
-    while !risc.halted() && cycle < max_cycles {
-        let u = rtl.design();
-        let pre = Status {
-            dma_busy: u.dma_busy.val(),
-            dma_set: u.dma_set.val() as u8,
-            dma_is_fb: u.dma_is_fb.val(),
-            array_busy: u.array_busy.val(),
-            zclr_busy: u.zclr_busy.val(),
-            ..Status::default()
-        };
-        let issue = risc
-            .begin_cycle(&pre, &mem)
-            .map_err(|e| format!("cycle {cycle}: {e:?}"))?;
-        let mut rdata = 0u32;
-        let mut bad = None;
-        let st = rtl
-            .cycle(&issue.cmd, &mut |addr, we, wdata| {
-                if we {
-                    if !mem.set(addr, wdata) {
-                        bad = Some(addr);
-                    }
-                    0
-                } else {
-                    rdata = mem.get(addr).unwrap_or_else(|| {
-                        bad = Some(addr);
-                        0
-                    });
-                    rdata
-                }
-            })
-            .map_err(rtl_err)?;
-        if let Some(addr) = bad {
-            return Err(format!(
-                "cycle {cycle}: DMA access at {addr:#x} outside memory"
-            ));
-        }
-        let c = &issue.cmd;
-        vectors.push(vec![
-            c.valid as u128,
-            c.instr as u128,
-            c.rs as u128,
-            c.rt as u128,
-            rdata as u128,
-        ]);
-        risc.end_cycle(&issue, &st, &mut mem);
-        cycle += 1;
-    }
+    let (beats, halted) = record_beats(image, mem_words, &mut rtl, max_cycles)?;
     rtl.finish().map_err(rtl_err)?;
     Ok(Recorded {
-        vectors,
-        halted: risc.halted(),
-        cycles: cycle,
+        vectors: stimulus_vectors(&beats),
+        halted,
+        cycles: beats.len() as u64,
         wall: t0.elapsed(),
     })
 }
 
+/// Runs `image` (in a memory of `mem_words`) on `module`, driven by the model's TinyRISC,
+/// until halt or `max_cycles` cycles: every cycle's beat, and whether it halted.
+pub fn record_beats<D: Driven + ?Sized>(
+    image: &MemoryImage,
+    mem_words: usize,
+    module: &mut D,
+    max_cycles: u64,
+) -> Result<(Vec<Beat>, bool), String>
+where
+    D::Error: std::fmt::Debug,
+{
+    let mut drv = Driver::new(image, mem_words)?;
+    let beats = drv.record(module, max_cycles).map_err(|f| {
+        let cycle = drv.cycle();
+        match f {
+            Fault::Risc(e) => format!("cycle {cycle}: {e:?}"),
+            Fault::Module(e) => format!("cycle {cycle}: {e:?}"),
+            Fault::Memory { addr, .. } => {
+                format!("cycle {cycle}: DMA access at {addr:#x} outside memory")
+            }
+        }
+    })?;
+    Ok((beats, drv.risc.halted()))
+}
+
+/// Per cycle the module's [`INPUTS`]: `cmd_valid, cmd_instr, cmd_rs, cmd_rt, mem_rdata`.
+pub fn stimulus_vectors(beats: &[Beat]) -> Vec<Vec<u128>> {
+    beats
+        .iter()
+        .map(|b| {
+            let c = &b.cmd;
+            vec![
+                c.valid as u128,
+                c.instr as u128,
+                c.rs as u128,
+                c.rt as u128,
+                b.rdata() as u128,
+            ]
+        })
+        .collect()
+}
+
 /// The testbench for the exported module `top` (VCD `tb.vcd` when `vcd`).
 pub fn testbench(vcd: bool) -> Testbench {
+    testbench_of(&OUTPUTS, vcd)
+}
+
+/// [`testbench`] printing only `outputs` (of [`OUTPUTS`]).
+pub fn testbench_of(outputs: &[(&str, usize)], vcd: bool) -> Testbench {
     let mut tb = Testbench::new("top", "clock");
     for (name, w) in INPUTS {
         tb = tb.input(name, w);
     }
-    for (name, w) in OUTPUTS {
+    for &(name, w) in outputs {
         tb = tb.output(name, w);
     }
     if vcd {
@@ -186,13 +179,19 @@ pub fn write_testbench(
     tb: &Testbench,
     vectors: &[Vec<u128>],
 ) -> Result<PathBuf, String> {
+    let path = write_export(dir, cfg)?;
+    let hex = tb.stimulus_hex(vectors).map_err(|e| e.to_string())?;
+    std::fs::write(dir.join("stim.hex"), hex).map_err(|e| e.to_string())?;
+    std::fs::write(dir.join("tb.v"), tb.verilog(vectors.len())).map_err(|e| e.to_string())?;
+    Ok(path)
+}
+
+/// Writes the Verilog export of `cfg` to `dir/morphosys.v`; returns its path.
+pub fn write_export(dir: &Path, cfg: &RtlConfig) -> Result<PathBuf, String> {
     std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     let v = hdl::export_verilog(cfg).map_err(|e| e.to_string())?;
     let path = dir.join("morphosys.v");
     std::fs::write(&path, v).map_err(|e| format!("{}: {e}", path.display()))?;
-    let hex = tb.stimulus_hex(vectors).map_err(|e| e.to_string())?;
-    std::fs::write(dir.join("stim.hex"), hex).map_err(|e| e.to_string())?;
-    std::fs::write(dir.join("tb.v"), tb.verilog(vectors.len())).map_err(|e| e.to_string())?;
     Ok(path)
 }
 
@@ -245,7 +244,23 @@ pub fn run_verilator(
     dir: &Path,
     extra: &[&str],
 ) -> Result<SimResult, eda::EdaError> {
+    eda::run_verilator_sim(&[verilog], tb, vectors, dir, &verilator_args(extra))
+        .map(SimResult::from)
+}
+
+/// [`run_verilator`]'s build alone, for `cycles` cycles: run it with [`eda::SimBuild::run`].
+pub fn build_verilator(
+    verilog: &Path,
+    tb: &Testbench,
+    cycles: usize,
+    dir: &Path,
+    extra: &[&str],
+) -> Result<eda::SimBuild, eda::EdaError> {
+    eda::build_verilator(&[verilog], tb, cycles, dir, &verilator_args(extra))
+}
+
+fn verilator_args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
     let mut args = vec!["-fno-gate"];
     args.extend_from_slice(extra);
-    eda::run_verilator_sim(&[verilog], tb, vectors, dir, &args).map(SimResult::from)
+    args
 }
