@@ -151,7 +151,10 @@ fn ctrl_c_stops_a_lockstep_run_cleanly() {
         .and_then(|n| n.trim().parse().ok())
         .unwrap_or_else(|| panic!("no stopping cycle in: {stderr}"));
     // Stopped at a poll boundary, after at least one poll.
-    assert!(n > 0 && n % testbench::lockstep::POLL_CYCLES == 0, "{n}");
+    assert!(
+        n > 0 && n.is_multiple_of(testbench::lockstep::POLL_CYCLES),
+        "{n}"
+    );
     assert!(
         stdout.starts_with(&format!(
             "interrupted after {n} cycles (of at most 1000000000000)"
