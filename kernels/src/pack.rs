@@ -38,13 +38,22 @@ impl Strategy {
 pub type Batch = [Piece; 64];
 
 /// Builds batches as triangles arrive.
+///
+/// The two sides (S2: the first-half and the second-half batch of a group; S1: the even
+/// and the odd columns of a batch) fill independently, each with its own cursor. A
+/// triangle of one piece per half keeps the source's layout (both cursors advance
+/// together: cell k renders triangle k, or pair k its two halves); a lone piece (a tile
+/// of a cut triangle, or a triangle with an empty half) takes the emptier side, so no
+/// cell is left idle. Nothing carries
+/// over from a cell's first-half piece to its second-half piece: every piece is complete
+/// in its own FB record (docs/kernels.md §3), so the pairing is only a layout.
 pub struct Packer {
     strategy: Strategy,
-    /// S2: the open group's first- and second-half batches and the next free cell.
-    /// S1: the open batch and the next free pair.
+    /// S2: the open first- and second-half batches. S1: the open batch (`first`).
     first: Box<Batch>,
     second: Box<Batch>,
-    next: usize,
+    /// Next free place for a first-half / second-half piece (cell in S2, pair in S1).
+    next: [usize; 2],
     pub batches: Vec<Box<Batch>>,
     pub pieces: u64,
 }
@@ -55,7 +64,7 @@ impl Packer {
             strategy,
             first: Box::new([Piece::idle(); 64]),
             second: Box::new([Piece::idle(); 64]),
-            next: 0,
+            next: [0, 0],
             batches: Vec::new(),
             pieces: 0,
         }
@@ -68,64 +77,85 @@ impl Packer {
         }
     }
 
-    fn flush(&mut self) {
-        if self.next == 0 {
-            return;
+    /// Push the open batch of half `h` (S2), or the open batch (S1), if it holds a piece.
+    fn flush(&mut self, h: usize) {
+        match self.strategy {
+            Strategy::S2 => {
+                if self.next[h] == 0 {
+                    return;
+                }
+                let open = if h == 0 {
+                    &mut self.first
+                } else {
+                    &mut self.second
+                };
+                self.batches
+                    .push(std::mem::replace(open, Box::new([Piece::idle(); 64])));
+                self.next[h] = 0;
+            }
+            Strategy::S1 => {
+                if self.next == [0, 0] {
+                    return;
+                }
+                let b = std::mem::replace(&mut self.first, Box::new([Piece::idle(); 64]));
+                self.batches.push(b);
+                self.next = [0, 0];
+            }
         }
-        let first = std::mem::replace(&mut self.first, Box::new([Piece::idle(); 64]));
-        let second = std::mem::replace(&mut self.second, Box::new([Piece::idle(); 64]));
-        self.batches.push(first);
-        if self.strategy == Strategy::S2 {
-            self.batches.push(second);
-        }
-        self.next = 0;
     }
 
-    /// Add one triangle's pieces.
+    fn place(&mut self, h: usize, p: Piece) {
+        // S1's two sides share a batch: it is pushed when a side is full and more comes.
+        if self.next[h] == self.capacity() {
+            self.flush(h);
+        }
+        let k = self.next[h];
+        match self.strategy {
+            Strategy::S2 if h == 0 => self.first[k] = p,
+            Strategy::S2 => self.second[k] = p,
+            // Pair k: row k/4, columns 2(k%4) (first half) and 2(k%4)+1 (second half).
+            Strategy::S1 => self.first[8 * (k / 4) + 2 * (k % 4) + h] = p,
+        }
+        self.next[h] += 1;
+        // S2's sides are separate batches: each is pushed as soon as it is full.
+        if self.strategy == Strategy::S2 && self.next[h] == self.capacity() {
+            self.flush(h);
+        }
+    }
+
+    /// Add one triangle's pieces (or one tile of a triangle).
     pub fn add(&mut self, pieces: &[(Half, Piece)]) {
-        let firsts: Vec<Piece> = pieces
-            .iter()
-            .filter(|p| p.0 == Half::First)
-            .map(|p| p.1)
-            .collect();
-        let seconds: Vec<Piece> = pieces
-            .iter()
-            .filter(|p| p.0 == Half::Second)
-            .map(|p| p.1)
-            .collect();
-        let n = firsts.len().max(seconds.len());
         self.pieces += pieces.len() as u64;
-        for k in 0..n {
-            if self.next == self.capacity() {
-                self.flush();
-            }
-            let (a, b) = (firsts.get(k).copied(), seconds.get(k).copied());
-            match self.strategy {
-                Strategy::S2 => {
-                    let cell = self.next;
-                    if let Some(a) = a {
-                        self.first[cell] = a;
-                    }
-                    if let Some(b) = b {
-                        self.second[cell] = b;
-                    }
-                }
-                Strategy::S1 => {
-                    let (row, pair) = (self.next / 4, self.next % 4);
-                    if let Some(a) = a {
-                        self.first[8 * row + 2 * pair] = a;
-                    }
-                    if let Some(b) = b {
-                        self.first[8 * row + 2 * pair + 1] = b;
-                    }
-                }
-            }
-            self.next += 1;
+        // A one-piece-per-half triangle takes the same place for both halves, as in the
+        // source, whenever the cursors agree (always, unless earlier triangles had an
+        // empty half or tiles).
+        if let [(_, p)] = pieces {
+            // A lone piece (a tile, or a triangle with an empty half) may take either
+            // side: a cell's half flag travels with its piece, so the kernel renders it
+            // anywhere. S1: the emptier side, so that the shared batch fills evenly.
+            // S2: the fuller side, so that each batch holds consecutive pieces of the
+            // shape order (similar spans).
+            let h = match self.strategy {
+                Strategy::S1 => usize::from(self.next[1] < self.next[0]),
+                Strategy::S2 => usize::from(self.next[1] > self.next[0]),
+            };
+            self.place(h, *p);
+            return;
+        }
+        for (h, p) in pieces {
+            let h = match h {
+                Half::First => 0,
+                Half::Second => 1,
+            };
+            self.place(h, *p);
         }
     }
 
     pub fn finish(mut self) -> (Vec<Box<Batch>>, u64) {
-        self.flush();
+        self.flush(0);
+        if self.strategy == Strategy::S2 {
+            self.flush(1);
+        }
         (self.batches, self.pieces)
     }
 }

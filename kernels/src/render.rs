@@ -303,6 +303,13 @@ fn shape_key(pieces: &[(Half, Piece)], strategy: Strategy) -> ShapeKey {
             8 + (8.0 * (v as f64 / 8.0).log2()).round() as i64
         }
     };
+    if let [(h, p)] = pieces {
+        // A lone piece (a tile): exact sizes, so that the 64 consecutive tiles a batch
+        // takes differ as little as possible. Either half: the packer places it anywhere.
+        let _ = h;
+        let (r, a, b) = piece_widths(p);
+        return [r, a.max(b), a.min(b), 0, 0, 0];
+    }
     let (a, b) = (half(Half::First), half(Half::Second));
     let ka = [q(a.0), q(a.1), q(a.2)];
     let kb = [q(b.0), q(b.1), q(b.2)];
@@ -463,7 +470,18 @@ pub fn render_with(
                 rstats.triangles_rasterized += 1;
                 let pieces = setup_triangle(st, w, h, &opts.setup)?;
                 chunks.analysis.add(&pieces);
-                window.push((shape_key(&pieces, opts.strategy), pieces));
+                let firsts = pieces.iter().filter(|p| p.0 == Half::First).count();
+                if firsts <= 1 && pieces.len() - firsts <= 1 {
+                    window.push((shape_key(&pieces, opts.strategy), pieces));
+                } else {
+                    // A triangle cut into tiles: each tile is sorted (and so batched)
+                    // with tiles of its own shape, so the 64 cells, which advance row
+                    // by row together, get spans of equal length (docs/kernels.md §6).
+                    for p in pieces {
+                        let one = vec![p];
+                        window.push((shape_key(&one, opts.strategy), one));
+                    }
+                }
                 if window.len() >= SORT_WINDOW {
                     flush(&mut window, &mut packer, &mut chunks, rstats.triangles_in)?;
                 }

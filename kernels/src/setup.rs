@@ -198,15 +198,23 @@ pub enum Half {
     Second,
 }
 
-/// Limits of one piece, before a half is cut (both are performance/precision knobs, not
-/// correctness limits: any value ≤ 2048 keeps the arithmetic exact).
+/// How halves are cut into pieces (docs/kernels.md §3.2). The limits are performance and
+/// precision knobs, not correctness limits: any value ≤ 2048 keeps the arithmetic exact.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SetupOptions {
-    /// Rows per piece. The y-mantissa's rounding error grows with the distance from the
-    /// reference row: ½·Δy/2^F units, 0.25/256 LSB at 512.
+    /// Rows per piece at most. The y-mantissa's rounding error grows with the distance
+    /// from the reference row: ½·Δy/2^F units, 0.25/256 LSB at 512.
     pub max_rows: u32,
-    /// Window width per piece (same argument for x).
+    /// Window width per piece at most (same argument for x), and the tile width.
     pub max_width: u32,
+    /// Tile height: a half is cut into bands of about this many rows (more for narrow
+    /// halves, see `tile_work`), so that the 64 cells of a batch, which advance row by
+    /// row together, get pieces of one shape. 0: no bands (pieces of `max_rows`).
+    pub tile_rows: u32,
+    /// Work a band should carry at least, in array cycles (row steps and span
+    /// iterations): narrow halves get taller bands, so that a batch lasts longer than its
+    /// DMA and its start-up.
+    pub tile_work: u32,
     /// Interpolation fraction bits F (docs/kernels.md §2; `format::check_frac_bits`): the
     /// kernel must be generated with the same F (`gen::KernelParams::frac_bits`).
     pub frac_bits: u32,
@@ -216,11 +224,31 @@ impl Default for SetupOptions {
     fn default() -> Self {
         SetupOptions {
             max_rows: 512,
-            max_width: 1024,
+            max_width: 512,
+            tile_rows: 4,
+            tile_work: 8192,
             frac_bits: format::F,
         }
     }
 }
+
+impl SetupOptions {
+    /// No tiling: pieces as large as the formats allow (`--tile off`; the layout before
+    /// tiles existed: 512 rows, 1024 pixels).
+    pub fn untiled() -> SetupOptions {
+        SetupOptions {
+            max_rows: 512,
+            max_width: 1024,
+            tile_rows: 0,
+            ..SetupOptions::default()
+        }
+    }
+}
+
+/// Array cycles of one row step and of one pixel iteration per cell (docs/kernels.md §5),
+/// for sizing tiles only.
+const ROW_STEP_CYCLES: i128 = 500;
+const PIXEL_CYCLES: i128 = 35;
 
 /// Why a triangle cannot be set up.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -415,33 +443,49 @@ pub fn setup_triangle(
         return Ok(Vec::new());
     };
     let mut out = Vec::new();
+    // Tiles of at most max_width × (about) tile_rows, all of (nearly) one size: the cells
+    // of a batch advance row by row together, so equal tiles keep them equally busy.
+    // The k-th of n equal parts of [a, a + len): sizes differ by at most one.
+    let parts = |a: i128, len: i128, max: i128| {
+        let n = ((len + max - 1) / max).max(1);
+        (0..n).map(move |k| (a + len * k / n, a + len * (k + 1) / n))
+    };
+    let max_width = opts.max_width.clamp(1, 2048) as i128;
+    let cap = opts.max_rows.clamp(1, 2048) as i128;
     for h in halves(t, height) {
-        let (xmin, xmax) = extent(&h, t.bits);
-        let (xlo, xhi) = (xmin.max(0), xmax.min(width as i128));
-        if xlo >= xhi {
+        let (xmin, xmax) = extent(&h, h.ja, h.jb, t.bits);
+        if xmin.max(0) >= xmax.min(width as i128) {
             continue;
         }
-        let max_rows = opts.max_rows.clamp(1, 2048) as i128;
-        let max_width = opts.max_width.clamp(1, 2048) as i128;
-        let mut ja = h.ja;
-        while ja < h.jb {
-            let jb = (ja + max_rows).min(h.jb);
-            let mut x = xlo;
-            while x < xhi {
-                let xe = (x + max_width).min(xhi);
-                cut(&h, &planes, t.bits, f, ja, jb, x, xe, &mut out)?;
-                x = xe;
+        let band = if opts.tile_rows == 0 {
+            cap
+        } else {
+            // The mean span in one window: a band of r rows costs about
+            // r·(ROW_STEP + PIXEL·span) cycles; give it at least `tile_work`.
+            let len = |j: i128| h.right.bound(j, t.bits) - h.left.bound(j, t.bits);
+            let span = ((len(h.ja) + len(h.jb - 1)) / 2).clamp(1, max_width);
+            let rows = opts.tile_work as i128 / (ROW_STEP_CYCLES + PIXEL_CYCLES * span) + 1;
+            rows.max(opts.tile_rows as i128).min(cap)
+        };
+        for (ja, jb) in parts(h.ja, h.jb - h.ja, band) {
+            // Each band's own extent, cut into equal windows: all of them full but for the
+            // edges' slant within the band.
+            let (bmin, bmax) = extent(&h, ja, jb, t.bits);
+            let (xlo, xhi) = (bmin.max(0), bmax.min(width as i128));
+            if xlo < xhi {
+                for (x, xe) in parts(xlo, xhi - xlo, max_width) {
+                    cut(&h, &planes, t.bits, f, ja, jb, x, xe, &mut out)?;
+                }
             }
-            ja = jb;
         }
     }
     Ok(out)
 }
 
-/// Span x extent [min left bound, max right bound) of a half over its rows: bounds are
-/// monotone in the row (ceilings of linear functions), so the ends decide.
-fn extent(h: &HalfSpec, bits: u32) -> (i128, i128) {
-    let (a, b) = (h.ja, h.jb - 1);
+/// Span x extent [min left bound, max right bound) of rows [ja, jb) of a half: bounds
+/// are monotone in the row (ceilings of linear functions), so the end rows decide.
+fn extent(h: &HalfSpec, ja: i128, jb: i128, bits: u32) -> (i128, i128) {
+    let (a, b) = (ja, jb - 1);
     let xmin = h.left.bound(a, bits).min(h.left.bound(b, bits));
     let xmax = h.right.bound(a, bits).max(h.right.bound(b, bits));
     (xmin, xmax)
@@ -461,18 +505,28 @@ fn cut(
     xhi: i128,
     out: &mut Vec<(Half, Piece)>,
 ) -> Result<(), SetupError> {
+    // Rows at either end whose span misses the window cost a row step each and draw
+    // nothing (a window cut off a triangle's corner): trim them; a piece with no pixel
+    // left is dropped. Empty rows inside stay (the cells skip an empty span).
+    let covers = |j: i128| {
+        let l = h.left.bound(j, bits).max(xlo);
+        let r = h.right.bound(j, bits).min(xhi);
+        l < r
+    };
+    let (mut ja, mut jb) = (ja, jb);
+    while ja < jb && !covers(ja) {
+        ja += 1;
+    }
+    while jb > ja && !covers(jb - 1) {
+        jb -= 1;
+    }
+    if ja == jb {
+        return Ok(());
+    }
     // Longest span: the bounds are ceilings of linear functions of the row, so their
     // difference is within one pixel of linear and its maximum is at an end row (+1).
     let len = |j: i128| h.right.bound(j, bits) - h.left.bound(j, bits);
     let lmax = (len(ja).max(len(jb - 1)) + 1).min(xhi - xlo).max(1);
-    // A one-row piece whose span misses the window has no pixels: drop it.
-    if jb - ja == 1 {
-        let l = h.left.bound(ja, bits).max(xlo);
-        let r = h.right.bound(ja, bits).min(xhi);
-        if l >= r {
-            return Ok(());
-        }
-    }
     match fit(h, planes, bits, f, ja, jb, xlo, xhi, lmax) {
         Ok(p) => {
             out.push((h.half, p));

@@ -87,6 +87,22 @@ pub fn matched(level: u32) -> Vec<SourceRow> {
         .collect()
 }
 
+/// DMA cycles per triangle at the least: 3 vertices × (x, y, z, R, G, B), 16 bits each,
+/// one FB entry per DMA cycle (architecture.md §4.6), with no vertex shared.
+pub const DMA_CYCLES_PER_TRIANGLE: u64 = 18;
+
+/// The most frames per second *any* kernel on this machine can render of a frame of
+/// `triangles` at `size`: the Z-buffer clear takes W·H/2 cycles of the two ports, and the
+/// triangles' data takes [`DMA_CYCLES_PER_TRIANGLE`] each; neither depends on the mesh's
+/// coverage, so the bound holds for the source's meshes as well as for ours. (Counting
+/// the clear and the DMA as if they overlapped, which they cannot fully, keeps it an
+/// upper bound.)
+pub fn fps_bound(triangles: u64, size: (u32, u32), clock_mhz: f64) -> f64 {
+    let clear = (size.0 as u64 * size.1 as u64).div_ceil(2);
+    let cycles = clear.max(triangles * DMA_CYCLES_PER_TRIANGLE).max(1);
+    clock_mhz * 1e6 / cycles as f64
+}
+
 /// Options of [`run_stats`].
 #[derive(Clone, Debug)]
 pub struct StatsOptions {
@@ -135,6 +151,14 @@ pub struct StatsRow {
     pub source: Vec<SourceRow>,
     /// Our triangles/s over the source's, per matched mesh (same strategy).
     pub speedup: Vec<f64>,
+    /// Per matched mesh: its [`fps_bound`] (the most any kernel could reach), and the
+    /// source's fps over it (> 1: the source's figure is not physically reachable).
+    pub source_fps_bound: Vec<f64>,
+    pub source_over_bound: Vec<f64>,
+    /// This frame's own bound: clear plus two fragments per cycle, or the DMA's
+    /// minimum, whichever is longer; and our cycles over it.
+    pub bound_cycles: u64,
+    pub cycles_over_bound: f64,
     /// Host seconds for this measurement.
     pub seconds: f64,
 }
@@ -175,6 +199,25 @@ pub fn run_stats(
                     sp.triangles_per_s / theirs
                 })
                 .collect();
+            let (w, h) = o.size;
+            let bounds: Vec<f64> = source
+                .iter()
+                .map(|s| fps_bound(s.triangles, o.size, o.clock_mhz))
+                .collect();
+            let over = source
+                .iter()
+                .zip(&bounds)
+                .map(|(s, b)| {
+                    let theirs = match strategy {
+                        Strategy::S1 => s.s1_fps,
+                        Strategy::S2 => s.s2_fps,
+                    };
+                    theirs / b
+                })
+                .collect();
+            let clear = (w as u64 * h as u64).div_ceil(2);
+            let bound_cycles = (clear + k.fragments.div_ceil(2))
+                .max(out.report.triangles_rasterized * DMA_CYCLES_PER_TRIANGLE);
             let row = StatsRow {
                 scene: spec,
                 triangles: out.report.triangles,
@@ -191,6 +234,10 @@ pub fn run_stats(
                 z_port_utilisation: k.z_port_utilisation,
                 source,
                 speedup,
+                source_fps_bound: bounds,
+                source_over_bound: over,
+                bound_cycles,
+                cycles_over_bound: k.cycles as f64 / bound_cycles.max(1) as f64,
                 seconds: t.elapsed().as_secs_f64(),
             };
             progress(&row);
@@ -212,27 +259,32 @@ pub fn table(rows: &[StatsRow], o: &StatsOptions) -> String {
     );
     let _ = writeln!(
         s,
-        "{:<22} {:>9} {:>3} | {:>9} {:>13} | {:>9} {:>13} {:>9} {:>13} {:>8} {:>9} {:>6}",
+        "{:<22} {:>9} {:>3} | {:>9} {:>13} {:>9} {:>7} | {:>9} {:>13} {:>9} {:>13} {:>8} {:>9} {:>6} {:>7}",
         "scene / source mesh",
         "tris",
         "S",
         "src fps",
         "src tris/s",
+        "max fps",
+        "src/max",
         "fps",
         "tris/s",
         "fps nc",
         "tris/s nc",
         "frag/cyc",
         "cyc/tri",
-        "x src"
+        "x src",
+        "/bound"
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "{:<22} {:>9} {:>3} | {:>9} {:>13} | {:>9.1} {:>13.0} {:>9.1} {:>13.0} {:>8.3} {:>9.1} {:>6}",
+            "{:<22} {:>9} {:>3} | {:>9} {:>13} {:>9} {:>7} | {:>9.1} {:>13.0} {:>9.1} {:>13.0} {:>8.3} {:>9.1} {:>6} {:>7.2}",
             r.scene,
             r.triangles,
             r.strategy.number(),
+            "",
+            "",
             "",
             "",
             r.fps,
@@ -241,36 +293,214 @@ pub fn table(rows: &[StatsRow], o: &StatsOptions) -> String {
             r.triangles_per_s_no_clear,
             r.fragments_per_cycle,
             r.cycles_per_triangle,
-            ""
+            "",
+            r.cycles_over_bound
         );
-        for (src, x) in r.source.iter().zip(&r.speedup) {
+        for (((src, x), b), ob) in r
+            .source
+            .iter()
+            .zip(&r.speedup)
+            .zip(&r.source_fps_bound)
+            .zip(&r.source_over_bound)
+        {
             let (fps, tris) = match r.strategy {
                 Strategy::S1 => (src.s1_fps, src.s1_tris),
                 Strategy::S2 => (src.s2_fps, src.s2_tris),
             };
             let _ = writeln!(
                 s,
-                "{:<22} {:>9} {:>3} | {:>9.0} {:>13.0} | {:>9} {:>13} {:>9} {:>13} {:>8} {:>9} {:>6.3}",
+                "{:<22} {:>9} {:>3} | {:>9.0} {:>13.0} {:>9.1} {:>7.1} | {:>9} {:>13} {:>9} {:>13} {:>8} {:>9} {:>6.3} {:>7}",
                 format!("  ~ {}", src.mesh),
                 src.triangles,
                 r.strategy.number(),
                 fps,
                 tris,
+                b,
+                ob,
                 "",
                 "",
                 "",
                 "",
                 "",
                 "",
-                x
+                x,
+                ""
             );
         }
     }
     let _ = writeln!(
         s,
-        "\nThe source's rates imply far more than the 2 fragments/cycle its two Z-buffer ports\n\
-         allow (the 2300x2300 ball has about 6.7 M fragments: at most 134 fps at 450 MHz);\n\
-         fragments/cycle and cycles/triangle are the honest measures of the kernel."
+        "\n'max fps' is the most any kernel on this machine could reach for the source's mesh:\n\
+         the Z-buffer clear needs W*H/2 cycles of the two ports and the DMA at least {} cycles\n\
+         per triangle (3 unshared vertices of 6 16-bit values, one FB entry per cycle), whatever\n\
+         the mesh covers. 'src/max' > 1: the source's figure exceeds it, so 1.5x the source is\n\
+         out of reach for any kernel. '/bound': our cycles over this frame's own bound (clear +\n\
+         fragments/2, or the DMA minimum). Fragments/cycle and cycles/triangle are the honest\n\
+         measures of the kernel.",
+        DMA_CYCLES_PER_TRIANGLE
+    );
+    s
+}
+
+/// Fill-bound frames: a few triangles that cover most of the screen, so that the frame's
+/// cost is its pixels (each triangle ≥ 100 k fragments at 2300²). The fill-rate target
+/// (≥ 1.6 fragments/cycle without the clear; the two Z ports allow 2) is measured on these.
+pub const FILL_FRAMES: [&str; 4] = [
+    "builtin:triangle",
+    "builtin:overlap",
+    "builtin:cube",
+    "builtin:fan",
+];
+
+/// Frames reported next to the fill-bound ones for scale (not fill-bound: the ball's
+/// triangles are ~21 k fragments at 2300², and its row steps weigh more).
+pub const FILL_CONTEXT_FRAMES: [&str; 1] = ["builtin:icosphere:2"];
+
+/// The fill-rate target, fragments per cycle without the clear.
+pub const FILL_TARGET: f64 = 1.6;
+
+/// One fill-rate measurement.
+#[derive(Clone, Debug, Serialize)]
+pub struct FillRow {
+    pub scene: String,
+    /// Whether the frame counts towards the target ([`FILL_FRAMES`]).
+    pub fill_bound: bool,
+    pub strategy: Strategy,
+    pub triangles: u64,
+    pub pieces: u64,
+    pub batches: u64,
+    pub cycles: u64,
+    pub clear_cycles: u64,
+    pub fragments: u64,
+    pub fragments_per_cycle_no_clear: f64,
+    /// The same frame with `--tile off` (halves whole, the source's layout).
+    pub untiled_fragments_per_cycle_no_clear: f64,
+    pub meets_target: bool,
+    pub seconds: f64,
+}
+
+/// Options of [`run_fill`].
+#[derive(Clone, Debug)]
+pub struct FillOptions {
+    pub size: (u32, u32),
+    pub strategies: Vec<Strategy>,
+}
+
+impl Default for FillOptions {
+    fn default() -> Self {
+        FillOptions {
+            size: (2300, 2300),
+            strategies: vec![Strategy::S1, Strategy::S2],
+        }
+    }
+}
+
+/// Render every fill frame (and the context frames) on the model, tiled (the default)
+/// and untiled, both strategies.
+pub fn run_fill(
+    o: &FillOptions,
+    mut progress: impl FnMut(&FillRow),
+) -> Result<Vec<FillRow>, KernelError> {
+    let mut rows = Vec::new();
+    let frames = FILL_FRAMES
+        .iter()
+        .map(|f| (f, true))
+        .chain(FILL_CONTEXT_FRAMES.iter().map(|f| (f, false)));
+    for (spec, fill_bound) in frames {
+        for &strategy in &o.strategies {
+            let go = |setup: crate::SetupOptions| {
+                render(
+                    spec,
+                    &RenderOptions {
+                        engine: Engine::Model,
+                        strategy,
+                        size: Some(o.size),
+                        compare: false,
+                        setup,
+                        ..RenderOptions::default()
+                    },
+                )
+            };
+            let t = std::time::Instant::now();
+            let tiled = go(crate::SetupOptions::default())?;
+            let seconds = t.elapsed().as_secs_f64();
+            let untiled = go(crate::SetupOptions::untiled())?;
+            let k = tiled.report.kernel.expect("kernel stats");
+            let u = untiled.report.kernel.expect("kernel stats");
+            let row = FillRow {
+                scene: spec.to_string(),
+                fill_bound,
+                strategy,
+                triangles: tiled.report.triangles,
+                pieces: k.pieces,
+                batches: k.batches,
+                cycles: k.cycles,
+                clear_cycles: k.clear_cycles,
+                fragments: k.fragments,
+                fragments_per_cycle_no_clear: k.fragments_per_cycle_no_clear,
+                untiled_fragments_per_cycle_no_clear: u.fragments_per_cycle_no_clear,
+                meets_target: k.fragments_per_cycle_no_clear >= FILL_TARGET,
+                seconds,
+            };
+            progress(&row);
+            rows.push(row);
+        }
+    }
+    Ok(rows)
+}
+
+/// The fill-rate table.
+pub fn fill_table(rows: &[FillRow], o: &FillOptions) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        "Fill rate at {}x{} (model cycles; fragments/cycle without the Z-buffer clear; \
+         target >= {FILL_TARGET} on fill-bound frames, the two Z ports allow 2)\n",
+        o.size.0, o.size.1
+    );
+    let _ = writeln!(
+        s,
+        "{:<22} {:>2} {:>5} {:>7} {:>7} {:>11} {:>10} {:>9} {:>9} {:>7}",
+        "scene",
+        "S",
+        "tris",
+        "pieces",
+        "batches",
+        "cycles",
+        "fragments",
+        "frag/cyc",
+        "untiled",
+        "target"
+    );
+    for r in rows {
+        let verdict = match (r.fill_bound, r.meets_target) {
+            (false, _) => "(n/a)",
+            (true, true) => "met",
+            (true, false) => "MISSED",
+        };
+        let _ = writeln!(
+            s,
+            "{:<22} {:>2} {:>5} {:>7} {:>7} {:>11} {:>10} {:>9.3} {:>9.3} {:>7}",
+            r.scene,
+            r.strategy.number(),
+            r.triangles,
+            r.pieces,
+            r.batches,
+            r.cycles,
+            r.fragments,
+            r.fragments_per_cycle_no_clear,
+            r.untiled_fragments_per_cycle_no_clear,
+            verdict
+        );
+    }
+    let fill: Vec<_> = rows.iter().filter(|r| r.fill_bound).collect();
+    let met = fill.iter().filter(|r| r.meets_target).count();
+    let _ = writeln!(
+        s,
+        "\nfill-bound frames meeting the target: {met} of {}; 'untiled' = the same frame with \
+         --tile off (halves whole)",
+        fill.len()
     );
     s
 }
@@ -289,5 +519,23 @@ mod tests {
         assert!(six.contains(&"bunny") && six.contains(&"horse"), "{six:?}");
         let eight: Vec<_> = matched(8).iter().map(|r| r.mesh).collect();
         assert!(eight.contains(&"happy buddha"), "{eight:?}");
+    }
+
+    #[test]
+    fn bound_is_the_clear_or_the_dma() {
+        // 2300x2300 clear = 2 645 000 cycles: 170.1 fps at 450 MHz, for small meshes.
+        let small = fps_bound(320, (2300, 2300), 450.0);
+        assert!((small - 450e6 / 2_645_000.0).abs() < 1e-6, "{small}");
+        // 1 087 716 triangles x 18 cycles = 19.6 M cycles > the clear: 22.98 fps.
+        let buddha = fps_bound(1_087_716, (2300, 2300), 450.0);
+        assert!(
+            (buddha - 450e6 / (1_087_716.0 * 18.0)).abs() < 1e-9,
+            "{buddha}"
+        );
+        // Every row of the source's table exceeds its bound (SOURCE.md §6).
+        for r in SOURCE {
+            let b = fps_bound(r.triangles, (2300, 2300), 450.0);
+            assert!(r.s1_fps > b && r.s2_fps > b, "{}: {b}", r.mesh);
+        }
     }
 }

@@ -105,16 +105,71 @@ proptest! {
         pts in prop::array::uniform3(prop::array::uniform2(-20.0f64..100.0)),
         cols in prop::array::uniform3(prop::array::uniform3(0.0f64..1.0)),
         ds in prop::array::uniform3(0.0f64..1.0),
-        small in any::<bool>(),
+        mode in 0u8..3,
     ) {
         let pts = pts.map(|p| p.map(|v| (v * 4.0).round() / 4.0));
         if let Some(st) = tri(pts, ds, cols, 4) {
-            let opts = if small { SetupOptions { max_rows: 7, max_width: 9, ..SetupOptions::default() } } else { SetupOptions::default() };
+            // Default tiles (512 × 4 rows, taller when narrow), tiny tiles (every cut
+            // path), and halves kept whole.
+            let opts = match mode {
+                0 => SetupOptions::default(),
+                1 => SetupOptions { max_rows: 7, max_width: 9, tile_rows: 2, tile_work: 0, ..SetupOptions::default() },
+                _ => SetupOptions::untiled(),
+            };
             let r = check(&st, 80, 64, &opts);
             prop_assert_eq!(r.overflows, 0);
             prop_assert!(r.max_err <= 1);
         }
     }
+}
+
+#[test]
+fn tiles_partition_a_large_triangle() {
+    // A triangle of ~150 k pixels: tiles of 64 × 4 rows, each band cut into equal
+    // windows of its own extent. Every pixel of the reference's coverage is sent exactly
+    // once (`check`), within 1 LSB, and the pieces are the equal tiles the packer wants.
+    let st = tri(
+        [[3.25, 2.5], [610.0, 40.75], [200.5, 505.0]],
+        [0.1, 0.6, 0.3],
+        [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]],
+        3,
+    )
+    .unwrap();
+    let opts = SetupOptions {
+        max_width: 64,
+        tile_rows: 4,
+        tile_work: 0,
+        ..SetupOptions::default()
+    };
+    let r = check(&st, 640, 512, &opts);
+    assert_eq!(r.overflows, 0);
+    assert!(r.max_err <= 1);
+    let pieces = setup_triangle(&st, 640, 512, &opts).unwrap();
+    assert!(pieces
+        .iter()
+        .all(|(_, p)| p.rows() <= 4 && p.xhi - p.xlo <= 64));
+    // Every band of one half: its windows differ in width by at most one pixel.
+    let mut bands = std::collections::BTreeMap::<(bool, i16), Vec<i16>>::new();
+    for (h, p) in &pieces {
+        bands
+            .entry((*h == kernels::setup::Half::First, p.y_pre))
+            .or_default()
+            .push(p.xhi - p.xlo);
+    }
+    let uneven = bands
+        .values()
+        .filter(|w| w.iter().max().unwrap() - w.iter().min().unwrap() > 1)
+        .count();
+    // (Trimming drops empty end rows, not columns; a window is split further only when
+    // the formats do not fit, which none does here.)
+    assert_eq!(uneven, 0, "{bands:?}");
+    let untiled = setup_triangle(&st, 640, 512, &SetupOptions::untiled()).unwrap();
+    assert!(
+        pieces.len() > 20 * untiled.len(),
+        "{} vs {}",
+        pieces.len(),
+        untiled.len()
+    );
 }
 
 #[test]

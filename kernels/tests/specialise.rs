@@ -143,7 +143,7 @@ fn chunked_scene_runs_the_general_kernel() {
     // of several chunks gets the general (re-entrant) kernel, with the same image.
     let go = |chunk_batches: usize| {
         render(
-            "builtin:icosphere:1",
+            "builtin:icosphere:2",
             &RenderOptions {
                 size: Some((64, 64)),
                 shading: Shading::Flat,

@@ -11,6 +11,9 @@ pub enum Target {
     /// Only the behavioural model on a busy synthetic kernel: all 64 cells run MAC loops
     /// while the TinyRISC issues a broadcast every cycle.
     Model,
+    /// Only the render kernel's fill rate on the model: fragments/cycle on fill-bound
+    /// frames against the 1.6 target, tiled and untiled, both strategies (--size)
+    Fill,
 }
 
 /// Measure simulated cycles per second of host time (use a release build).
@@ -26,7 +29,8 @@ pub enum Target {
 #[command(after_help = "Examples:
   cargo run --release -p testbench --bin morpho -- bench
   cargo run --release -p testbench --bin morpho -- bench --engines model,rtl --cycles 20000 --json
-  cargo run --release -p testbench --bin morpho -- bench model --cycles 5000000")]
+  cargo run --release -p testbench --bin morpho -- bench model --cycles 5000000
+  cargo run --release -p testbench --bin morpho -- bench fill --size 2300x2300")]
 pub struct Args {
     /// `model`: only the synthetic MAC kernel on the model (no frames)
     #[arg(value_enum)]
@@ -53,6 +57,10 @@ pub struct Args {
     /// Keep the Verilog, testbench, stimulus and simulator builds in DIR
     #[arg(long, value_name = "DIR")]
     work_dir: Option<PathBuf>,
+
+    /// Frame size for `fill`
+    #[arg(long, value_name = "WxH", default_value = "2300x2300", value_parser = super::run::parse_size)]
+    size: (u32, u32),
 
     /// Print the result as JSON
     #[arg(long)]
@@ -95,6 +103,38 @@ pub fn run(args: Args) -> Result<(), CliError> {
                         ""
                     }
                 )
+            };
+            write_output(None, text.as_bytes())
+        }
+        Some(Target::Fill) => {
+            let o = kernels::stats::FillOptions {
+                size: args.size,
+                ..Default::default()
+            };
+            kernels::render::check_viewport(o.size.0, o.size.1)
+                .map_err(|e| CliError::Usage(e.to_string()))?;
+            let frames =
+                kernels::stats::FILL_FRAMES.len() + kernels::stats::FILL_CONTEXT_FRAMES.len();
+            let p = testbench::progress::Progress::new(
+                (frames * o.strategies.len()) as u64,
+                "frames",
+                "fill rate",
+            );
+            let rows = kernels::stats::run_fill(&o, |r| {
+                p.inc(1);
+                p.set_message(format!(
+                    "{} S{}: {:.3} fragments/cycle",
+                    r.scene,
+                    r.strategy.number(),
+                    r.fragments_per_cycle_no_clear
+                ))
+            })
+            .map_err(|e| CliError::Internal(e.to_string()))?;
+            p.finish();
+            let text = if args.json {
+                to_json(&rows)?
+            } else {
+                kernels::stats::fill_table(&rows, &o)
             };
             write_output(None, text.as_bytes())
         }

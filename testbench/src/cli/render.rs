@@ -139,6 +139,41 @@ pub struct Args {
     /// Interpolation fraction bits F (1..=10)
     #[arg(long, value_name = "F", default_value_t = kernels::format::F)]
     frac_bits: u32,
+
+    /// Tiles: triangle halves are cut into pieces of at most WIDTH pixels by about ROWS
+    /// rows (taller for narrow halves), batched by shape, so that the 64 cells stay
+    /// equally busy; `off` keeps halves whole (docs/kernels.md §3.2) [default: 512x4]
+    #[arg(long, value_name = "WxR|off", value_parser = parse_tile)]
+    tile: Option<Tile>,
+
+    /// Array cycles of work a tile gets at least (narrow halves get taller tiles)
+    #[arg(long, value_name = "CYCLES", default_value_t = kernels::SetupOptions::default().tile_work,
+          value_parser = clap::value_parser!(u32).range(0..=1 << 24))]
+    tile_work: u32,
+}
+
+/// `--tile`: a tile size or no tiling.
+#[derive(Clone, Copy, Debug)]
+enum Tile {
+    Off,
+    Size(u32, u32),
+}
+
+/// `WxR` of a tile, each side 1..=2048 (the setup's exact range), or `off`.
+fn parse_tile(s: &str) -> Result<Tile, String> {
+    if s == "off" {
+        return Ok(Tile::Off);
+    }
+    let (w, r) = s
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxROWS (e.g. 512x4) or off, found '{s}'"))?;
+    let num = |t: &str| match t.trim().parse::<u32>() {
+        Ok(v) if (1..=2048).contains(&v) => Ok(v),
+        _ => Err(format!(
+            "tile side '{t}' must be an integer in 1..=2048 (in '{s}')"
+        )),
+    };
+    Ok(Tile::Size(num(w)?, num(r)?))
 }
 
 /// `WxH` within the hardware's viewport (the same limit the engines check).
@@ -241,9 +276,21 @@ pub fn run(args: Args) -> Result<(), CliError> {
         sort: !args.no_sort,
         full_kernel: args.full_kernel,
         subpixel_bits: args.subpixel_bits,
-        setup: kernels::SetupOptions {
-            frac_bits: args.frac_bits,
-            ..Default::default()
+        setup: {
+            let base = match args.tile {
+                Some(Tile::Off) => kernels::SetupOptions::untiled(),
+                Some(Tile::Size(w, r)) => kernels::SetupOptions {
+                    max_width: w,
+                    tile_rows: r,
+                    ..Default::default()
+                },
+                None => kernels::SetupOptions::default(),
+            };
+            kernels::SetupOptions {
+                frac_bits: args.frac_bits,
+                tile_work: args.tile_work,
+                ..base
+            }
         },
         chunk_batches: args.chunk_batches as usize,
         ..RenderOptions::default()
