@@ -213,3 +213,68 @@ pub fn data_words(batches: &[Box<Batch>], clear_word: u32) -> Vec<u32> {
     }
     v
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn piece(tag: i16) -> Piece {
+        Piece {
+            jend: tag,
+            ..Piece::idle()
+        }
+    }
+
+    fn tags(b: &Batch) -> Vec<i16> {
+        b.iter().map(|p| p.jend).collect()
+    }
+
+    #[test]
+    fn whole_triangles_keep_the_source_layout() {
+        // S2: triangle k's halves in cell k of the group's two batches.
+        let mut p = Packer::new(Strategy::S2);
+        for k in 0..64 {
+            p.add(&[(Half::First, piece(k)), (Half::Second, piece(100 + k))]);
+        }
+        let (b, n) = p.finish();
+        assert_eq!((b.len(), n), (2, 128));
+        assert_eq!(tags(&b[0]), (0..64).collect::<Vec<_>>());
+        assert_eq!(tags(&b[1]), (100..164).collect::<Vec<_>>());
+        // S1: pair k = row k/4, columns 2(k%4) and 2(k%4)+1.
+        let mut p = Packer::new(Strategy::S1);
+        for k in 0..32 {
+            p.add(&[(Half::First, piece(k)), (Half::Second, piece(100 + k))]);
+        }
+        let (b, _) = p.finish();
+        assert_eq!(b.len(), 1);
+        for k in 0..32usize {
+            let (r, c) = (k / 4, 2 * (k % 4));
+            assert_eq!(b[0][8 * r + c].jend, k as i16);
+            assert_eq!(b[0][8 * r + c + 1].jend, 100 + k as i16);
+        }
+    }
+
+    #[test]
+    fn lone_pieces_leave_no_cell_idle() {
+        for s in [Strategy::S1, Strategy::S2] {
+            let mut p = Packer::new(s);
+            // 128 tiles, all of first halves: both sides fill.
+            for k in 0..128 {
+                p.add(&[(Half::First, piece(1 + k))]);
+            }
+            let (b, n) = p.finish();
+            assert_eq!((b.len(), n), (2, 128), "{s:?}");
+            let mut all: Vec<i16> = b.iter().flat_map(|b| tags(b)).collect();
+            assert!(
+                all.iter().all(|&t| t != Piece::idle().jend),
+                "{s:?}: idle cell"
+            );
+            all.sort();
+            assert_eq!(all, (1..129).collect::<Vec<_>>(), "{s:?}");
+            if s == Strategy::S2 {
+                // Each batch holds 64 consecutive pieces (of the shape order).
+                assert_eq!(tags(&b[0]), (1..65).collect::<Vec<_>>());
+            }
+        }
+    }
+}

@@ -86,7 +86,7 @@ fn rtl_png_equals_model_png() {
 
 #[test]
 fn chunked_render_keeps_the_image() {
-    // The ball's 10 batches in 5 kernel runs of 2: same image, re-entry costs cycles.
+    // The ball's batches in kernel runs of 2: same image, re-entry costs cycles.
     let d = scratch("render-chunks");
     let run = |chunk: &str, png: &str| {
         json(&ok(&[
@@ -105,14 +105,23 @@ fn chunked_render_keeps_the_image() {
     let one = run("2048", "one.png");
     let five = run("2", "five.png");
     assert_eq!(one["kernel"]["chunks"], 1);
-    assert_eq!(five["kernel"]["chunks"], 5);
+    let (batches, runs) = (
+        one["kernel"]["batches"].as_u64().unwrap(),
+        five["kernel"]["chunks"].as_u64().unwrap(),
+    );
+    // Every run but the last takes 2 batches; the last takes the rest of the scene.
+    assert!(
+        batches >= 6 && runs >= 3 && runs <= batches / 2,
+        "{batches} batches, {runs} runs"
+    );
+    assert_eq!(five["kernel"]["batches"].as_u64().unwrap(), batches);
     assert_eq!(one["kernel"]["fragments"], five["kernel"]["fragments"]);
     let (c1, c5) = (
         one["kernel"]["cycles"].as_u64().unwrap(),
         five["kernel"]["cycles"].as_u64().unwrap(),
     );
     // Per re-entry: contexts reloaded, the first batch's data not overlapped (~3 k cycles).
-    assert!(c5 > c1 && c5 - c1 < 4 * 4000, "{c1} → {c5}");
+    assert!(c5 > c1 && c5 - c1 < (runs - 1) * 4000, "{c1} → {c5}");
     assert_eq!(
         std::fs::read(d.join("one.png")).unwrap(),
         std::fs::read(d.join("five.png")).unwrap()
@@ -124,7 +133,7 @@ fn both_engines_agree_on_a_chunked_render() {
     // The RTL restarts its TinyRISC per chunk with the Z-buffer kept, as the model does.
     let r = ok(&[
         "render",
-        "builtin:icosphere:1",
+        "builtin:icosphere:2",
         "--engine",
         "both",
         "--size",
