@@ -103,7 +103,7 @@ pub struct RenderOptions {
     /// switch parts off (`--full-kernel`).
     pub full_kernel: bool,
     /// Batches per kernel run ([`CHUNK_BATCHES`]); a scene with more renders in chunks,
-    /// the Z-buffer kept between them. Even (S2 pairs); at least 2.
+    /// the Z-buffer kept between them; at least 2.
     pub chunk_batches: usize,
 }
 
@@ -436,7 +436,7 @@ pub fn render_with(
         analysis: crate::specialise::Analysis::default(),
         specialisation: None,
     };
-    let chunk_batches = (opts.chunk_batches.max(2) + 1) & !1;
+    let chunk_batches = opts.chunk_batches.max(2);
     // (shape key, pieces) of the current sort window.
     let mut window: Vec<(ShapeKey, Vec<(Half, Piece)>)> = Vec::new();
     let flush = |window: &mut Vec<(ShapeKey, Vec<(Half, Piece)>)>,
@@ -449,7 +449,6 @@ pub fn render_with(
         }
         for (_, p) in window.drain(..) {
             packer.add(&p);
-            // Whole S2 pairs only: `Packer` pushes a group's two batches together.
             if packer.batches.len() >= chunk_batches {
                 chunks.triangles = triangles;
                 chunks.run(&std::mem::take(&mut packer.batches), false)?;
@@ -640,12 +639,10 @@ impl Chunker<'_, '_, '_> {
     fn run(&mut self, batches: &[Box<pack::Batch>], last: bool) -> Result<(), KernelError> {
         let opts = self.opts;
         let cap = opts.chunk_batches.max(2) + 64;
-        // A packer step can overshoot CHUNK_BATCHES (a triangle of many pieces): split,
-        // keeping S2's pairs of batches together.
-        let step = match opts.strategy {
-            Strategy::S2 => cap & !1,
-            Strategy::S1 => cap,
-        };
+        // The last call can overshoot CHUNK_BATCHES (the packer's open batches): split.
+        // Batches are independent (every piece is complete in its FB record), so any
+        // split point is fine.
+        let step = cap;
         // More than one kernel run: this call is split, or more calls follow.
         let chunked = !last || batches.len() > step;
         if self.engine.is_none() {
