@@ -103,7 +103,7 @@ pub struct RenderOptions {
     /// switch parts off (`--full-kernel`).
     pub full_kernel: bool,
     /// Batches per kernel run ([`CHUNK_BATCHES`]); a scene with more renders in chunks,
-    /// the Z-buffer kept between them. Even (S2 pairs); at least 2.
+    /// the Z-buffer kept between them; at least 2.
     pub chunk_batches: usize,
 }
 
@@ -303,6 +303,13 @@ fn shape_key(pieces: &[(Half, Piece)], strategy: Strategy) -> ShapeKey {
             8 + (8.0 * (v as f64 / 8.0).log2()).round() as i64
         }
     };
+    if let [(h, p)] = pieces {
+        // A lone piece (a tile): exact sizes, so that the 64 consecutive tiles a batch
+        // takes differ as little as possible. Either half: the packer places it anywhere.
+        let _ = h;
+        let (r, a, b) = piece_widths(p);
+        return [r, a.max(b), a.min(b), 0, 0, 0];
+    }
     let (a, b) = (half(Half::First), half(Half::Second));
     let ka = [q(a.0), q(a.1), q(a.2)];
     let kb = [q(b.0), q(b.1), q(b.2)];
@@ -429,7 +436,7 @@ pub fn render_with(
         analysis: crate::specialise::Analysis::default(),
         specialisation: None,
     };
-    let chunk_batches = (opts.chunk_batches.max(2) + 1) & !1;
+    let chunk_batches = opts.chunk_batches.max(2);
     // (shape key, pieces) of the current sort window.
     let mut window: Vec<(ShapeKey, Vec<(Half, Piece)>)> = Vec::new();
     let flush = |window: &mut Vec<(ShapeKey, Vec<(Half, Piece)>)>,
@@ -442,7 +449,6 @@ pub fn render_with(
         }
         for (_, p) in window.drain(..) {
             packer.add(&p);
-            // Whole S2 pairs only: `Packer` pushes a group's two batches together.
             if packer.batches.len() >= chunk_batches {
                 chunks.triangles = triangles;
                 chunks.run(&std::mem::take(&mut packer.batches), false)?;
@@ -463,7 +469,18 @@ pub fn render_with(
                 rstats.triangles_rasterized += 1;
                 let pieces = setup_triangle(st, w, h, &opts.setup)?;
                 chunks.analysis.add(&pieces);
-                window.push((shape_key(&pieces, opts.strategy), pieces));
+                let firsts = pieces.iter().filter(|p| p.0 == Half::First).count();
+                if firsts <= 1 && pieces.len() - firsts <= 1 {
+                    window.push((shape_key(&pieces, opts.strategy), pieces));
+                } else {
+                    // A triangle cut into tiles: each tile is sorted (and so batched)
+                    // with tiles of its own shape, so the 64 cells, which advance row
+                    // by row together, get spans of equal length (docs/kernels.md §6).
+                    for p in pieces {
+                        let one = vec![p];
+                        window.push((shape_key(&one, opts.strategy), one));
+                    }
+                }
                 if window.len() >= SORT_WINDOW {
                     flush(&mut window, &mut packer, &mut chunks, rstats.triangles_in)?;
                 }
@@ -622,12 +639,10 @@ impl Chunker<'_, '_, '_> {
     fn run(&mut self, batches: &[Box<pack::Batch>], last: bool) -> Result<(), KernelError> {
         let opts = self.opts;
         let cap = opts.chunk_batches.max(2) + 64;
-        // A packer step can overshoot CHUNK_BATCHES (a triangle of many pieces): split,
-        // keeping S2's pairs of batches together.
-        let step = match opts.strategy {
-            Strategy::S2 => cap & !1,
-            Strategy::S1 => cap,
-        };
+        // The last call can overshoot CHUNK_BATCHES (the packer's open batches): split.
+        // Batches are independent (every piece is complete in its FB record), so any
+        // split point is fine.
+        let step = cap;
         // More than one kernel run: this call is split, or more calls follow.
         let chunked = !last || batches.len() > step;
         if self.engine.is_none() {
