@@ -303,10 +303,9 @@ fn shape_key(pieces: &[(Half, Piece)], strategy: Strategy) -> ShapeKey {
             8 + (8.0 * (v as f64 / 8.0).log2()).round() as i64
         }
     };
-    if let [(h, p)] = pieces {
+    if let [(_, p)] = pieces {
         // A lone piece (a tile): exact sizes, so that the 64 consecutive tiles a batch
         // takes differ as little as possible. Either half: the packer places it anywhere.
-        let _ = h;
         let (r, a, b) = piece_widths(p);
         return [r, a.max(b), a.min(b), 0, 0, 0];
     }
@@ -638,11 +637,10 @@ impl Chunker<'_, '_, '_> {
     /// One kernel run over `batches` (`last`: no more follow).
     fn run(&mut self, batches: &[Box<pack::Batch>], last: bool) -> Result<(), KernelError> {
         let opts = self.opts;
-        let cap = opts.chunk_batches.max(2) + 64;
         // The last call can overshoot CHUNK_BATCHES (the packer's open batches): split.
         // Batches are independent (every piece is complete in its FB record), so any
         // split point is fine.
-        let step = cap;
+        let step = opts.chunk_batches.max(2) + 64;
         // More than one kernel run: this call is split, or more calls follow.
         let chunked = !last || batches.len() > step;
         if self.engine.is_none() {
