@@ -1,5 +1,5 @@
 //! `morpho stats`: the source's results table (SOURCE.md §6) next to ours, measured on
-//! icospheres whose triangle counts match the source's meshes.
+//! icospheres whose triangle counts match the source's meshes, and on any meshes given.
 
 use crate::gen::Refill;
 use crate::render::{render, Engine, KernelError, RenderOptions};
@@ -34,6 +34,10 @@ const fn row(
         s2_tris,
     }
 }
+
+/// The frame size and clock the source's table assumes.
+pub const SOURCE_SIZE: (u32, u32) = (2300, 2300);
+pub const SOURCE_CLOCK_MHZ: f64 = 450.0;
 
 /// The source's table.
 pub const SOURCE: [SourceRow; 9] = [
@@ -71,7 +75,41 @@ pub const SOURCE: [SourceRow; 9] = [
 
 /// The source meshes an icosphere level stands in for (same triangle-count class).
 pub fn matched(level: u32) -> Vec<SourceRow> {
-    let tris = 20u64 << (2 * level);
+    matched_count(20u64 << (2 * level))
+}
+
+/// The source rows a scene is compared with: the source mesh it names (its file name
+/// holds the mesh's name, e.g. `bunny.ply`, `happy_buddha.tri`, `thorax-hip.ply`), else the
+/// meshes of its triangle-count class.
+pub fn matched_scene(spec: &str, triangles: u64) -> Vec<SourceRow> {
+    let stem = std::path::Path::new(spec)
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
+    let words: Vec<&str> = stem
+        .split(|c: char| !c.is_ascii_alphanumeric())
+        .filter(|w| !w.is_empty())
+        .collect();
+    let named: Vec<SourceRow> = SOURCE
+        .iter()
+        .copied()
+        .filter(|r| {
+            // Every word of the mesh's name but "and" ("thorax and hip": thorax, hip;
+            // "happy buddha": buddha alone is enough).
+            let key: Vec<&str> = r.mesh.split(' ').filter(|w| *w != "and").collect();
+            let last = key.last().copied().unwrap_or_default();
+            words.contains(&last) || key.iter().all(|k| words.contains(k))
+        })
+        .collect();
+    if !spec.starts_with("builtin:") && !named.is_empty() {
+        named
+    } else {
+        matched_count(triangles)
+    }
+}
+
+/// The source meshes of the triangle-count class of `tris`.
+pub fn matched_count(tris: u64) -> Vec<SourceRow> {
     let class = |t: u64| match t {
         0..=1_000 => 0,
         1_001..=10_000 => 1,
@@ -111,6 +149,9 @@ pub struct StatsOptions {
     /// Icosphere levels (2 = the ball's 320 triangles; 6 = 81 920, the bunny/horse class;
     /// 8 = 1 310 720, the buddha/thorax class).
     pub levels: Vec<u32>,
+    /// Scenes measured too (PLY, .tri, builtin:…), after the icospheres: each is compared
+    /// with the source mesh its file name names, else with its triangle-count class.
+    pub meshes: Vec<String>,
     pub strategies: Vec<Strategy>,
     pub sort: bool,
     pub refill: Refill,
@@ -123,6 +164,7 @@ impl Default for StatsOptions {
             size: (2300, 2300),
             clock_mhz: 450.0,
             levels: vec![2, 6],
+            meshes: Vec::new(),
             strategies: vec![Strategy::S1, Strategy::S2],
             sort: true,
             refill: Refill::Sync,
@@ -163,15 +205,19 @@ pub struct StatsRow {
     pub seconds: f64,
 }
 
-/// Measure every level × strategy.
+/// Measure every level and mesh × strategy.
 pub fn run_stats(
     o: &StatsOptions,
     mut progress: impl FnMut(&StatsRow),
 ) -> Result<Vec<StatsRow>, KernelError> {
     let mut rows = Vec::new();
-    for &level in &o.levels {
+    let scenes = o
+        .levels
+        .iter()
+        .map(|l| format!("builtin:icosphere:{l}"))
+        .chain(o.meshes.iter().cloned());
+    for spec in scenes {
         for &strategy in &o.strategies {
-            let spec = format!("builtin:icosphere:{level}");
             let opts = RenderOptions {
                 engine: Engine::Model,
                 strategy,
@@ -187,7 +233,7 @@ pub fn run_stats(
             let out = render(&spec, &opts)?;
             let k = out.report.kernel.expect("kernel stats");
             let sp = &k.speed[0];
-            let source = matched(level);
+            let source = matched_scene(&spec, out.report.triangles);
             let speedup = source
                 .iter()
                 .map(|s| {
@@ -200,9 +246,10 @@ pub fn run_stats(
                 })
                 .collect();
             let (w, h) = o.size;
+            // At the source's own frame size and clock, whatever ours are.
             let bounds: Vec<f64> = source
                 .iter()
-                .map(|s| fps_bound(s.triangles, o.size, o.clock_mhz))
+                .map(|s| fps_bound(s.triangles, SOURCE_SIZE, SOURCE_CLOCK_MHZ))
                 .collect();
             let over = source
                 .iter()
@@ -219,7 +266,7 @@ pub fn run_stats(
             let bound_cycles = (clear + k.fragments.div_ceil(2))
                 .max(out.report.triangles_rasterized * DMA_CYCLES_PER_TRIANGLE);
             let row = StatsRow {
-                scene: spec,
+                scene: spec.clone(),
                 triangles: out.report.triangles,
                 strategy,
                 cycles: k.cycles,
@@ -330,7 +377,8 @@ pub fn table(rows: &[StatsRow], o: &StatsOptions) -> String {
     }
     let _ = writeln!(
         s,
-        "\n'max fps' is the most any kernel on this machine could reach for the source's mesh:\n\
+        "\n'max fps' is the most any kernel on this machine could reach for the source's mesh\n\
+         (at the source's 2300x2300 and 450 MHz):\n\
          the Z-buffer clear needs W*H/2 cycles of the two ports and the DMA at least {} cycles\n\
          per triangle (3 unshared vertices of 6 16-bit values, one FB entry per cycle), whatever\n\
          the mesh covers. 'src/max' > 1: the source's figure exceeds it, so 1.5x the source is\n\
@@ -522,6 +570,22 @@ mod tests {
     }
 
     #[test]
+    fn meshes_match_by_name_then_by_class() {
+        let names = |spec: &str, t: u64| -> Vec<&str> {
+            matched_scene(spec, t).iter().map(|r| r.mesh).collect()
+        };
+        assert_eq!(names("scenes/bunny.ply", 5), ["bunny"]);
+        assert_eq!(names("/x/Happy_Buddha.tri", 5), ["happy buddha"]);
+        assert_eq!(names("buddha.ply", 5), ["happy buddha"]);
+        assert_eq!(names("thorax-hip.ply", 5), ["thorax and hip"]);
+        assert_eq!(names("foot_bones.ply", 5), ["foot bones"]);
+        // No name: the triangle-count class, as for the icospheres.
+        assert_eq!(names("scan.ply", 320), ["ball"]);
+        assert_eq!(names("builtin:icosphere:2", 320), ["ball"]);
+        assert!(names("thing.ply", 81_920).contains(&"bunny"));
+    }
+
+    #[test]
     fn bound_is_the_clear_or_the_dma() {
         // 2300x2300 clear = 2 645 000 cycles: 170.1 fps at 450 MHz, for small meshes.
         let small = fps_bound(320, (2300, 2300), 450.0);
@@ -534,7 +598,7 @@ mod tests {
         );
         // Every row of the source's table exceeds its bound (SOURCE.md §6).
         for r in SOURCE {
-            let b = fps_bound(r.triangles, (2300, 2300), 450.0);
+            let b = fps_bound(r.triangles, SOURCE_SIZE, SOURCE_CLOCK_MHZ);
             assert!(r.s1_fps > b && r.s2_fps > b, "{}: {b}", r.mesh);
         }
     }

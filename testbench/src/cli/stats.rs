@@ -1,5 +1,5 @@
 //! `morpho stats`: the source's results (SOURCE.md §6) next to the kernel's, on icospheres
-//! of matched triangle counts.
+//! of matched triangle counts and on any meshes given.
 
 use super::{parse_strategies, write_output, CliError};
 use kernels::stats::{run_stats, table, StatsOptions};
@@ -9,13 +9,20 @@ use kernels::stats::{run_stats, table, StatsOptions};
 ///
 /// Icosphere level 2 is the source's ball (320 triangles); level 6 (81,920) stands for the
 /// bunny/horse class, level 8 (1,310,720) for the happy buddha / thorax class. Each level
-/// and strategy is one model run; at 2300x2300 level 6 takes minutes, level 8 much longer.
+/// and strategy is one model run; at 2300x2300 level 6 takes seconds, level 8 about 20 s.
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:
   morpho stats
   morpho stats --size 1024x1024 --levels 2,4,6 --json stats.json
-  morpho stats --levels 2,6,8          # the 1.09 M-triangle class too (long)")]
+  morpho stats --levels 2,6,8          # the 1.09 M-triangle class too
+  morpho stats bunny.ply horse.ply     # real meshes, matched to the source's rows by name")]
 pub struct Args {
+    /// Meshes to measure too (PLY, .tri or builtin:…): each is compared with the source
+    /// mesh its file name names (bunny.ply, happy_buddha.tri, …), else with the source
+    /// meshes of its triangle-count class. Without --levels, only these are measured
+    #[arg(value_name = "MESH")]
+    meshes: Vec<String>,
+
     /// Image size WxH
     #[arg(long, value_name = "WxH", default_value = "2300x2300", value_parser = super::run::parse_size)]
     size: (u32, u32),
@@ -24,9 +31,9 @@ pub struct Args {
     #[arg(long, value_name = "MHZ", default_value_t = 450.0)]
     clock_mhz: f64,
 
-    /// Icosphere levels to measure (20·4^N triangles)
-    #[arg(long, value_name = "N,…", value_delimiter = ',', default_value = "2,6")]
-    levels: Vec<u32>,
+    /// Icosphere levels to measure (20·4^N triangles) [default: 2,6 when no MESH is given]
+    #[arg(long, value_name = "N,…", value_delimiter = ',')]
+    levels: Option<Vec<u32>>,
 
     /// Strategies to measure
     #[arg(long, value_name = "1,2", value_delimiter = ',', default_value = "1,2")]
@@ -42,14 +49,20 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    if let Some(l) = args.levels.iter().find(|&&l| l > 8) {
+    let levels = match &args.levels {
+        Some(l) => l.clone(),
+        None if args.meshes.is_empty() => vec![2, 6],
+        None => Vec::new(),
+    };
+    if let Some(l) = levels.iter().find(|&&l| l > 8) {
         return Err(CliError::Usage(format!("icosphere level {l}: at most 8")));
     }
     let strategies = parse_strategies(&args.strategies)?;
     let opts = StatsOptions {
         size: args.size,
         clock_mhz: args.clock_mhz,
-        levels: args.levels.clone(),
+        levels,
+        meshes: args.meshes.clone(),
         strategies,
         sort: !args.no_sort,
         ..StatsOptions::default()
