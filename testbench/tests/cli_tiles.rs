@@ -57,7 +57,7 @@ fn tiled_and_untiled_renders_match_the_reference() {
 
 #[test]
 fn bad_tile_sizes_are_usage_errors() {
-    for bad in ["0x4", "4x0", "4096x4", "4", "axb", "on"] {
+    for bad in ["0x4", "15x4", "16x0", "4096x4", "16x4096", "4", "axb", "on"] {
         let r = morpho(&[
             "render",
             "builtin:triangle",

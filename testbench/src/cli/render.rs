@@ -159,7 +159,9 @@ enum Tile {
     Size(u32, u32),
 }
 
-/// `WxR` of a tile, each side 1..=2048 (the setup's exact range), or `off`.
+/// `WxR` of a tile, or `off`. At most 2048 (the setup's exact range); at least 16 pixels
+/// wide, which bounds a triangle's pieces (all held at once while it is set up) to W·H/16
+/// (a 4096² frame: 1 Mi pieces, ~80 MB), where narrower tiles would only add row steps.
 fn parse_tile(s: &str) -> Result<Tile, String> {
     if s == "off" {
         return Ok(Tile::Off);
@@ -167,13 +169,13 @@ fn parse_tile(s: &str) -> Result<Tile, String> {
     let (w, r) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("expected WIDTHxROWS (e.g. 512x4) or off, found '{s}'"))?;
-    let num = |t: &str| match t.trim().parse::<u32>() {
-        Ok(v) if (1..=2048).contains(&v) => Ok(v),
+    let num = |t: &str, min: u32| match t.trim().parse::<u32>() {
+        Ok(v) if (min..=2048).contains(&v) => Ok(v),
         _ => Err(format!(
-            "tile side '{t}' must be an integer in 1..=2048 (in '{s}')"
+            "tile side '{t}' must be an integer in {min}..=2048 (in '{s}')"
         )),
     };
-    Ok(Tile::Size(num(w)?, num(r)?))
+    Ok(Tile::Size(num(w, 16)?, num(r, 1)?))
 }
 
 /// `WxH` within the hardware's viewport (the same limit the engines check).
