@@ -228,6 +228,9 @@ pub struct RenderReport {
     pub reference_seconds: Option<f64>,
     /// The scene-specialised kernel's switches (kernel engines only).
     pub specialisation: Option<crate::specialise::Specialisation>,
+    /// How triangle halves were cut into pieces (tiles, docs/kernels.md §3.2; kernel
+    /// engines only).
+    pub setup: Option<SetupOptions>,
 }
 
 /// The images and the report.
@@ -408,6 +411,7 @@ pub fn render_with(
                 error: None,
                 reference_seconds: Some(stats.render_seconds),
                 specialisation: None,
+                setup: None,
             },
             framebuffer: fb,
             reference: None,
@@ -551,6 +555,7 @@ pub fn render_with(
             error,
             reference_seconds: reference.as_ref().map(|r| r.1.render_seconds),
             specialisation: Some(specialisation),
+            setup: Some(opts.setup),
         },
         framebuffer: fb,
         reference: reference.map(|r| r.0),
@@ -1018,9 +1023,17 @@ impl RenderReport {
             } else {
                 String::new()
             };
+            let tiles = match &self.setup {
+                Some(o) if o.tile_rows > 0 => format!(
+                    " (tiles {}x{}, at least {} cycles each)",
+                    o.max_width, o.tile_rows, o.tile_work
+                ),
+                Some(_) => " (tiles off)".to_string(),
+                None => String::new(),
+            };
             let _ = writeln!(
                 s,
-                "cycles {} (Z clear {}), {} pieces in {} batches{chunks}, {:.1} cycles/triangle",
+                "cycles {} (Z clear {}), {} pieces{tiles} in {} batches{chunks}, {:.1} cycles/triangle",
                 k.cycles, k.clear_cycles, k.pieces, k.batches, k.cycles_per_triangle
             );
             for sp in &k.speed {

@@ -200,7 +200,7 @@ pub enum Half {
 
 /// How halves are cut into pieces (docs/kernels.md §3.2). The limits are performance and
 /// precision knobs, not correctness limits: any value ≤ 2048 keeps the arithmetic exact.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct SetupOptions {
     /// Rows per piece at most. The y-mantissa's rounding error grows with the distance
     /// from the reference row: ½·Δy/2^F units, 0.25/256 LSB at 512.

@@ -33,8 +33,23 @@ fn tiled_and_untiled_renders_match_the_reference() {
         if let Some(t) = tile {
             args.extend(["--tile", t]);
         }
-        ok(&args);
+        let text = ok(&args).stdout;
         let r = json(&out);
+        // The report says how the halves were cut.
+        let said = match name {
+            "small" => "(tiles 16x2, at least 8192 cycles each)",
+            "default" => "(tiles 512x4, at least 8192 cycles each)",
+            _ => "(tiles off)",
+        };
+        assert!(text.contains(said), "{name}: {text}");
+        let rows = if name == "off" {
+            0
+        } else if name == "small" {
+            2
+        } else {
+            4
+        };
+        assert_eq!(r["setup"]["tile_rows"], rows, "{name}: {}", r["setup"]);
         let e = &r["error"];
         assert_eq!(e["coverage_mismatches"], 0, "{name}: {e}");
         assert!(e["max_abs_error"].as_u64().unwrap() <= 1, "{name}: {e}");
