@@ -17,6 +17,16 @@ pub struct SourceRow {
     pub s2_tris: f64,
 }
 
+impl SourceRow {
+    /// The source's (fps, triangles/s) for `strategy`.
+    pub fn figures(&self, strategy: Strategy) -> (f64, f64) {
+        match strategy {
+            Strategy::S1 => (self.s1_fps, self.s1_tris),
+            Strategy::S2 => (self.s2_fps, self.s2_tris),
+        }
+    }
+}
+
 const fn row(
     mesh: &'static str,
     triangles: u64,
@@ -236,16 +246,9 @@ pub fn run_stats(
             let source = matched_scene(&spec, out.report.triangles);
             let speedup = source
                 .iter()
-                .map(|s| {
-                    let theirs = match strategy {
-                        Strategy::S1 => s.s1_tris,
-                        Strategy::S2 => s.s2_tris,
-                    };
-                    // Same scale: per triangle-count class, so compare per-triangle rates.
-                    sp.triangles_per_s / theirs
-                })
+                // Same scale: per triangle-count class, so compare per-triangle rates.
+                .map(|s| sp.triangles_per_s / s.figures(strategy).1)
                 .collect();
-            let (w, h) = o.size;
             // At the source's own frame size and clock, whatever ours are.
             let bounds: Vec<f64> = source
                 .iter()
@@ -254,16 +257,9 @@ pub fn run_stats(
             let over = source
                 .iter()
                 .zip(&bounds)
-                .map(|(s, b)| {
-                    let theirs = match strategy {
-                        Strategy::S1 => s.s1_fps,
-                        Strategy::S2 => s.s2_fps,
-                    };
-                    theirs / b
-                })
+                .map(|(s, b)| s.figures(strategy).0 / b)
                 .collect();
-            let clear = (w as u64 * h as u64).div_ceil(2);
-            let bound_cycles = (clear + k.fragments.div_ceil(2))
+            let bound_cycles = (k.clear_cycles + k.fragments.div_ceil(2))
                 .max(out.report.triangles_rasterized * DMA_CYCLES_PER_TRIANGLE);
             let row = StatsRow {
                 scene: spec.clone(),
@@ -350,10 +346,7 @@ pub fn table(rows: &[StatsRow], o: &StatsOptions) -> String {
             .zip(&r.source_fps_bound)
             .zip(&r.source_over_bound)
         {
-            let (fps, tris) = match r.strategy {
-                Strategy::S1 => (src.s1_fps, src.s1_tris),
-                Strategy::S2 => (src.s2_fps, src.s2_tris),
-            };
+            let (fps, tris) = src.figures(r.strategy);
             let _ = writeln!(
                 s,
                 "{:<22} {:>9} {:>3} | {:>9.0} {:>13.0} {:>9.1} {:>7.1} | {:>9} {:>13} {:>9} {:>13} {:>8} {:>9} {:>6.3} {:>7}",
