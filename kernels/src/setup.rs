@@ -453,10 +453,6 @@ pub fn setup_triangle(
     let max_width = opts.max_width.clamp(1, 2048) as i128;
     let cap = opts.max_rows.clamp(1, 2048) as i128;
     for h in halves(t, height) {
-        let (xmin, xmax) = extent(&h, h.ja, h.jb, t.bits);
-        if xmin.max(0) >= xmax.min(width as i128) {
-            continue;
-        }
         let band = if opts.tile_rows == 0 {
             cap
         } else {
