@@ -214,6 +214,12 @@ pub fn parse_strategies(numbers: &[u32]) -> Result<Vec<kernels::Strategy>, CliEr
         .collect()
 }
 
+/// The two sides of `AxB` (`x` or `X`), or the error naming the expected form.
+pub fn split_pair<'a>(s: &'a str, form: &str) -> Result<(&'a str, &'a str), String> {
+    s.split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected {form}, found '{s}'"))
+}
+
 /// A word address: decimal or 0x hex.
 pub fn parse_addr(s: &str) -> Result<u32, String> {
     let t = s.trim();

@@ -166,9 +166,7 @@ fn parse_tile(s: &str) -> Result<Tile, String> {
     if s == "off" {
         return Ok(Tile::Off);
     }
-    let (w, r) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("expected WIDTHxROWS (e.g. 512x4) or off, found '{s}'"))?;
+    let (w, r) = super::split_pair(s, "WIDTHxROWS (e.g. 512x4) or off")?;
     let num = |t: &str, min: u32| match t.trim().parse::<u32>() {
         Ok(v) if (min..=2048).contains(&v) => Ok(v),
         _ => Err(format!(
@@ -180,9 +178,7 @@ fn parse_tile(s: &str) -> Result<Tile, String> {
 
 /// `WxH` within the hardware's viewport (the same limit the engines check).
 fn parse_viewport(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("expected WxH (e.g. 256x256), found '{s}'"))?;
+    let (w, h) = super::split_pair(s, "WxH (e.g. 256x256)")?;
     let num = |t: &str| {
         t.trim()
             .parse::<u32>()

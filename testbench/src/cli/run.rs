@@ -66,9 +66,7 @@ pub struct Args {
 
 /// `WxH`, each side within the Z-buffer's limit (the model's [`ModuleConfig::z_side_error`]).
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', 'X'])
-        .ok_or_else(|| format!("expected WxH (e.g. 64x64), found '{s}'"))?;
+    let (w, h) = super::split_pair(s, "WxH (e.g. 64x64)")?;
     let num = |t: &str| {
         let v = t
             .trim()
