@@ -6,7 +6,7 @@
 use crate::format::F;
 use crate::setup::{Piece, CHANNELS};
 use model::isa::RcOp;
-use model::sim::array::{alu, shift};
+use model::sim::array::{alu, shift, Dec, B_IMM};
 
 /// One cell's registers, OUT and flags, and its overflow counter.
 #[derive(Clone, Debug, Default)]
@@ -70,6 +70,49 @@ impl Cell {
             }
         }
         if wo {
+            self.out = s;
+            self.z = s == 0;
+            self.n = (s as i32) < 0;
+        }
+    }
+
+    /// Execute a decoded context (predicated on the flags) with `fb` on the FB buses: what a
+    /// cell does with a broadcast context. Only the sources a kernel's setup uses: registers,
+    /// FBA/FBB, OUT and constants (neighbours read 0).
+    pub fn exec_dec(&mut self, d: &Dec, fb: u16) {
+        if !d.holds(self.z, self.n) {
+            return;
+        }
+        let a = match d.a {
+            k @ 0..=15 => self.r[k as usize],
+            30 => fb,
+            31 => self.out as u16,
+            _ => 0,
+        };
+        let b = match d.b {
+            B_IMM => d.imm,
+            k @ 0..=15 => self.r[k as usize],
+            20 | 21 => fb,
+            22 => self.out as u16,
+            _ => 0,
+        };
+        let r = alu(d.op, a, b, self.out);
+        if d.op == RcOp::Cmpab as u8 {
+            self.z = r == 0;
+            self.n = (r as i32) < 0;
+            return;
+        }
+        if d.op == RcOp::Keepp as u8 {
+            return;
+        }
+        let s = if d.sh == 0 { r } else { shift(r, d.shl, d.sh) };
+        if d.wr {
+            self.r[d.rd as usize & 15] = s as u16;
+            if s as i32 != s as u16 as i16 as i32 {
+                self.overflows += 1;
+            }
+        }
+        if d.wo {
             self.out = s;
             self.z = s == 0;
             self.n = (s as i32) < 0;
@@ -141,8 +184,11 @@ pub fn run_piece(p: &Piece, mut emit: impl FnMut(Fragment)) -> Cell {
             c.exec(Addab, Nout(dst), R(dst), Out, 0);
             c.exec(Addab, Nout(dst), R(dst), V(b0), 0);
         }
+        // The long and the short edge: left = min, right = max.
+        c.exec(Minab, Nout(3), R(2), R(0), 0);
+        c.exec(Maxab, Nout(0), R(2), R(0), 0);
         // Span [x0, x_last] clipped to the window; kk0 = (x0 − x_last)·step ≤ 0.
-        c.exec(Maxab, Nout(2), R(2), V(p.xlo), 0);
+        c.exec(Maxab, Nout(2), R(3), V(p.xlo), 0);
         c.exec(Minab, Nout(0), R(0), V(p.xhi), 0);
         c.exec(Decmt, Nout(0), R(0), V(0), 0);
         c.exec(Subab, Wr(6), R(2), R(0), 0);

@@ -19,62 +19,24 @@ pub const PIXEL_OPS: usize = 11;
 /// Row-block contexts after the pixel loop: the per-row fix-ups that end a row step
 /// (see [`fixup_contexts`]).
 pub const FIXUP: usize = PERIOD;
-/// Words per batch in external memory: two banks of 1024 16-bit entries, then the in-cell
-/// sort's input (256 entries of bank 0 at [`SORT_BASE`], docs/kernels.md §3.1).
-pub const BATCH_WORDS: u32 = 1024 + 128;
+/// Words per batch in external memory: the batch's setup mode (0: the cells set up the
+/// edges, docs/kernels.md §3.1; 1: the host sent them), then two banks of 1024 16-bit
+/// entries.
+pub const BATCH_WORDS: u32 = 1 + 1024;
 /// DMA chunk (words): a row step issues up to two, each busy for 2 × CHUNK cycles.
 pub const CHUNK: u32 = 128;
-/// Chunks per batch: 4 per bank, then the sort input.
-pub const CHUNKS: u32 = BATCH_WORDS / CHUNK;
-/// FB entry (bank 0) of the sort input: `SORT_BASE + 64·k + 8·row + col`, k = 0..2 the
-/// vertex y in input order, 3 the flags. The kernel needs an FB depth of 2048.
-pub const SORT_BASE: usize = 1024;
-/// FB depth the kernel needs.
-pub const FB_DEPTH: usize = 2048;
-/// Row-block contexts of the in-cell vertex sort, after the fix-ups.
-pub const SORT_CTX: usize = FIXUP + 2;
+/// Chunks per batch: 4 per bank; a cell-mode batch skips the last, bank 1's entries 0..255,
+/// which the cells write (docs/kernels.md §3.1). Bank 1 is stored from entry 256 on, then
+/// entries 0..255.
+pub const CHUNKS: u32 = 8;
+/// FB depth the kernel needs: one set holds a batch.
+pub const FB_DEPTH: usize = 1024;
+/// Row-block contexts of the in-cell setup that stay resident, after the fix-ups; the
+/// rest come in the setup image, loaded over the pixel loop at each batch start.
+pub const SETUP_CTX: usize = FIXUP + 2;
+/// Row-block contexts the pixel loop occupies (and the setup image is loaded over).
+pub const PIXEL_CTX_WORDS: usize = 8 * PERIOD;
 
-/// The in-cell vertex sort and edge denominators (docs/kernels.md §3.1), as row-block
-/// contexts (the same text in all 8 row sets), by name. r0..r2 the vertex y, r3 the flags
-/// `o·(1+h)`; results D_l in r6, D_r in r7.
-pub fn sort_contexts() -> Vec<(String, String)> {
-    let mut v: Vec<(String, String)> = Vec::new();
-    let mut add = |n: &str, t: &str| v.push((n.to_string(), t.to_string()));
-    add("LY0", "BYPAS r0 FBA nout");
-    add("LY1", "BYPAS r1 FBA nout");
-    add("LY2", "BYPAS r2 FBA nout");
-    add("LF", "BYPAS r3 FBA nout");
-    for (i, j) in [(0, 1), (1, 2)] {
-        // Compare, then an XOR swap predicated on y_i > y_j (strict: a stable sort).
-        add(&format!("C{i}{j}"), &format!("CMPAB r{i} r{j}"));
-        add(
-            &format!("X{i}{j}a"),
-            &format!("XORAB r{i} r{i} r{j} nout ?GT"),
-        );
-        add(
-            &format!("X{i}{j}b"),
-            &format!("XORAB r{j} r{i} r{j} nout ?GT"),
-        );
-        add(
-            &format!("X{i}{j}c"),
-            &format!("XORAB r{i} r{i} r{j} nout ?GT"),
-        );
-    }
-    // Every swap flips the orientation of the vertex order.
-    add("NF", "NEGAA r3 r3 nout ?GT");
-    add("DLONG", "SUBAB r4 r2 r0 nout");
-    add("DS1", "SUBAB r5 r1 r0 nout");
-    add("HT", "ANDAB out r3 #1");
-    add("DS2", "SUBAB r5 r2 r1 nout ?EQ");
-    add("MR", "CMPAB r3 #0");
-    add("SL0", "BYPAS r6 r5 nout");
-    add("SL1", "BYPAS r6 r4 nout ?GT");
-    add("SR0", "BYPAS r7 r4 nout");
-    add("SR1", "BYPAS r7 r5 nout ?GT");
-    add("OL", "BYPAS out r6");
-    add("OR", "BYPAS out r7");
-    v
-}
 /// Header words before the first batch: batch count, Z clear word, keep-Z flag (read by
 /// re-entrant kernels only), 1 reserved.
 pub const HEADER_WORDS: u32 = 4;
@@ -113,6 +75,9 @@ pub struct KernelParams {
     /// value `hi` once per row step instead: the pixel loop drops the channel's two ops and
     /// the row step its base computation (docs/kernels.md §10).
     pub interpolate: [bool; CHANNELS],
+    /// Sub-pixel bits S of the scene's coordinates (docs/kernels.md §2): the in-cell setup
+    /// computes in grid units.
+    pub subpixel_bits: u32,
     /// Re-entrant for chunked renders (docs/kernels.md §7): header word 2 ≠ 0 skips the
     /// Z-buffer clear, so a later chunk adds to the image of the earlier ones. Off, the
     /// program is unchanged (two instructions fewer).
@@ -127,6 +92,7 @@ impl Default for KernelParams {
             refill: Refill::Sync,
             frac_bits: format::F,
             interpolate: [true; CHANNELS],
+            subpixel_bits: 4,
             reentrant: false,
         }
     }
@@ -144,6 +110,9 @@ impl KernelParams {
 pub struct KernelSource {
     pub program: String,
     pub contexts: String,
+    /// The setup image's contexts (row block 0..31, loaded over the pixel loop at each
+    /// cell-mode batch start, docs/kernels.md §3.1).
+    pub setup_contexts: String,
     pub image: MemoryImage,
     /// One past the last word of the image (program + contexts).
     pub end: u32,
@@ -283,6 +252,8 @@ fn col_table(p: &KernelParams) -> ColTable {
     t.add("PB3", "PBRAN L3");
     // Batch init: y, step and the x-mantissas stay in registers for the whole batch.
     t.add("I_Y", "BYPSB r1 FBB nout");
+    // The in-cell setup's one column context: y_pre, from the record (column-major).
+    t.add("S_YP", crate::cellsetup::YPRE_TEXT);
     t.add("I_STEP", "BYPSB r7 FBB nout");
     for (c, name, text) in [
         (0, "I_MZ", "BYPAS r8 FBA nout"),
@@ -304,15 +275,18 @@ fn col_table(p: &KernelParams) -> ColTable {
     t.add("LD", "BYPSB r5 FBB nout");
     t.add("RR", "MULAB out FBA r6");
     t.add("KADD", "MACAB out FBA #1");
-    t.add("DIV", "DIVST out r5");
+    t.add("DIV", crate::cellsetup::DIV_TEXT);
     t.add("QNL", "MULAB r2 FBA r6 nout");
     t.add("AQL", "ADDAB r2 r2 OUT nout");
     t.add("B0L", "ADDAB r2 r2 FBB nout");
     t.add("QNR", "MULAB r0 FBA r6 nout");
     t.add("AQR", "ADDAB r0 r0 OUT nout");
     t.add("B0R", "ADDAB r0 r0 FBB nout");
+    // The two edges are the long and the short one: left = min, right = max.
+    t.add("EMIN", "MINAB r3 r2 r0 nout");
+    t.add("EMAX", "MAXAB r0 r2 r0 nout");
     // Span [x0, x_last] in the window; empty spans sleep on L1 before anything is scaled.
-    t.add("XLO", "MAXAB r2 r2 FBB nout");
+    t.add("XLO", "MAXAB r2 r3 FBB nout");
     t.add("XHI", "MINAB r0 r0 FBB nout");
     t.add("DEC0", "DECMT r0 r0 nout");
     t.add("KK", "SUBAB r6 r2 r0");
@@ -378,12 +352,19 @@ fn contexts_text(col: &ColTable, p: &KernelParams) -> String {
             }
         }
     }
-    for (k, (name, text)) in sort_contexts().iter().enumerate() {
-        let _ = writeln!(s, "// {name}");
-        for r in 0..8 {
-            let _ = write!(s, "set {},{r} {text}; ", SORT_CTX + k);
+    let setup = crate::cellsetup::program(p.subpixel_bits);
+    let _ = writeln!(
+        s,
+        "// ctx {SETUP_CTX}.. the in-cell setup's resident contexts (docs/kernels.md §3.1)."
+    );
+    for (k, c) in setup.ctxs.iter().enumerate() {
+        if c.region == crate::cellsetup::Region::Resident {
+            let _ = writeln!(s, "// {}", c.name);
+            for r in 0..8 {
+                let _ = write!(s, "set {},{r} {}; ", setup.ctx_number(k, SETUP_CTX), c.text);
+            }
+            s.push('\n');
         }
-        s.push('\n');
     }
     let _ = writeln!(
         s,
@@ -396,6 +377,28 @@ fn contexts_text(col: &ColTable, p: &KernelParams) -> String {
             let _ = write!(s, "set {k},{line} {text}; ");
         }
         s.push('\n');
+    }
+    s
+}
+
+/// The setup image: the in-cell setup's reloaded contexts, row block from 0 (SIMD: all 8
+/// row sets alike).
+fn setup_image_text(p: &KernelParams) -> String {
+    use crate::cellsetup::Region;
+    let setup = crate::cellsetup::program(p.subpixel_bits);
+    let mut s = String::from(
+        "// In-cell setup image (generated by kernels::gen; docs/kernels.md §3.1): loaded over\n\
+         // the pixel loop's contexts at each cell-mode batch start, then the pixel loop back.\n\
+         .block row\n",
+    );
+    for (k, c) in setup.ctxs.iter().enumerate() {
+        if c.region == Region::Reloaded {
+            let _ = writeln!(s, "// {}", c.name);
+            for r in 0..8 {
+                let _ = write!(s, "set {},{r} {}; ", setup.ctx_number(k, SETUP_CTX), c.text);
+            }
+            s.push('\n');
+        }
     }
     s
 }
@@ -443,42 +446,97 @@ impl<'a> Prog<'a> {
         }
     }
     /// Issue the next DMA chunk of the next batch into FB set `target`, if any is left.
-    /// $3 memory address, $4 chunks left, $5 FB entry; chunks 0..3 go to bank 0, 4..7 to 1.
+    /// $3 memory address, $4 chunks issued, $13 chunks of the batch (8, or 7 in cell
+    /// mode); chunk j < 4 goes to bank 0 entry 256·j, chunk j ≥ 4 to bank 1 entry
+    /// 256·(j − 3) mod 1024.
     fn dma_step(&mut self, target: u32) {
         let skip = self.fresh("_dskip");
         let b1 = self.fresh("_dbank1");
         let common = self.fresh("_dnext");
-        let ex = self.fresh("_dsort");
-        self.line(format!("beq $4, $0, {skip}"));
-        self.line("slti $6, $4, 2");
-        self.line(format!("bne $6, $0, {ex}"));
-        self.line("slti $6, $4, 6");
-        self.line(format!("bne $6, $0, {b1}"));
-        self.line(format!("ldfb $3,{target},0,$5,{CHUNK}"));
+        self.line(format!("beq $4, $13, {skip}"));
+        self.line("slti $6, $4, 4");
+        self.line(format!("beq $6, $0, {b1}"));
+        self.line("slli $6, $4, 8");
+        self.line(format!("ldfb $3,{target},0,$6,{CHUNK}"));
         self.line(format!("j {common}"));
         self.label(&b1);
-        self.line(format!("ldfb $3,{target},1,$5,{CHUNK}"));
-        self.line(format!("j {common}"));
-        // The last chunk: the sort input, bank 0 at SORT_BASE ($13).
-        self.label(&ex);
-        self.line(format!("ldfb $3,{target},0,$13,{CHUNK}"));
+        self.line("addi $6, $4, -3");
+        self.line("slli $6, $6, 8");
+        self.line("andi $6, $6, 1023");
+        self.line(format!("ldfb $3,{target},1,$6,{CHUNK}"));
         self.label(&common);
         self.line(format!("addi $3, $3, {CHUNK}"));
-        self.line(format!("addi $5, $5, {}", 2 * CHUNK));
-        self.line("andi $5, $5, 1023");
-        self.line("addi $4, $4, -1");
+        self.line("addi $4, $4, 1");
         self.label(&skip);
     }
-    /// Start the DMA job of the batch at $7 (chunk state $3, $4, $5), $7 moves on.
+    /// The in-cell setup of FB set `set` ([`crate::cellsetup::program`]).
+    fn setup(&mut self, p: &KernelParams, set: u32) {
+        use crate::cellsetup::{Step, INPUTS};
+        let prog = crate::cellsetup::program(p.subpixel_bits);
+        let n_img = prog.count(crate::cellsetup::Region::Reloaded);
+        self.line(format!("ldctx $14,0,row,0,{}", 8 * n_img));
+        let num = |k: usize| prog.ctx_number(k, SETUP_CTX);
+        for st in &prog.steps {
+            match *st {
+                Step::Load { ctx, input } => {
+                    let (sl, bank) = (INPUTS[input], 0);
+                    for line in 0..8 {
+                        let cmt = if line == 0 {
+                            format!("     // {}", prog.ctxs[ctx].name)
+                        } else {
+                            String::new()
+                        };
+                        self.line(format!(
+                            "sbcb {line},1,row,{},{set},{bank},{},2{cmt}",
+                            num(ctx),
+                            64 * sl + 8 * line
+                        ));
+                    }
+                }
+                Step::LoadYPre => self.fb("S_YP", slot::KR_YPRE, Bus::B, set),
+                Step::Op(k) => self.line(format!(
+                    "cbcast 0,0,row,{}     // {}",
+                    num(k),
+                    prog.ctxs[k].name
+                )),
+                Step::Div => {
+                    for _ in 0..16 {
+                        self.cb("DIV");
+                    }
+                }
+                Step::Write {
+                    ctx,
+                    to: (sl, bank),
+                } => {
+                    self.line(format!(
+                        "cbcast 0,0,row,{}     // {}",
+                        num(ctx),
+                        prog.ctxs[ctx].name
+                    ));
+                    for line in 0..8 {
+                        self.line(format!(
+                            "wfbi {line},col,{set},{bank},{}",
+                            64 * sl + 8 * line
+                        ));
+                    }
+                }
+                Step::AwaitImage => self.line("dwait"),
+                Step::ReloadPixelLoop => self.line(format!("ldctx $15,0,row,0,{PIXEL_CTX_WORDS}")),
+            }
+        }
+    }
+    /// Start the DMA job of the batch at $7 (chunk state $3, $4, $13), $7 moves on.
     fn dma_job(&mut self) {
-        self.line("move $3, $7");
-        self.line(format!("addi $4, $0, {CHUNKS}"));
-        self.line("addi $5, $0, 0");
+        // Word 0 of a batch is its setup mode (0 cells, 1 host): 7 or 8 chunks follow.
+        self.line("lw $13, 0($7)");
+        self.line("addi $3, $7, 1");
+        self.line("addi $4, $0, 0");
+        self.line(format!("addi $13, $13, {}", CHUNKS - 1));
         self.line(format!("addi $7, $7, {BATCH_WORDS}"));
     }
 }
 
-fn program_text(col: &ColTable, p: &KernelParams) -> String {
+fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
     let mut g = Prog {
         s: String::new(),
         col,
@@ -487,18 +545,20 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
     let _ = writeln!(
         g.s,
         "// Rendering kernel program (generated by kernels::gen; docs/kernels.md §5).\n\
-         // $2 batches left, $3/$4/$5 DMA chunk address/count/FB entry, $7 next batch,\n\
+         // $2 batches left, $3/$4/$13 DMA chunk address/chunks issued/chunks, $7 next batch,\n\
          // $1 awake count, $6 scratch, $9 Z clear word, $10 header,\n\
-         // $11 cells active at the last refill, $12 refill threshold.\n\
-         .equ HDR, {}\n.entry main",
-        p.data_base
+         // $11 cells active at the last refill, $12 refill threshold,\n\
+         // $8 the batch's setup mode, $14 the setup image, $15 the pixel loop's contexts.\n\
+         .equ HDR, {}\n.equ SETUP_IMAGE, {}\n.entry main",
+        p.data_base, setup_base
     );
     g.label("main");
     g.line("li $1, __ctx_row_base");
     g.line("ldctx $1,0,row,0,__ctx_row_words");
     g.line("li $1, __ctx_col_base");
     g.line("ldctx $1,0,col,0,__ctx_col_words");
-    g.line(format!("addi $13, $0, {SORT_BASE}"));
+    g.line("li $14, SETUP_IMAGE");
+    g.line("li $15, __ctx_row_base");
     g.line("li $10, HDR");
     g.line("lw $2, 0($10)");
     g.line("lw $9, 1($10)");
@@ -521,57 +581,29 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
         g.label(format!("batch_{s}"));
         // The rest of this batch's data (normally already loaded during the last batch).
         g.label(format!("fin_{s}"));
-        g.line(format!("beq $4, $0, go_{s}"));
+        g.line(format!("beq $4, $13, go_{s}"));
         g.dma_step(s);
         g.line(format!("j fin_{s}"));
         g.label(format!("go_{s}"));
+        g.line(format!("addi $8, $13, -{}", CHUNKS - 1));
         g.line("addi $2, $2, -1");
         g.line(format!("beq $2, $0, nonext_{s}"));
         g.dma_job();
         g.line(format!("j init_{s}"));
         g.label(format!("nonext_{s}"));
-        g.line("addi $4, $0, 0");
+        g.line("move $4, $13");
         g.label(format!("init_{s}"));
         // Wake every cell, load the registers that live for the whole batch, then put
         // every cell to sleep on L1: "needs its next row".
         g.cb("PT1");
         g.cb("PT2");
         g.cb("PT3");
-        // In-cell vertex sort → D_l, D_r, written over their (unsent) FB entries.
-        let sc = sort_contexts();
-        let sidx = |n: &str| SORT_CTX + sc.iter().position(|c| c.0 == n).expect("sort ctx");
-        for (k, n) in ["LY0", "LY1", "LY2", "LF"].iter().enumerate() {
-            for line in 0..8 {
-                let addr = SORT_BASE + 64 * k + 8 * line;
-                g.line(format!(
-                    "sbcb {line},1,row,{},{s},0,{addr},2     // {n}",
-                    sidx(n)
-                ));
-            }
-        }
-        for (i, j) in [(0, 1), (1, 2), (0, 1)] {
-            for n in ["C", "X_a", "X_b", "X_c"] {
-                let name = match n {
-                    "C" => format!("C{i}{j}"),
-                    _ => format!("X{i}{j}{}", &n[2..]),
-                };
-                g.line(format!("cbcast 0,0,row,{}     // {name}", sidx(&name)));
-            }
-            g.line(format!("cbcast 0,0,row,{}     // NF", sidx("NF")));
-        }
-        for n in [
-            "DLONG", "DS1", "HT", "DS2", "MR", "SL0", "SL1", "SR0", "SR1",
-        ] {
-            g.line(format!("cbcast 0,0,row,{}     // {n}", sidx(n)));
-        }
-        for (n, sl) in [("OL", slot::RRL_DL), ("OR", slot::KL_DR)] {
-            g.line(format!("cbcast 0,0,row,{}     // {n}", sidx(n)));
-            for line in 0..8 {
-                g.line(format!("wfbi {line},col,{s},1,{}", 64 * sl + 8 * line));
-            }
-        }
-        // (Test hook: sorted y in r0..r2, flags in r3, D_l/D_r in r6/r7 and the FB here.)
-        g.label(format!("_sorted_{s}"));
+        // In-cell setup (docs/kernels.md §3.1), unless the host sent the edges (mode 1).
+        g.line(format!("bne $8, $0, _hostset_{s}"));
+        g.setup(p, s);
+        // (Test hook: every edge value in the FB here.)
+        g.label(format!("_setup_{s}"));
+        g.label(format!("_hostset_{s}"));
         g.fb("I_Y", slot::KR_YPRE, Bus::B, s);
         g.fb("I_STEP", slot::MR_STEP, Bus::B, s);
         for (c, name, sl, bus) in [
@@ -584,6 +616,8 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
                 g.fb(name, sl, bus, s);
             }
         }
+        // The pixel loop's contexts are back (a cell-mode batch reloaded them).
+        g.line("dwait");
         g.cb("PB1");
         g.line("addi $11, $0, 0");
         // Refill: park the active cells (L3), wake the ones that need a row (L1), step them.
@@ -634,6 +668,8 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
             g.cb(aq);
             g.fb(b0, b0slot, Bus::B, s);
         }
+        g.cb("EMIN");
+        g.cb("EMAX");
         g.fb("XLO", slot::MYZ_XLO, Bus::B, s);
         g.fb("XHI", slot::MYR_XHI, Bus::B, s);
         g.cb("DEC0");
@@ -718,15 +754,18 @@ fn program_text(col: &ColTable, p: &KernelParams) -> String {
 pub fn generate(params: &KernelParams) -> Result<KernelSource, AsmError> {
     let col = col_table(params);
     let contexts = contexts_text(&col, params);
-    let program = program_text(&col, params);
+    let setup_contexts = setup_image_text(params);
     // Pass 1 places the contexts far away to learn the program's length (`li` is always
-    // two words, so the length does not depend on the addresses).
+    // two words, so the length does not depend on the addresses) and the images' sizes.
     let far = KernelOptions {
         ctx_base: 1 << 24,
         ..KernelOptions::default()
     };
     let k = build_kernel(
-        Some(Source::new("kernel.s", &program)),
+        Some(Source::new(
+            "kernel.s",
+            &program_text(&col, params, 1 << 25),
+        )),
         Some(Source::new("kernel.ctx", &contexts)),
         &far,
     )?;
@@ -741,15 +780,38 @@ pub fn generate(params: &KernelParams) -> Result<KernelSource, AsmError> {
                 .unwrap_or(0)
         })
         .unwrap_or(0);
+    let (row_words, col_words) = k
+        .contexts
+        .as_ref()
+        .map(|c| (c.row.len() as u32, c.col.len() as u32))
+        .unwrap_or((0, 0));
+    // Program, the resident contexts (row then column image), the setup image.
+    let ctx_base = prog_end.next_multiple_of(8);
+    let setup_base = (ctx_base + row_words + col_words).next_multiple_of(8);
+    let program = program_text(&col, params, setup_base);
     let opts = KernelOptions {
-        ctx_base: prog_end.next_multiple_of(8),
+        ctx_base,
         ..KernelOptions::default()
     };
-    let k = build_kernel(
+    let mut k = build_kernel(
         Some(Source::new("kernel.s", &program)),
         Some(Source::new("kernel.ctx", &contexts)),
         &opts,
     )?;
+    let img = build_kernel(
+        None,
+        Some(Source::new("setup.ctx", &setup_contexts)),
+        &KernelOptions {
+            ctx_base: setup_base,
+            ..KernelOptions::default()
+        },
+    )?;
+    k.image.segments.extend(
+        img.image
+            .segments
+            .into_iter()
+            .filter(|s| !s.words.is_empty()),
+    );
     let end = k.image.end() as u32;
     let contexts_used = k
         .contexts
@@ -759,6 +821,7 @@ pub fn generate(params: &KernelParams) -> Result<KernelSource, AsmError> {
     Ok(KernelSource {
         program,
         contexts,
+        setup_contexts,
         image: k.image,
         end,
         contexts_used,
@@ -806,6 +869,25 @@ mod tests {
             k.contexts_used
         );
         assert!(k.end < 0x1000, "kernel image ends at {:#x}", k.end);
+    }
+
+    #[test]
+    fn the_setup_fits_its_two_regions() {
+        use crate::cellsetup::{program, Region};
+        for s in 1..=4 {
+            let p = program(s);
+            assert!(p.count(Region::Reloaded) <= PERIOD, "S {s}");
+            assert!(SETUP_CTX + p.count(Region::Resident) <= 64, "S {s}");
+            let k = build(
+                None,
+                &KernelParams {
+                    subpixel_bits: s,
+                    ..KernelParams::default()
+                },
+            )
+            .expect("kernel assembles");
+            assert!(k.contexts_used.0 <= 64, "{:?}", k.contexts_used);
+        }
     }
 
     #[test]

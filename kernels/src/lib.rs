@@ -3,6 +3,7 @@
 //!
 //! - [`format`]: the fixed-point formats and their ranges.
 //! - [`setup`]: triangle → trapezoid pieces (edge walkers, attribute planes).
+//! - [`cellsetup`]: the edge setup the cells run at each batch start, and its host replica.
 //! - [`emu`]: a bit-exact software replica of one cell's arithmetic (the tests' oracle).
 //! - [`gen`]: the kernel sources (contexts + TinyRISC program), generated as text and
 //!   assembled by `model::asm`.
@@ -10,6 +11,7 @@
 //! - [`render`]: the whole pipeline on the model, with the measurements and the error
 //!   against the reference (`morpho render`).
 pub mod accuracy;
+pub mod cellsetup;
 pub mod emu;
 pub mod format;
 pub mod gen;

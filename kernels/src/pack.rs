@@ -160,44 +160,71 @@ impl Packer {
     }
 }
 
-/// A batch's two FB banks as memory words: entry `64·slot + 8·col + row` of bank b is
-/// half `e % 2` (low first) of word `b·512 + e / 2`.
-pub fn batch_words(b: &Batch, out: &mut Vec<u32>) {
+/// Which setup a batch's words carry (word 0 of the batch, docs/kernels.md §3.1).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SetupMode {
+    /// The cells compute the edge fields: the host sends the vertices in their place.
+    Cells = 0,
+    /// The host sends every field (a piece the cells cannot set up, or `--host-setup`).
+    Host = 1,
+}
+
+/// The mode a batch is sent in: the cells' unless a piece needs the host.
+pub fn setup_mode(b: &Batch, host_setup: bool) -> SetupMode {
+    if !host_setup && b.iter().all(|p| p.cell_ok) {
+        SetupMode::Cells
+    } else {
+        SetupMode::Host
+    }
+}
+
+fn put(words: &mut [u32], bank: usize, e: usize, v: i16) {
+    // Bank 1 from entry 256 on, then entries 0..255 (the DMA's order; cell mode stops there).
+    let e = if bank == 0 { e } else { (e + 768) % 1024 };
+    let w = &mut words[bank * 512 + e / 2];
+    let v = v as u16 as u32;
+    if e % 2 == 0 {
+        *w = (*w & 0xffff_0000) | v;
+    } else {
+        *w = (*w & 0xffff) | v << 16;
+    }
+}
+
+/// A batch as memory words: its setup mode, then the two FB banks: entry
+/// `e = 64·slot + 8·col + row` of bank 0 is half `e % 2` (low first) of word `1 + e/2`; bank
+/// 1 follows from entry 256 on, then entries 0..255 (the slots the cells write in cell
+/// mode, which the DMA then skips): word `513 + ((e + 768) mod 1024)/2`.
+/// In cell mode the edge slots carry the in-cell setup's inputs instead
+/// ([`crate::cellsetup::INPUTS`], row-major: entry `64·slot + 8·row + col`).
+pub fn batch_words(b: &Batch, host_setup: bool, out: &mut Vec<u32>) {
+    use crate::cellsetup::INPUTS;
     let start = out.len();
     out.resize(start + BATCH_WORDS as usize, 0);
-    let words = &mut out[start..];
+    let mode = setup_mode(b, host_setup);
+    out[start] = mode as u32;
+    let words = &mut out[start + 1..];
     for (cell, p) in b.iter().enumerate() {
         let (row, col) = (cell / 8, cell % 8);
         let mut slots = p.slots();
-        // D_l, D_r are not sent: the cells derive them from their sort (docs/kernels.md §3.1).
-        slots[slot::RRL_DL][1] = 0;
-        slots[slot::KL_DR][1] = 0;
-        for (k, pair) in slots.iter().enumerate() {
-            let e = 64 * k + 8 * col + row;
-            for bank in 0..2 {
-                let w = &mut words[bank * 512 + e / 2];
-                let v = pair[bank] as u16 as u32;
-                if e % 2 == 0 {
-                    *w = (*w & 0xffff_0000) | v;
-                } else {
-                    *w = (*w & 0xffff) | v << 16;
+        if mode == SetupMode::Cells {
+            // The cells write the edge fields over these entries.
+            for e in [crate::cellsetup::LONG, crate::cellsetup::SHORT] {
+                for (sl, bank) in [e.rr, e.q, e.k, e.b0, e.d] {
+                    slots[sl][bank as usize] = 0;
                 }
             }
         }
+        for (k, pair) in slots.iter().enumerate() {
+            let e = 64 * k + 8 * col + row;
+            for (bank, v) in pair.iter().enumerate() {
+                put(words, bank, e, *v);
+            }
+        }
     }
-    // The in-cell sort's input (docs/kernels.md §3.1): bank 0 entries 1024 + 64·k + 8·row
-    // + col (row-major, for row-line broadcasts), k = 0..2 the vertex y in input order,
-    // k = 3 the flags, after the two banks.
-    for (cell, p) in b.iter().enumerate() {
-        let vals = [p.vy[0], p.vy[1], p.vy[2], p.vflags];
-        for (k, v) in vals.iter().enumerate() {
-            let e = 64 * k + cell;
-            let w = &mut words[1024 + e / 2];
-            let v = *v as u16 as u32;
-            if e % 2 == 0 {
-                *w = (*w & 0xffff_0000) | v;
-            } else {
-                *w = (*w & 0xffff) | v << 16;
+    if mode == SetupMode::Cells {
+        for (cell, p) in b.iter().enumerate() {
+            for (v, sl) in p.cell_inputs().iter().zip(INPUTS) {
+                put(words, 0, 64 * sl + cell, *v);
             }
         }
     }
@@ -205,11 +232,11 @@ pub fn batch_words(b: &Batch, out: &mut Vec<u32>) {
 }
 
 /// Header + batches, to be placed at the kernel's data base.
-pub fn data_words(batches: &[Box<Batch>], clear_word: u32) -> Vec<u32> {
+pub fn data_words(batches: &[Box<Batch>], clear_word: u32, host_setup: bool) -> Vec<u32> {
     let mut v = Vec::with_capacity(HEADER_WORDS as usize + batches.len() * BATCH_WORDS as usize);
     v.extend_from_slice(&[batches.len() as u32, clear_word, 0, 0]);
     for b in batches {
-        batch_words(b, &mut v);
+        batch_words(b, host_setup, &mut v);
     }
     v
 }

@@ -102,6 +102,9 @@ pub struct RenderOptions {
     /// Run the general kernel even where the scene analysis (`kernels::specialise`) would
     /// switch parts off (`--full-kernel`).
     pub full_kernel: bool,
+    /// Send every batch with the host's edge setup (`--host-setup`), instead of letting the
+    /// cells compute the edges from the vertices (docs/kernels.md §3.1). Same image.
+    pub host_setup: bool,
     /// Batches per kernel run ([`CHUNK_BATCHES`]); a scene with more renders in chunks,
     /// the Z-buffer kept between them; at least 2.
     pub chunk_batches: usize,
@@ -135,6 +138,7 @@ impl Default for RenderOptions {
             full_kernel: false,
             lighting: None,
             chunk_batches: CHUNK_BATCHES,
+            host_setup: false,
         }
     }
 }
@@ -178,6 +182,9 @@ pub struct KernelStats {
     pub clear_cycles: u64,
     pub pieces: u64,
     pub batches: u64,
+    /// Batches whose edges the host set up (host mode: `--host-setup`, or a piece the
+    /// cells cannot set up); the others the cells set up (docs/kernels.md §3.1).
+    pub batches_host_setup: u64,
     /// Kernel runs: 1, or more for scenes of over [`CHUNK_BATCHES`] batches.
     pub chunks: u64,
     /// Fragments sent to the Z-buffer and on screen (= the reference's fragment count).
@@ -434,6 +441,8 @@ pub fn render_with(
         kernel: None,
         chunks: 0,
         batches: 0,
+        host_batches: 0,
+        bits,
         triangles: 0,
         poll: progress,
         analysis: crate::specialise::Analysis::default(),
@@ -497,7 +506,7 @@ pub fn render_with(
         chunks.run(&last, true)?;
     }
     drop(last);
-    let (n_chunks, n_batches) = (chunks.chunks, chunks.batches);
+    let (n_chunks, n_batches, n_host) = (chunks.chunks, chunks.batches, chunks.host_batches);
     let specialisation = chunks
         .specialisation
         .take()
@@ -538,6 +547,7 @@ pub fn render_with(
     );
     stats.profile = out.profile;
     stats.chunks = n_chunks;
+    stats.batches_host_setup = n_host;
     let reference = reference(opts.compare)?;
     let error = reference.as_ref().map(|(r, s)| compare(&fb, &depth, r, s));
     Ok(RenderOutput {
@@ -630,6 +640,9 @@ struct Chunker<'a, 'b, 'c> {
     kernel: Option<gen::KernelSource>,
     chunks: u64,
     batches: u64,
+    host_batches: u64,
+    /// Sub-pixel bits S (the in-cell setup computes in grid units).
+    bits: u32,
     triangles: u64,
     poll: &'b mut RenderPoll<'c>,
     /// The scene's pieces so far (`kernels::specialise`), fed as they are set up.
@@ -658,6 +671,7 @@ impl Chunker<'_, '_, '_> {
                 unroll: opts.unroll,
                 refill: opts.refill,
                 frac_bits: opts.setup.frac_bits,
+                subpixel_bits: self.bits,
                 reentrant: chunked,
                 ..gen::KernelParams::default()
             };
@@ -719,7 +733,11 @@ impl Chunker<'_, '_, '_> {
         // the background (`chunks` of an empty slice would run nothing).
         let empty = batches.is_empty().then_some(batches);
         for part in batches.chunks(step).chain(empty) {
-            let mut data = pack::data_words(part, clear);
+            let mut data = pack::data_words(part, clear, opts.host_setup);
+            self.host_batches += part
+                .iter()
+                .filter(|b| pack::setup_mode(b, opts.host_setup) == pack::SetupMode::Host)
+                .count() as u64;
             data[2] = (self.chunks > 0) as u32;
             engine.run_chunk(&data, &mut |name: &str, c: u64| poll(name, c, triangles))?;
             self.chunks += 1;
@@ -922,6 +940,7 @@ fn kernel_stats(
         clear_cycles: clear,
         pieces,
         batches,
+        batches_host_setup: 0,
         chunks: 1,
         fragments,
         fragments_per_cycle: fragments as f64 / cycles.max(1) as f64,
@@ -1036,6 +1055,12 @@ impl RenderReport {
                 "cycles {} (Z clear {}), {} pieces{tiles} in {} batches{chunks}, {:.1} cycles/triangle",
                 k.cycles, k.clear_cycles, k.pieces, k.batches, k.cycles_per_triangle
             );
+            let _ = writeln!(
+                s,
+                "edge setup: {} batches in the cells, {} on the host",
+                k.batches - k.batches_host_setup,
+                k.batches_host_setup
+            );
             for sp in &k.speed {
                 let _ = writeln!(
                     s,
@@ -1124,15 +1149,19 @@ pub fn machine_for_triangles(
     height: u32,
     strategy: Strategy,
     setup: &SetupOptions,
+    host_setup: bool,
 ) -> Result<(Machine, gen::KernelSource, Vec<Box<pack::Batch>>), KernelError> {
     let mut packer = Packer::new(strategy);
     for st in tris {
         packer.add(&setup_triangle(st, width, height, setup)?);
     }
     let (batches, _) = packer.finish();
-    let kernel = gen::build(None, &gen::KernelParams::default())
-        .map_err(|e| KernelError::Asm(e.to_string()))?;
-    let data = pack::data_words(&batches, format::clear_word([0, 0, 0]));
+    let params = gen::KernelParams {
+        subpixel_bits: tris.first().map_or(4, |t| t.fixed.bits),
+        ..gen::KernelParams::default()
+    };
+    let kernel = gen::build(None, &params).map_err(|e| KernelError::Asm(e.to_string()))?;
+    let data = pack::data_words(&batches, format::clear_word([0, 0, 0]), host_setup);
     let mut image = kernel.image.clone();
     let data_end = kernel.data_base as usize + data.len();
     image.segments.push(Segment {
@@ -1156,9 +1185,16 @@ pub fn render_triangles(
     width: u32,
     height: u32,
     strategy: Strategy,
+    host_setup: bool,
 ) -> Result<(Vec<u16>, Vec<u32>), KernelError> {
-    let (mut m, _, _) =
-        machine_for_triangles(tris, width, height, strategy, &SetupOptions::default())?;
+    let (mut m, _, _) = machine_for_triangles(
+        tris,
+        width,
+        height,
+        strategy,
+        &SetupOptions::default(),
+        host_setup,
+    )?;
     let run = m.run(200_000_000)?;
     if run.outcome == Outcome::CycleLimit {
         return Err(KernelError::CycleLimit(run.cycles));

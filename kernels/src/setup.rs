@@ -12,14 +12,13 @@
 //! vertex sort, same middle-vertex side test, same row ranges, and per edge the same
 //! `ceil((XA·D + (Yc−YA)·DX − ½·D) / (one·D))`, carried from row to row by an integer DDA.
 //!
-//! This runs on the host for now (the setup "stage A" of docs/kernels.md): the cells receive
-//! the finished piece records. Everything a piece holds is a 16-bit integer, so moving the
-//! setup into the cells changes where these numbers are computed, not what they are.
-//!
-//! Except the vertex sort: a piece also carries its triangle's vertex y in input order and
-//! an orientation/half flag ([`Piece::vy`], [`Piece::vflags`]); the cells sort them and
-//! compute `dl`, `dr`, which the host does not send ([`cell_sort`] replicates it; the host
-//! still sorts internally for everything else).
+//! The host runs this for every piece, but in a batch in *cell mode* it sends only the
+//! triangle's vertices ([`Piece::vx`], [`Piece::vy`]):
+//! the cells sort them and compute both edge walkers themselves ([`crate::cellsetup`]),
+//! exactly these values. The host keeps the tiling (row ranges, x windows) and the
+//! attribute planes, and a piece whose in-cell computation would not give its values
+//! ([`Piece::cell_ok`]: coordinates beyond 16 bits, far off screen) sends its batch in
+//! host mode, with every value computed here.
 
 use crate::format::{self, fits16, K12, MAX_EXP};
 use scene::raster::FixedTriangle;
@@ -36,15 +35,17 @@ pub const CHANNELS: usize = 4;
 /// state, which the asynchronous refill needs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Piece {
-    /// Left edge: denominator D = ΔY (grid units), rr = ΔX mod D, q = ⌊ΔX/ΔY⌋ (pixels per
-    /// row), and the offsets k = D − 1 − E0 − rr and b0 = b(first row) − q, where E0 is the
-    /// walker's error term at the first row.
+    /// Edge 1, the triangle's long edge (v0 → v2): denominator D = ΔY (grid units),
+    /// rr = ΔX mod D, q = ⌊ΔX/ΔY⌋ (pixels per row), and the offsets k = D − 1 − E0 − rr and
+    /// b0 = b(first row) − q, where E0 is the walker's error term at the first row. (The
+    /// `l`/`r` names and slots predate the long/short order: the row step takes the min and
+    /// max of the two bounds, so which edge is on the left does not matter.)
     pub dl: i16,
     pub rrl: i16,
     pub kl: i16,
     pub ql: i16,
     pub b0l: i16,
-    /// Right edge, same fields.
+    /// Edge 2, the half's short edge (v0 → v1 or v1 → v2), same fields.
     pub dr: i16,
     pub rrr: i16,
     pub kr: i16,
@@ -68,14 +69,14 @@ pub struct Piece {
     /// `hi·2^F + lo`. Depth has no `lo` (one unit of depth error is invisible).
     pub b0hi: [i16; CHANNELS],
     pub b0lo: [i16; CHANNELS],
-    /// *Raw input of the in-cell sort* (docs/kernels.md §3.1): the triangle's vertex y
-    /// (grid units) in input order, unsorted. The cells sort them and derive `dl`, `dr`
-    /// from the result; the host does not send `dl`, `dr`.
+    /// *Raw input of the in-cell setup* (docs/kernels.md §3.1): the triangle's vertex x, y
+    /// (grid units, 1/2^S pixel) in input order, unsorted.
+    pub vx: [i16; 3],
     pub vy: [i16; 3],
-    /// `o·(1 + h)`: o = ±1 the sign of the input order's cross product
-    /// `(x1−x0)(y2−y0) − (y1−y0)(x2−x0)` (never 0 for a piece), h = 0 for the first half,
-    /// 1 for the second. 0 for an idle cell.
-    pub vflags: i16,
+    /// The cells compute exactly this piece's edge fields from `vx`, `vy` and `y_pre` with no 16-bit overflow ([`crate::cellsetup::run`]): its batch may go in
+    /// cell mode. False when a vertex lies beyond the 16-bit grid or an intermediate would
+    /// not fit; such a batch is sent in host mode.
+    pub cell_ok: bool,
 }
 
 /// Slots of the per-cell table in a frame-buffer set: slot k holds `(bank 0, bank 1)`
@@ -143,8 +144,15 @@ impl Piece {
             step: 1,
             dl: 1,
             dr: 1,
+            cell_ok: true,
             ..Piece::default()
         }
+    }
+
+    /// The in-cell setup's inputs, in [`crate::cellsetup::INPUTS`] order.
+    pub fn cell_inputs(&self) -> [i16; 6] {
+        let (x, y) = (self.vx, self.vy);
+        [y[0], y[1], y[2], x[0], x[1], x[2]]
     }
 
     /// Row count.
@@ -153,40 +161,18 @@ impl Piece {
     }
 
     /// The left and right pixel bounds at row `y_pre + n` (n ≥ 1), as the cells compute
-    /// them.
+    /// them: the min and max of the two edges' bounds.
     pub fn bounds(&self, n: i64) -> (i64, i64) {
         let b = |b0: i16, q: i16, rr: i16, k: i16, d: i16| {
             let (b0, q, rr, k, d) = (b0 as i64, q as i64, rr as i64, k as i64, d.max(1) as i64);
             b0 + q * n + (rr * n + k).div_euclid(d)
         };
-        (
+        let (e1, e2) = (
             b(self.b0l, self.ql, self.rrl, self.kl, self.dl),
             b(self.b0r, self.qr, self.rrr, self.kr, self.dr),
-        )
+        );
+        (e1.min(e2), e1.max(e2))
     }
-}
-
-/// What the cells compute from a piece's raw input `(vy, vflags)` (docs/kernels.md §3.1),
-/// replicated on the host for the tests: the compare-swap network (0,1), (1,2), (0,1) on y
-/// (swap when strictly greater, hence stable, the reference's order), the flag's sign
-/// flipped on every swap, and then the edge denominators. Returns the sorted y, the sorted
-/// flag and `(D_l, D_r)`.
-pub fn cell_sort(vy: [i16; 3], vflags: i16) -> ([i16; 3], i16, (i16, i16)) {
-    let (mut y, mut f) = (vy, vflags);
-    for (i, j) in [(0, 1), (1, 2), (0, 1)] {
-        if y[i] > y[j] {
-            y.swap(i, j);
-            f = f.wrapping_neg();
-        }
-    }
-    let long = y[2].wrapping_sub(y[0]);
-    let short = if f & 1 == 0 {
-        y[2].wrapping_sub(y[1])
-    } else {
-        y[1].wrapping_sub(y[0])
-    };
-    let d = if f > 0 { (long, short) } else { (short, long) };
-    (y, f, d)
 }
 
 /// Which half of its triangle a piece belongs to.
@@ -357,12 +343,14 @@ impl Planes {
 /// A half triangle before it is cut into pieces.
 #[derive(Clone, Copy, Debug)]
 struct HalfSpec {
-    /// Input-order vertex y and the input order's orientation (±1), for the in-cell sort.
-    vy: [i16; 3],
-    orient: i16,
+    /// Input-order vertices (grid units) for the in-cell setup, if they fit 16 bits.
+    v: Option<([i16; 3], [i16; 3])>,
     half: Half,
     left: Edge,
     right: Edge,
+    /// The same two edges as the record holds them: the long one first.
+    long: Edge,
+    short: Edge,
     /// Rows [ja, jb), already clipped to the screen.
     ja: i128,
     jb: i128,
@@ -404,23 +392,18 @@ fn halves(t: &FixedTriangle, height: u32) -> Vec<HalfSpec> {
         out.push(HalfSpec {
             // Relative to the (order-independent) mean: D needs differences only, and every
             // difference is at most the long edge's D, which every piece checks fits 16 bits.
-            vy: {
-                let y = t.y.map(|v| v as i128);
-                let mean = (y[0] + y[1] + y[2]).div_euclid(3);
-                y.map(|v| (v - mean).clamp(-32768, 32767) as i16)
-            },
-            orient: {
-                let (x, y) = (t.x.map(|v| v as i128), t.y.map(|v| v as i128));
-                let c = (x[1] - x[0]) * (y[2] - y[0]) - (y[1] - y[0]) * (x[2] - x[0]);
-                if c > 0 {
-                    1
-                } else {
-                    -1
-                }
+            v: {
+                let fit = |a: [i64; 3]| -> Option<[i16; 3]> {
+                    let v: Vec<i16> = a.iter().filter_map(|&c| i16::try_from(c).ok()).collect();
+                    v.try_into().ok()
+                };
+                fit(t.x).zip(fit(t.y))
             },
             half: which,
             left,
             right,
+            long,
+            short: s,
             ja,
             jb,
         });
@@ -591,9 +574,10 @@ fn fit(
     if reach_x.max(reach_y) << e > K12 as i128 {
         return no;
     }
+    let (vx, vy) = h.v.unwrap_or_default();
     let mut p = Piece {
-        vy: h.vy,
-        vflags: h.orient * if h.half == Half::First { 1 } else { 2 },
+        vx,
+        vy,
         step: 1 << e,
         xlo: xlo as i16,
         xhi: xhi as i16,
@@ -601,7 +585,7 @@ fn fit(
     };
     let jp = ja - 1;
     let rows = jb - ja;
-    for (is_left, edge) in [(true, &h.left), (false, &h.right)] {
+    for (is_left, edge) in [(true, &h.long), (false, &h.short)] {
         let (b, e0) = edge.state(ja, bits);
         let (d, q, rr) = (edge.d(), edge.q(), edge.rr());
         let k = d - 1 - e0 - rr;
@@ -629,13 +613,9 @@ fn fit(
             return no;
         }
     }
-    debug_assert_eq!(
-        cell_sort(p.vy, p.vflags).2,
-        (p.dl, p.dr),
-        "in-cell sort input"
-    );
     p.y_pre = jp as i16;
     p.jend = jb as i16;
+    p.cell_ok = h.v.is_some() && cell_setup_matches(&p, bits);
     p.xref = xref as i16;
     p.yref = yref as i16;
     let one = (1i64 << f) as f64;
@@ -688,6 +668,22 @@ fn fit(
         }
     }
     Ok(p)
+}
+
+/// Whether the cells' own setup of `p` ([`crate::cellsetup`]) writes exactly its edge
+/// fields, with no 16-bit overflow.
+pub fn cell_setup_matches(p: &Piece, bits: u32) -> bool {
+    use crate::cellsetup::{program, run, LONG, SHORT};
+    let w = run(program(bits), p.cell_inputs(), p.y_pre);
+    let at = |(sl, b): (usize, u32)| w.fb[sl][b as usize];
+    w.overflows == 0
+        && [LONG, SHORT]
+            .iter()
+            .zip([
+                (p.rrl, p.ql, p.kl, p.b0l, p.dl),
+                (p.rrr, p.qr, p.kr, p.b0r, p.dr),
+            ])
+            .all(|(e, v)| (at(e.rr), at(e.q), at(e.k), at(e.b0), at(e.d)) == v)
 }
 
 #[cfg(test)]

@@ -353,6 +353,10 @@ pub struct Row {
     pub coverage_mismatches: u64,
     pub max_abs_error: u32,
     pub overflow_events: u64,
+    /// Batches set up in the cells and by the host (docs/kernels.md §3.1): a case whose
+    /// coordinates leave the 16-bit grid sends its batches in host mode.
+    pub batches_cells: u64,
+    pub batches_host: u64,
     /// Covered pixels whose colour differs from the reference's (the tie cases' measure).
     pub pixels_differing: u64,
     /// The load error's message (LoadError cases).
@@ -418,6 +422,8 @@ pub fn run_case(c: &Case, strategy: Strategy) -> Result<Row, KernelError> {
         coverage_mismatches: 0,
         max_abs_error: 0,
         overflow_events: 0,
+        batches_cells: 0,
+        batches_host: 0,
         pixels_differing: 0,
         error: None,
         pass: false,
@@ -441,6 +447,8 @@ pub fn run_case(c: &Case, strategy: Strategy) -> Result<Row, KernelError> {
             row.coverage_mismatches = e.coverage_mismatches;
             row.max_abs_error = e.max_abs_error;
             row.overflow_events = k.overflow_events;
+            row.batches_cells = k.batches - k.batches_host_setup;
+            row.batches_host = k.batches_host_setup;
             row.pixels_differing = e.pixels_differing;
             if c.expect == Expect::TieAnyWinner {
                 // Every covered pixel has a colour the reference has somewhere (one of
@@ -514,7 +522,7 @@ pub fn run_all() -> Result<Vec<Row>, KernelError> {
 /// The table of `morpho stiff`.
 pub fn table(rows: &[Row]) -> String {
     let mut s = format!(
-        "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>6} {:>8} {:<7} {}\n",
+        "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>6} {:>8} {:>10} {:<7} {}\n",
         "case",
         "st",
         "in",
@@ -524,13 +532,14 @@ pub fn table(rows: &[Row]) -> String {
         "max err",
         "differ",
         "overflow",
+        "cells/host",
         "verdict",
         "checks"
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>6} {:>8} {:<7} {}{}",
+            "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>6} {:>8} {:>10} {:<7} {}{}",
             r.case,
             r.strategy,
             r.triangles_in,
@@ -540,6 +549,7 @@ pub fn table(rows: &[Row]) -> String {
             r.max_abs_error,
             r.pixels_differing,
             r.overflow_events,
+            format!("{}/{}", r.batches_cells, r.batches_host),
             if r.pass { "pass" } else { "FAIL" },
             r.checks,
             r.error

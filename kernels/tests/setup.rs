@@ -32,6 +32,8 @@ struct Check {
     colour_diff: u64,
     max_err: i32,
     overflows: u64,
+    /// Every piece can be set up by the cells (docs/kernels.md §3.1).
+    cell_ok: bool,
 }
 
 fn check(st: &ScreenTriangle, w: u32, h: u32, opts: &SetupOptions) -> Check {
@@ -49,6 +51,7 @@ fn check(st: &ScreenTriangle, w: u32, h: u32, opts: &SetupOptions) -> Check {
         colour_diff: 0,
         max_err: 0,
         overflows: 0,
+        cell_ok: pieces.iter().all(|(_, p)| p.cell_ok),
     };
     for (_, p) in &pieces {
         let cell = run_piece(p, |f| {
@@ -119,6 +122,23 @@ proptest! {
             let r = check(&st, 80, 64, &opts);
             prop_assert_eq!(r.overflows, 0);
             prop_assert!(r.max_err <= 1);
+            prop_assert!(r.cell_ok, "a piece the cells cannot set up");
+        }
+    }
+
+    /// Triangles anywhere on a 2047 × 2047 screen (S = 4: the largest grid): the cells set
+    /// up every piece, with the host's exact values (`cellsetup::run`, the model's ALU).
+    #[test]
+    fn the_cells_set_up_every_on_screen_triangle(
+        pts in prop::array::uniform3(prop::array::uniform2(0.0f64..2047.0)),
+        mode in 0u8..2,
+    ) {
+        let col = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+        if let Some(st) = tri(pts, [0.1, 0.5, 0.9], col, 4) {
+            let opts = if mode == 0 { SetupOptions::default() } else { SetupOptions::untiled() };
+            for (_, p) in setup_triangle(&st, 2047, 2047, &opts).expect("setup") {
+                prop_assert!(p.cell_ok, "{:?}: {p:?}", st.fixed);
+            }
         }
     }
 }

@@ -1,11 +1,14 @@
-//! The in-cell vertex sort (docs/kernels.md §3.1): the host sends each triangle's vertices
-//! in input order, the cells sort them by y (predicated compare-swaps) and derive the edge
-//! denominators the row step uses. Checks: every vertex order renders the same Z-buffer,
-//! with the reference's coverage; the cells' sorted values equal a host sort.
+//! The in-cell setup (docs/kernels.md §3.1): the host sends each triangle's vertices in
+//! input order, the cells sort them by y (predicated compare-swaps) and compute both edge
+//! walkers the row step uses. Checks: every vertex order renders the same Z-buffer, with
+//! the reference's coverage, and the same as with the host's setup; the cells write
+//! exactly the host setup's values.
 
+use kernels::cellsetup::{LONG, SHORT};
+use kernels::pack::SetupMode;
 use kernels::pack::Strategy;
 use kernels::render::{machine_for_triangles, render_triangles};
-use kernels::setup::{cell_sort, slot, SetupOptions};
+use kernels::setup::SetupOptions;
 use scene::raster::{self, FixedTriangle};
 use scene::render::{ScreenTriangle, ScreenVertex};
 use std::collections::BTreeSet;
@@ -113,10 +116,16 @@ fn every_vertex_order_renders_the_same_zbuffer_with_the_reference_coverage() {
             .flat_map(|t| raster::coverage(&t.fixed, W, H))
             .collect();
         for s in [Strategy::S2, Strategy::S1] {
+            let host = render_triangles(scene, W, H, s, true).expect("render");
             let mut first: Option<(Vec<u16>, Vec<u32>)> = None;
             for p in PERMS {
                 let tris: Vec<_> = scene.iter().map(|t| permuted(t, p)).collect();
-                let z = render_triangles(&tris, W, H, s).expect("render");
+                let z = render_triangles(&tris, W, H, s, false).expect("render");
+                assert!(
+                    z == host,
+                    "scene {n} S{} order {p:?}: differs from the host's setup",
+                    s.number()
+                );
                 let got: BTreeSet<(u32, u32)> = (0..W * H)
                     .filter(|&i| z.0[i as usize] > 0)
                     .map(|i| (i % W, i / W))
@@ -141,7 +150,7 @@ fn every_vertex_order_renders_the_same_zbuffer_with_the_reference_coverage() {
 }
 
 #[test]
-fn cells_sort_like_the_host() {
+fn cells_set_up_like_the_host() {
     // 64 cells' worth of triangles: random ones in all vertex orders, so the first batch
     // holds every permutation class and ties.
     let mut r = Rng(12345);
@@ -154,57 +163,47 @@ fn cells_sort_like_the_host() {
     }
     for s in [Strategy::S2, Strategy::S1] {
         let (mut m, k, batches) =
-            machine_for_triangles(&tris, W, H, s, &SetupOptions::default()).expect("machine");
+            machine_for_triangles(&tris, W, H, s, &SetupOptions::default(), false)
+                .expect("machine");
+        let batch = &batches[0];
+        assert_eq!(kernels::pack::setup_mode(batch, false), SetupMode::Cells);
         let at = k
             .labels
             .iter()
-            .find(|(_, n)| n == "_sorted_0")
+            .find(|(_, n)| n == "_setup_0")
             .expect("label")
             .0;
         while m.risc().pc != at {
             assert!(
                 !m.halted() && m.cycle() < 1_000_000,
-                "never reached the sort"
+                "never reached the end of the setup"
             );
             m.step().expect("step");
         }
-        let snap = m.snapshot();
         // The last wfbi commits at the end of its second cycle: the FB a little later.
         for _ in 0..3 {
             m.step().expect("step");
         }
         let fbsnap = m.snapshot().fb;
         let depth = m.config().fb_depth;
-        let batch = &batches[0];
         let mut checked = 0;
         for (cell, piece) in batch.iter().enumerate() {
-            let c = &snap.cells[cell];
             let (row, col) = (cell / 8, cell % 8);
-            let (ys, f, (dl, dr)) = cell_sort(piece.vy, piece.vflags);
-            // The host's own sort (a stable sort by y) gives the same values.
-            let mut host = piece.vy;
-            host.sort();
-            assert_eq!(ys, host, "cell {cell}: cell_sort");
-            let regs: Vec<i16> = [0, 1, 2, 3, 6, 7]
-                .iter()
-                .map(|&r| c.regs[r] as i16)
-                .collect();
-            assert_eq!(
-                regs,
-                vec![host[0], host[1], host[2], f, dl, dr],
-                "S{} cell {cell}",
-                s.number()
-            );
-            // What the row step reads: the cells' D over the unsent FB entries.
-            let fb = |sl: usize| fbsnap[depth + 64 * sl + 8 * col + row] as i16;
-            assert_eq!(
-                (fb(slot::RRL_DL), fb(slot::KL_DR)),
-                (dl, dr),
-                "cell {cell}: FB"
-            );
-            if piece.vflags != 0 {
-                // A real piece: the host setup's own denominators.
-                assert_eq!((dl, dr), (piece.dl, piece.dr), "cell {cell}: piece D");
+            let fb = |(sl, bank): (usize, u32)| {
+                fbsnap[bank as usize * depth + 64 * sl + 8 * col + row] as i16
+            };
+            let got = [LONG, SHORT].map(|e| (fb(e.d), fb(e.rr), fb(e.k), fb(e.q), fb(e.b0)));
+            if piece.rows() > 0 {
+                // A real piece: the host setup's own values, long edge then short edge.
+                assert_eq!(
+                    got,
+                    [
+                        (piece.dl, piece.rrl, piece.kl, piece.ql, piece.b0l),
+                        (piece.dr, piece.rrr, piece.kr, piece.qr, piece.b0r)
+                    ],
+                    "S{} cell {cell}",
+                    s.number()
+                );
                 checked += 1;
             }
         }
@@ -212,17 +211,18 @@ fn cells_sort_like_the_host() {
             checked >= 32,
             "only {checked} real pieces in the first batch"
         );
-        // The host does not send D: those entries of the batch's words are 0.
+        assert_eq!(m.counters().module.cells.overflow16, 0, "16-bit overflows");
+        // The host does not send the edge values: those entries hold the setup's inputs or
+        // 0, never a computed value.
         let mut words = Vec::new();
-        kernels::pack::batch_words(batch, &mut words);
-        for sl in [slot::RRL_DL, slot::KL_DR] {
-            for e in 64 * sl..64 * sl + 64 {
-                assert_eq!(
-                    words[512 + e / 2] >> (16 * (e % 2)) & 0xffff,
-                    0,
-                    "entry {e}"
-                );
-            }
-        }
+        kernels::pack::batch_words(batch, false, &mut words);
+        assert_eq!(words[0], SetupMode::Cells as u32);
+        let mut host = Vec::new();
+        kernels::pack::batch_words(batch, true, &mut host);
+        assert_eq!(host[0], SetupMode::Host as u32);
+        assert_ne!(words[1..], host[1..]);
+        // Bank 1's first 256 entries, the D and b0 the cells write, come last and are not
+        // even loaded in cell mode: all 0.
+        assert!(words[1 + 512 + 384..].iter().all(|&w| w == 0));
     }
 }

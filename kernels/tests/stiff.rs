@@ -1,6 +1,7 @@
 //! The stiff and extreme suite (docs/kernels.md §12) on the model, strategies 1 and 2:
 //! per case zero 16-bit overflow events, the reference's coverage, colour within 1 LSB,
-//! non-finite input rejected at load, the depth-tie winner. ~3 s (test profile).
+//! non-finite input rejected at load, the depth-tie winner, the host's setup only where the
+//! cells cannot do it. ~3 s (test profile).
 
 use kernels::stiff::{cases, render_case, run_case, Case, Expect};
 use kernels::Strategy;
@@ -19,6 +20,13 @@ fn every_case_matches_the_reference_without_overflow() {
             let r = run_case(&c, s).unwrap_or_else(|e| panic!("{} {s:?}: {e}", c.name));
             assert_eq!(r.overflow_events, 0, "{}: overflow events", c.name);
             assert!(r.pass, "{} {s:?}: {r:?}", c.name);
+            // The cells set up every batch but the one whose vertex lies 20 000 px off
+            // screen, beyond the 16-bit grid: that one falls back to the host's setup.
+            if c.name == "far-off-screen" {
+                assert!(r.batches_host > 0, "{}: {r:?}", c.name);
+            } else {
+                assert_eq!(r.batches_host, 0, "{}: host-mode batches", c.name);
+            }
             match c.expect {
                 Expect::Match => {
                     assert_eq!(r.coverage_mismatches, 0, "{}", c.name);

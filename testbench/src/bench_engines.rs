@@ -131,6 +131,7 @@ pub fn build_frame(kind: FrameKind) -> Result<Frame, String> {
         h,
         Strategy::S2,
         &SetupOptions::default(),
+        false,
     )
     .map_err(|e| err(&e))?;
     // The loaded memory as an image (up to its last non-zero word), to start fresh runs.

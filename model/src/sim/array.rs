@@ -172,7 +172,7 @@ impl Dec {
     }
 
     #[inline(always)]
-    fn holds(&self, z: bool, n: bool) -> bool {
+    pub fn holds(&self, z: bool, n: bool) -> bool {
         (self.cmask >> ((z as u8) << 1 | n as u8)) & 1 != 0
     }
 }

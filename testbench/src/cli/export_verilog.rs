@@ -30,7 +30,7 @@ pub struct Args {
     zbuffer: Option<(u32, u32)>,
 
     /// Size the Z-buffer to this scene's viewport (as `morpho render SCENE` would render
-    /// it), and the frame buffer to the rendering kernel's need (2048) unless --fb-depth
+    /// it), and the frame buffer to the rendering kernel's need (1024) unless --fb-depth
     #[arg(long, value_name = "SCENE")]
     scene: Option<String>,
 
@@ -39,7 +39,7 @@ pub struct Args {
     size: Option<(u32, u32)>,
 
     /// Frame-buffer entries per bank (a power of two, 8..=2048; default 1024, with --scene
-    /// 2048)
+    /// the kernel's need)
     #[arg(long, value_name = "N")]
     fb_depth: Option<usize>,
 

@@ -124,13 +124,17 @@ pub struct Args {
           value_parser = clap::value_parser!(u64).range(2..=1 << 20))]
     chunk_batches: u64,
 
-    /// Write the generated kernel sources (kernel.s, kernel.ctx) into DIR
+    /// Write the generated kernel sources (kernel.s, kernel.ctx, setup.ctx) into DIR
     #[arg(long, value_name = "DIR")]
     dump_kernel: Option<PathBuf>,
 
     /// Run the general kernel, not the one specialised to the scene (docs/kernels.md §10)
     #[arg(long)]
     full_kernel: bool,
+
+    /// Send every batch with the host's edge setup instead of the cells' (docs/kernels.md §3.1)
+    #[arg(long)]
+    host_setup: bool,
 
     /// Sub-pixel bits S (default: the largest safe for the size; 4 up to 2047 px)
     #[arg(long, value_name = "S")]
@@ -249,6 +253,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map_err(|e| CliError::Internal(e.to_string()))?;
         write_output(Some(&dir.join("kernel.s")), k.program.as_bytes())?;
         write_output(Some(&dir.join("kernel.ctx")), k.contexts.as_bytes())?;
+        write_output(Some(&dir.join("setup.ctx")), k.setup_contexts.as_bytes())?;
     }
     let opts = RenderOptions {
         engine: match args.engine {
@@ -273,6 +278,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         profile: args.profile,
         sort: !args.no_sort,
         full_kernel: args.full_kernel,
+        host_setup: args.host_setup,
         subpixel_bits: args.subpixel_bits,
         setup: {
             let base = match args.tile {
