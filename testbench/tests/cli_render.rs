@@ -85,6 +85,44 @@ fn rtl_png_equals_model_png() {
 }
 
 #[test]
+fn host_setup_renders_the_same_image() {
+    // The cells' edge setup (cell-mode batches) and the host's (--host-setup): same PNG,
+    // the report says who set up each batch; both engines agree in host mode too.
+    let d = scratch("render-host-setup");
+    let run = |extra: &[&str], png: &std::path::Path| {
+        let mut a = vec![
+            "render",
+            "builtin:icosphere:2",
+            "--size",
+            "48x48",
+            "--json",
+            "-",
+            "--png",
+            s(png),
+        ];
+        a.extend_from_slice(extra);
+        json(&ok(&a))
+    };
+    let (c, h) = (d.join("cells.png"), d.join("host.png"));
+    let cj = run(&[], &c);
+    let hj = run(&["--host-setup", "--engine", "both"], &h);
+    let batches = cj["kernel"]["batches"].as_u64().unwrap();
+    assert!(batches > 1);
+    assert_eq!(cj["kernel"]["batches_host_setup"], 0);
+    assert_eq!(hj["kernel"]["batches_host_setup"], batches);
+    assert_eq!(std::fs::read(&c).unwrap(), std::fs::read(&h).unwrap());
+    // The in-cell setup costs array cycles per batch.
+    assert!(cj["kernel"]["cycles"].as_u64() > hj["kernel"]["cycles"].as_u64());
+    let text = ok(&["render", "builtin:icosphere:2", "--size", "48x48"]).stdout;
+    assert!(
+        text.contains(&format!(
+            "edge setup: {batches} batches in the cells, 0 on the host"
+        )),
+        "{text}"
+    );
+}
+
+#[test]
 fn chunked_render_keeps_the_image() {
     // The ball's batches in kernel runs of 2: same image, re-entry costs cycles.
     let d = scratch("render-chunks");
