@@ -102,10 +102,6 @@ pub enum Step {
     Div,
     /// Context `ctx`, then its OUT to FB `(slot, bank)` (8 column-line `wfbi`).
     Write { ctx: usize, to: (usize, u32) },
-    /// Wait for the setup image (`dwait`): the first reloaded context follows.
-    AwaitImage,
-    /// Start loading the pixel loop's contexts back: no reloaded context follows.
-    ReloadPixelLoop,
 }
 
 /// The setup for sub-pixel bits `s` (1..=4, docs/kernels.md §2).
@@ -202,7 +198,6 @@ fn build(s: u32) -> Program {
         }
     }
     b.steps.push(Step::LoadYPre);
-    b.steps.push(Step::AwaitImage);
     // Constants.
     b.op("K8a", "BYPSB r12 #-2048 nout", Reloaded);
     b.op("K8b", "SHLAB r12 r12 #4 nout", Reloaded);
@@ -217,13 +212,13 @@ fn build(s: u32) -> Program {
     b.op("HALF", "CMPAB r14 r1", Resident); // GE: Yc1 ≥ y1, the second half
     b.op("SP3", "SUBAB r4 r10 r9 nout ?GE", Reloaded);
     b.op("SP4", "SUBAB r5 r2 r1 nout ?GE", Reloaded);
-    edge(&mut b, s, half, SHORT, false);
+    edge(&mut b, s, half, SHORT);
     // Long edge v0 → v2, P = v0.
     b.op("LP1", "SUBAB r4 r10 r8 nout", Reloaded);
     b.op("LP2", "SUBAB r5 r2 r0 nout", Reloaded);
     b.op("LP3", "BYPAS r9 r8 nout", Reloaded);
     b.op("LP4", "BYPAS r1 r0 nout", Reloaded);
-    edge(&mut b, s, half, LONG, true);
+    edge(&mut b, s, half, LONG);
     let mut index = Vec::new();
     let mut next = [0usize; 2];
     for c in &b.ctxs {
@@ -249,7 +244,7 @@ fn build(s: u32) -> Program {
 }
 
 /// One edge from (r4 ΔX, r5 D, P = (r9, r1)): its five values to `to`.
-fn edge(b: &mut Builder, s: u32, half: u32, to: EdgeSlots, last: bool) {
+fn edge(b: &mut Builder, s: u32, half: u32, to: EdgeSlots) {
     use Region::*;
     // q, rr: D·2^15 + ΔX = (2^15 + q)·D + rr.
     b.op("Q1", "MULAB out r5 #16", Reloaded);
@@ -275,9 +270,6 @@ fn edge(b: &mut Builder, s: u32, half: u32, to: EdgeSlots, last: bool) {
     b.op("P5", "MACAB out r9 r7", Reloaded);
     b.op("P6", format!("MACAB out r1 r4 >>{s}"), Reloaded);
     b.steps.push(Step::Div); // (C − b1)·D + E0
-    if last {
-        b.steps.push(Step::ReloadPixelLoop);
-    }
     b.op("P7", "SUBBA r6 OUT r13 nout", Resident); // b1
     b.op("Q5", "MACAB out r12 r12 >>8", Resident);
     b.op("Q5", "MACAB out r12 r12 >>8", Resident); // OUT = E0
@@ -328,7 +320,6 @@ pub fn run(p: &Program, inputs: [i16; 6], y_pre: i16) -> Written {
                 c.exec_dec(&p.dec[ctx], 0);
                 w.fb[to.0][to.1 as usize] = c.out as u16 as i16;
             }
-            Step::AwaitImage | Step::ReloadPixelLoop => {}
         }
     }
     w.overflows = c.overflows;

@@ -469,14 +469,38 @@ impl<'a> Prog<'a> {
         self.line("addi $4, $4, 1");
         self.label(&skip);
     }
-    /// The in-cell setup of FB set `set` ([`crate::cellsetup::program`]).
+    /// The in-cell setup of FB set `set` ([`crate::cellsetup::program`]). The setup image
+    /// loads in two parts: contexts 0..15 while the resident loads and sort run, 16.. from
+    /// the first use of a reloaded context (that `ldctx` waits for the first part, so no
+    /// `dwait` is needed for it), with a `dwait` before the first use of one of them. The
+    /// pixel loop's contexts load back right after the last use of a reloaded context.
     fn setup(&mut self, p: &KernelParams, set: u32) {
-        use crate::cellsetup::{Step, INPUTS};
+        use crate::cellsetup::{Region, Step, INPUTS};
+        const SPLIT: usize = 16;
         let prog = crate::cellsetup::program(p.subpixel_bits);
-        let n_img = prog.count(crate::cellsetup::Region::Reloaded);
-        self.line(format!("ldctx $14,0,row,0,{}", 8 * n_img));
+        let n_img = prog.count(Region::Reloaded);
         let num = |k: usize| prog.ctx_number(k, SETUP_CTX);
-        for st in &prog.steps {
+        let reloaded = |st: &Step| match *st {
+            Step::Op(k) | Step::Write { ctx: k, .. } | Step::Load { ctx: k, .. } => {
+                (prog.ctxs[k].region == Region::Reloaded).then(|| prog.index[k])
+            }
+            _ => None,
+        };
+        let last_reloaded = prog.steps.iter().rposition(|st| reloaded(st).is_some());
+        self.line(format!("ldctx $14,0,row,0,{}", 8 * n_img.min(SPLIT)));
+        let (mut second_issued, mut second_done) = (n_img <= SPLIT, n_img <= SPLIT);
+        for (i, st) in prog.steps.iter().enumerate() {
+            if let Some(idx) = reloaded(st) {
+                if !second_issued {
+                    self.line("addi $6, $14, 128");
+                    self.line(format!("ldctx $6,0,row,{SPLIT},{}", 8 * (n_img - SPLIT)));
+                    second_issued = true;
+                }
+                if idx >= SPLIT && !second_done {
+                    self.line("dwait");
+                    second_done = true;
+                }
+            }
             match *st {
                 Step::Load { ctx, input } => {
                     let (sl, bank) = (INPUTS[input], 0);
@@ -520,8 +544,9 @@ impl<'a> Prog<'a> {
                         ));
                     }
                 }
-                Step::AwaitImage => self.line("dwait"),
-                Step::ReloadPixelLoop => self.line(format!("ldctx $15,0,row,0,{PIXEL_CTX_WORDS}")),
+            }
+            if Some(i) == last_reloaded {
+                self.line(format!("ldctx $15,0,row,0,{PIXEL_CTX_WORDS}"));
             }
         }
     }
@@ -616,8 +641,12 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
                 g.fb(name, sl, bus, s);
             }
         }
-        // The pixel loop's contexts are back (a cell-mode batch reloaded them).
+        // A cell-mode batch reloads the pixel loop's contexts (§3.1): the first row step's
+        // `ldfb` waits for that load before any span runs; with no chunk left to load, wait
+        // here.
+        g.line(format!("bne $4, $13, _loading_{s}"));
         g.line("dwait");
+        g.label(format!("_loading_{s}"));
         g.cb("PB1");
         g.line("addi $11, $0, 0");
         // Refill: park the active cells (L3), wake the ones that need a row (L1), step them.
@@ -633,7 +662,6 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
         g.line(format!("beq $11, $0, done_{s}"));
         g.line(format!("j wake_{s}"));
         g.label(format!("rowstep_{s}"));
-        g.dma_step(o);
         g.fb("NN", slot::KR_YPRE, Bus::B, s);
         // Left edge → r2, right edge → r0.
         for (dslot, rrslot, kslot, qslot, b0slot, qn, aq, b0) in [
@@ -667,6 +695,12 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
             g.fb(qn, qslot, Bus::A, s);
             g.cb(aq);
             g.fb(b0, b0slot, Bus::B, s);
+            // Two DMA chunks per row step, ~250 cycles apart: after the first edge (late
+            // enough that a cell-mode batch's reload of the pixel loop is done by then, so
+            // its first row step does not stall) and at the end.
+            if qn == "QNL" {
+                g.dma_step(o);
+            }
         }
         g.cb("EMIN");
         g.cb("EMAX");
@@ -675,7 +709,6 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
         g.cb("DEC0");
         g.cb("KK");
         g.cb("PBE");
-        g.dma_step(o);
         g.cb("KKM");
         if p.interpolate.iter().any(|&i| i) {
             g.fb("XR", slot::MYG_XREF, Bus::B, s);
@@ -709,6 +742,7 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
             g.cb(V0[c]);
             g.cb(V1[c]);
         }
+        g.dma_step(o);
         for k in 0..2 {
             g.line(format!(
                 "cbcast 0,0,row,{}     // row fix-up {k}",
