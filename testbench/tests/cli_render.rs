@@ -123,6 +123,34 @@ fn host_setup_renders_the_same_image() {
 }
 
 #[test]
+fn both_engines_agree_on_host_and_cell_mode_batches() {
+    // The stiff suite's far-off-screen triangle (a vertex beyond the 16-bit grid: its
+    // batch goes in host mode) among 70 one-pixel ones (cell mode): the model and the RTL
+    // take both branches of the batch start and still agree.
+    let cases = kernels::stiff::cases();
+    let get = |n: &str| cases.iter().find(|c| c.name == n).expect("stiff case");
+    let mut case = get("far-off-screen").clone();
+    let small = get("one-pixel").tris[0];
+    case.tris.extend(std::iter::repeat_n(small, 70));
+    let d = scratch("render-mixed-modes");
+    let tri = d.join("mixed.tri");
+    std::fs::write(&tri, kernels::stiff::tri_text(&case)).unwrap();
+    let r = ok(&["render", s(&tri), "--engine", "both", "--json", "-"]);
+    let j = json(&r);
+    let (batches, host) = (
+        j["kernel"]["batches"].as_u64().unwrap(),
+        j["kernel"]["batches_host_setup"].as_u64().unwrap(),
+    );
+    assert!(
+        0 < host && host < batches,
+        "{host} of {batches} batches in host mode"
+    );
+    assert!(r.stderr.contains("model and RTL agree"), "{}", r.stderr);
+    assert_eq!(j["kernel"]["overflow_events"], 0);
+    assert_eq!(j["error"]["coverage_mismatches"], 0);
+}
+
+#[test]
 fn chunked_render_keeps_the_image() {
     // The ball's batches in kernel runs of 2: same image, re-entry costs cycles.
     let d = scratch("render-chunks");
