@@ -27,7 +27,7 @@
 use crate::emu::Cell;
 use crate::setup::slot;
 use model::asm::context::parse_context;
-use model::sim::array::{Dec, B_IMM};
+use model::sim::array::Dec;
 use std::sync::OnceLock;
 
 /// Where a setup context lives in the row block.
@@ -338,9 +338,4 @@ fn ypre_dec() -> Dec {
 fn div_dec() -> Dec {
     static D: OnceLock<Dec> = OnceLock::new();
     *D.get_or_init(|| Dec::from_context(&parse_context(DIV_TEXT).expect("DIV")))
-}
-
-/// Whether `d` reads the FB (so it must be broadcast with FB data).
-pub fn reads_fb(d: &Dec) -> bool {
-    d.a == 30 || (d.b != B_IMM && (d.b == 20 || d.b == 21))
 }
