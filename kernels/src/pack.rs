@@ -195,8 +195,9 @@ fn put(words: &mut [u32], bank: usize, e: usize, v: i16) {
 /// 1 follows from entry 256 on, then entries 0..255 (the slots the cells write in cell
 /// mode, which the DMA then skips): word `513 + ((e + 768) mod 1024)/2`.
 /// In cell mode the edge slots carry the in-cell setup's inputs instead
-/// ([`crate::cellsetup::INPUTS`], row-major: entry `64·slot + 8·row + col`).
-pub fn batch_words(b: &Batch, host_setup: bool, out: &mut Vec<u32>) {
+/// ([`crate::cellsetup::INPUTS`], row-major: entry `64·slot + 8·row + col`). Returns the
+/// mode.
+pub fn batch_words(b: &Batch, host_setup: bool, out: &mut Vec<u32>) -> SetupMode {
     use crate::cellsetup::INPUTS;
     let start = out.len();
     out.resize(start + BATCH_WORDS as usize, 0);
@@ -229,16 +230,19 @@ pub fn batch_words(b: &Batch, host_setup: bool, out: &mut Vec<u32>) {
         }
     }
     debug_assert_eq!(slot::COUNT * 64, 1024);
+    mode
 }
 
-/// Header + batches, to be placed at the kernel's data base.
-pub fn data_words(batches: &[Box<Batch>], clear_word: u32, host_setup: bool) -> Vec<u32> {
+/// Header + batches, to be placed at the kernel's data base; and how many batches are in
+/// host mode.
+pub fn data_words(batches: &[Box<Batch>], clear_word: u32, host_setup: bool) -> (Vec<u32>, u64) {
     let mut v = Vec::with_capacity(HEADER_WORDS as usize + batches.len() * BATCH_WORDS as usize);
     v.extend_from_slice(&[batches.len() as u32, clear_word, 0, 0]);
+    let mut host = 0;
     for b in batches {
-        batch_words(b, host_setup, &mut v);
+        host += u64::from(batch_words(b, host_setup, &mut v) == SetupMode::Host);
     }
-    v
+    (v, host)
 }
 
 #[cfg(test)]

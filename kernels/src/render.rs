@@ -733,11 +733,8 @@ impl Chunker<'_, '_, '_> {
         // the background (`chunks` of an empty slice would run nothing).
         let empty = batches.is_empty().then_some(batches);
         for part in batches.chunks(step).chain(empty) {
-            let mut data = pack::data_words(part, clear, opts.host_setup);
-            self.host_batches += part
-                .iter()
-                .filter(|b| pack::setup_mode(b, opts.host_setup) == pack::SetupMode::Host)
-                .count() as u64;
+            let (mut data, host) = pack::data_words(part, clear, opts.host_setup);
+            self.host_batches += host;
             data[2] = (self.chunks > 0) as u32;
             engine.run_chunk(&data, &mut |name: &str, c: u64| poll(name, c, triangles))?;
             self.chunks += 1;
@@ -1161,7 +1158,7 @@ pub fn machine_for_triangles(
         ..gen::KernelParams::default()
     };
     let kernel = gen::build(None, &params).map_err(|e| KernelError::Asm(e.to_string()))?;
-    let data = pack::data_words(&batches, format::clear_word([0, 0, 0]), host_setup);
+    let (data, _) = pack::data_words(&batches, format::clear_word([0, 0, 0]), host_setup);
     let mut image = kernel.image.clone();
     let data_end = kernel.data_base as usize + data.len();
     image.segments.push(Segment {
