@@ -73,9 +73,10 @@ pub struct Piece {
     /// (grid units, 1/2^S pixel) in input order, unsorted.
     pub vx: [i16; 3],
     pub vy: [i16; 3],
-    /// The cells compute exactly this piece's edge fields from `vx`, `vy` and `y_pre` with no 16-bit overflow ([`crate::cellsetup::run`]): its batch may go in
-    /// cell mode. False when a vertex lies beyond the 16-bit grid or an intermediate would
-    /// not fit; such a batch is sent in host mode.
+    /// The cells compute exactly this piece's edge fields from `vx`, `vy` and `y_pre`, with
+    /// no 16-bit overflow ([`crate::cellsetup::run`]): its batch may go in cell mode. False
+    /// when a vertex lies beyond the 16-bit grid or an intermediate would not fit; such a
+    /// batch is sent in host mode.
     pub cell_ok: bool,
 }
 
@@ -394,8 +395,8 @@ fn halves(t: &FixedTriangle, height: u32) -> Vec<HalfSpec> {
             // difference is at most the long edge's D, which every piece checks fits 16 bits.
             v: {
                 let fit = |a: [i64; 3]| -> Option<[i16; 3]> {
-                    let v: Vec<i16> = a.iter().filter_map(|&c| i16::try_from(c).ok()).collect();
-                    v.try_into().ok()
+                    let v = a.map(|c| i16::try_from(c).ok());
+                    Some([v[0]?, v[1]?, v[2]?])
                 };
                 fit(t.x).zip(fit(t.y))
             },
@@ -585,7 +586,7 @@ fn fit(
     };
     let jp = ja - 1;
     let rows = jb - ja;
-    for (is_left, edge) in [(true, &h.long), (false, &h.short)] {
+    for (is_long, edge) in [(true, &h.long), (false, &h.short)] {
         let (b, e0) = edge.state(ja, bits);
         let (d, q, rr) = (edge.d(), edge.q(), edge.rr());
         let k = d - 1 - e0 - rr;
@@ -602,7 +603,7 @@ fn fit(
             return no;
         }
         let v = [d as i16, rr as i16, k as i16, q as i16, b0 as i16];
-        if is_left {
+        if is_long {
             (p.dl, p.rrl, p.kl, p.ql, p.b0l) = (v[0], v[1], v[2], v[3], v[4]);
         } else {
             (p.dr, p.rrr, p.kr, p.qr, p.b0r) = (v[0], v[1], v[2], v[3], v[4]);
