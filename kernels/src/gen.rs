@@ -620,11 +620,13 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
         g.cb("PT2");
         g.cb("PT3");
         // In-cell setup (docs/kernels.md §3.1), unless the host sent the edges (mode 1).
+        g.label(format!("setup_{s}"));
         g.line(format!("bne $8, $0, _hostset_{s}"));
         g.setup(p, s);
         // (Test hook: every edge value in the FB here.)
         g.label(format!("_setup_{s}"));
         g.label(format!("_hostset_{s}"));
+        g.label(format!("regs_{s}"));
         g.fb("I_Y", slot::KR_YPRE, Bus::B, s);
         g.fb("I_STEP", slot::MR_STEP, Bus::B, s);
         for (c, name, sl, bus) in [
