@@ -466,13 +466,14 @@ impl<'a> Prog<'a> {
         self.label(&skip);
     }
     /// The in-cell setup of FB set `set` ([`crate::cellsetup::program`]). The setup image
-    /// loads in two parts: contexts 0..15 while the resident loads and sort run, 16.. from
+    /// loads in two parts: contexts 0..19 while the resident loads and sort run, 20.. from
     /// the first use of a reloaded context (that `ldctx` waits for the first part, so no
-    /// `dwait` is needed for it), with a `dwait` before the first use of one of them. The
+    /// `dwait` is needed for it), with a `dwait` before the first use of one of them. (20:
+    /// the split that measured fastest, about as long to load as the loads and the sort.) The
     /// pixel loop's contexts load back right after the last use of a reloaded context.
     fn setup(&mut self, p: &KernelParams, set: u32) {
         use crate::cellsetup::{Region, Step, INPUTS};
-        const SPLIT: usize = 16;
+        const SPLIT: usize = 20;
         let prog = crate::cellsetup::program(p.subpixel_bits);
         let n_img = prog.count(Region::Reloaded);
         let num = |k: usize| prog.ctx_number(k, SETUP_CTX);
