@@ -111,8 +111,10 @@ pub struct Program {
     pub steps: Vec<Step>,
     /// Index of each context within its region.
     pub index: Vec<usize>,
-    /// Decoded contexts, for [`run`].
+    /// Decoded contexts, for [`run`], and the two column contexts it uses.
     dec: Vec<Dec>,
+    ypre: Dec,
+    div: Dec,
 }
 
 impl Program {
@@ -226,21 +228,21 @@ fn build(s: u32) -> Program {
         index.push(next[r]);
         next[r] += 1;
     }
-    let dec = b
-        .ctxs
-        .iter()
-        .map(|c| {
-            let ctx =
-                parse_context(&c.text).unwrap_or_else(|e| panic!("setup context {}: {e}", c.name));
-            Dec::from_context(&ctx)
-        })
-        .collect();
+    let dec = b.ctxs.iter().map(|c| decode(c.name, &c.text)).collect();
     Program {
         ctxs: b.ctxs,
         steps: b.steps,
         index,
         dec,
+        ypre: decode("S_YP", YPRE_TEXT),
+        div: decode("DIV", DIV_TEXT),
     }
+}
+
+/// A context text of the generator's own (a bad one is a bug here, not user input).
+fn decode(name: &str, text: &str) -> Dec {
+    let ctx = parse_context(text).unwrap_or_else(|e| panic!("setup context {name}: {e}"));
+    Dec::from_context(&ctx)
 }
 
 /// One edge from (r4 ΔX, r5 D, P = (r9, r1)): its five values to `to`.
@@ -308,12 +310,11 @@ pub fn run(p: &Program, inputs: [i16; 6], y_pre: i16) -> Written {
     for st in &p.steps {
         match *st {
             Step::Load { ctx, input } => c.exec_dec(&p.dec[ctx], inputs[input] as u16),
-            Step::LoadYPre => c.exec_dec(&ypre_dec(), y_pre as u16),
+            Step::LoadYPre => c.exec_dec(&p.ypre, y_pre as u16),
             Step::Op(k) => c.exec_dec(&p.dec[k], 0),
             Step::Div => {
-                let d = div_dec();
                 for _ in 0..16 {
-                    c.exec_dec(&d, 0);
+                    c.exec_dec(&p.div, 0);
                 }
             }
             Step::Write { ctx, to } => {
@@ -330,12 +331,3 @@ pub fn run(p: &Program, inputs: [i16; 6], y_pre: i16) -> Written {
 pub const YPRE_TEXT: &str = "BYPSB r14 FBB nout";
 /// The row step's DIVST context (column block `DIV`).
 pub const DIV_TEXT: &str = "DIVST out r5";
-
-fn ypre_dec() -> Dec {
-    static D: OnceLock<Dec> = OnceLock::new();
-    *D.get_or_init(|| Dec::from_context(&parse_context(YPRE_TEXT).expect("S_YP")))
-}
-fn div_dec() -> Dec {
-    static D: OnceLock<Dec> = OnceLock::new();
-    *D.get_or_init(|| Dec::from_context(&parse_context(DIV_TEXT).expect("DIV")))
-}

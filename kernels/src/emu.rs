@@ -63,6 +63,12 @@ impl Cell {
             Dst::Nout(k) => (true, false, k),
             Dst::OutOnly => (false, true, 0),
         };
+        self.write_back(s, wr, wo, rd);
+    }
+
+    /// The writes of docs/isa.md §1: `wr` stores `S[15:0]` (counting a 16-bit overflow),
+    /// `wo` loads OUT and the flags.
+    fn write_back(&mut self, s: u32, wr: bool, wo: bool, rd: u8) {
         if wr {
             self.r[rd as usize & 15] = s as u16;
             if s as i32 != s as u16 as i16 as i32 {
@@ -71,9 +77,13 @@ impl Cell {
         }
         if wo {
             self.out = s;
-            self.z = s == 0;
-            self.n = (s as i32) < 0;
+            self.flags(s);
         }
+    }
+
+    fn flags(&mut self, s: u32) {
+        self.z = s == 0;
+        self.n = (s as i32) < 0;
     }
 
     /// Execute a decoded context (predicated on the flags) with `fb` on the FB buses: what a
@@ -98,32 +108,20 @@ impl Cell {
         };
         let r = alu(d.op, a, b, self.out);
         if d.op == RcOp::Cmpab as u8 {
-            self.z = r == 0;
-            self.n = (r as i32) < 0;
+            self.flags(r);
             return;
         }
         if d.op == RcOp::Keepp as u8 {
             return;
         }
         let s = if d.sh == 0 { r } else { shift(r, d.shl, d.sh) };
-        if d.wr {
-            self.r[d.rd as usize & 15] = s as u16;
-            if s as i32 != s as u16 as i16 as i32 {
-                self.overflows += 1;
-            }
-        }
-        if d.wo {
-            self.out = s;
-            self.z = s == 0;
-            self.n = (s as i32) < 0;
-        }
+        self.write_back(s, d.wr, d.wo, d.rd);
     }
 
     /// CMPAB: flags only.
     pub fn cmp(&mut self, a: Op, b: Op) {
         let r = alu(RcOp::Cmpab as u8, self.val(a), self.val(b), self.out);
-        self.z = r == 0;
-        self.n = (r as i32) < 0;
+        self.flags(r);
     }
 
     pub fn lt(&self) -> bool {

@@ -477,6 +477,7 @@ impl<'a> Prog<'a> {
         let prog = crate::cellsetup::program(p.subpixel_bits);
         let n_img = prog.count(Region::Reloaded);
         let num = |k: usize| prog.ctx_number(k, SETUP_CTX);
+        let cbcast = |k: usize| format!("cbcast 0,0,row,{}     // {}", num(k), prog.ctxs[k].name);
         let reloaded = |st: &Step| match *st {
             Step::Op(k) | Step::Write { ctx: k, .. } | Step::Load { ctx: k, .. } => {
                 (prog.ctxs[k].region == Region::Reloaded).then(|| prog.index[k])
@@ -515,11 +516,7 @@ impl<'a> Prog<'a> {
                     }
                 }
                 Step::LoadYPre => self.fb("S_YP", slot::KR_YPRE, Bus::B, set),
-                Step::Op(k) => self.line(format!(
-                    "cbcast 0,0,row,{}     // {}",
-                    num(k),
-                    prog.ctxs[k].name
-                )),
+                Step::Op(k) => self.line(cbcast(k)),
                 Step::Div => {
                     for _ in 0..16 {
                         self.cb("DIV");
@@ -529,11 +526,7 @@ impl<'a> Prog<'a> {
                     ctx,
                     to: (sl, bank),
                 } => {
-                    self.line(format!(
-                        "cbcast 0,0,row,{}     // {}",
-                        num(ctx),
-                        prog.ctxs[ctx].name
-                    ));
+                    self.line(cbcast(ctx));
                     for line in 0..8 {
                         self.line(format!(
                             "wfbi {line},col,{set},{bank},{}",

@@ -9,6 +9,22 @@ fn json(r: &Run) -> serde_json::Value {
 }
 
 /// The whole VCD parses and its last timestamp is the run's final sample (10 per cycle).
+/// `morpho render builtin:icosphere:2 --size 48x48 --json - --png PNG EXTRA…`, as JSON.
+fn ball_json(png: &std::path::Path, extra: &[&str]) -> serde_json::Value {
+    let mut a = vec![
+        "render",
+        "builtin:icosphere:2",
+        "--size",
+        "48x48",
+        "--json",
+        "-",
+        "--png",
+        s(png),
+    ];
+    a.extend_from_slice(extra);
+    json(&ok(&a))
+}
+
 fn assert_closed_vcd(path: &std::path::Path) -> u64 {
     let bytes = std::fs::read(path).unwrap();
     let mut p = vcd::Parser::new(&bytes[..]);
@@ -89,23 +105,9 @@ fn host_setup_renders_the_same_image() {
     // The cells' edge setup (cell-mode batches) and the host's (--host-setup): same PNG,
     // the report says who set up each batch; both engines agree in host mode too.
     let d = scratch("render-host-setup");
-    let run = |extra: &[&str], png: &std::path::Path| {
-        let mut a = vec![
-            "render",
-            "builtin:icosphere:2",
-            "--size",
-            "48x48",
-            "--json",
-            "-",
-            "--png",
-            s(png),
-        ];
-        a.extend_from_slice(extra);
-        json(&ok(&a))
-    };
     let (c, h) = (d.join("cells.png"), d.join("host.png"));
-    let cj = run(&[], &c);
-    let hj = run(&["--host-setup", "--engine", "both"], &h);
+    let cj = ball_json(&c, &[]);
+    let hj = ball_json(&h, &["--host-setup", "--engine", "both"]);
     let batches = cj["kernel"]["batches"].as_u64().unwrap();
     assert!(batches > 1);
     assert_eq!(cj["kernel"]["batches_host_setup"], 0);
@@ -154,20 +156,7 @@ fn both_engines_agree_on_host_and_cell_mode_batches() {
 fn chunked_render_keeps_the_image() {
     // The ball's batches in kernel runs of 2: same image, re-entry costs cycles.
     let d = scratch("render-chunks");
-    let run = |chunk: &str, png: &str| {
-        json(&ok(&[
-            "render",
-            "builtin:icosphere:2",
-            "--size",
-            "48x48",
-            "--json",
-            "-",
-            "--chunk-batches",
-            chunk,
-            "--png",
-            s(&d.join(png)),
-        ]))
-    };
+    let run = |chunk: &str, png: &str| ball_json(&d.join(png), &["--chunk-batches", chunk]);
     let one = run("2048", "one.png");
     let five = run("2", "five.png");
     assert_eq!(one["kernel"]["chunks"], 1);
