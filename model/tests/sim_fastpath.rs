@@ -163,6 +163,8 @@ fn random_fb(g: &mut Lcg) -> FbRef {
 }
 
 const CTXS: u32 = 12;
+/// Words of the rigs' external memory (`Rig::new`).
+const MEM_WORDS: u32 = 4096;
 
 /// One cycle's command and how many idle beats must follow it (issue rules of §4.1).
 fn random_command(g: &mut Lcg) -> (Command, usize) {
@@ -205,6 +207,54 @@ fn random_command(g: &mut Lcg) -> (Command, usize) {
             1,
         ),
         14 => (cmd(Instr::Rcawk { rd: 1 }, 0, 0), 0),
+        // DMA transfers, so that quiet cycles run with the DMA busy (a transfer issued
+        // while one is busy is ignored, on both paths alike).
+        15 => (
+            cmd(
+                Instr::Ldctx {
+                    rs: 1,
+                    set: g.below(8) as u8,
+                    block: if g.chance(2) {
+                        RowCol::Row
+                    } else {
+                        RowCol::Col
+                    },
+                    ctx,
+                    count: 1 + g.below(24) as u16,
+                },
+                g.below(MEM_WORDS - 32),
+                0,
+            ),
+            0,
+        ),
+        16 => (
+            cmd(
+                Instr::Ldfb {
+                    rs: 1,
+                    set: g.below(2) as u8,
+                    bank: g.below(2) as u8,
+                    rfb: 2,
+                    words: 1 + g.below(16) as u16,
+                },
+                g.below(MEM_WORDS - 32),
+                g.below(1024),
+            ),
+            0,
+        ),
+        17 => (
+            cmd(
+                Instr::Stfb {
+                    rs: 1,
+                    set: g.below(2) as u8,
+                    bank: g.below(2) as u8,
+                    rfb: 2,
+                    words: 1 + g.below(8) as u16,
+                },
+                g.below(MEM_WORDS - 32),
+                g.below(1024),
+            ),
+            0,
+        ),
         _ => (Command::default(), 0),
     }
 }
@@ -223,6 +273,15 @@ fn assert_same(fast: &Rig, refr: &Rig, what: &str) {
         refr.m.zbuf().depths(),
         "Z depths, {what}"
     );
+    assert_eq!(fast.m.cm().words(), refr.m.cm().words(), "CM, {what}");
+    for (set, bank) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+        assert_eq!(
+            fast.m.fb().bank(set, bank),
+            refr.m.fb().bank(set, bank),
+            "FB set {set} bank {bank}, {what}"
+        );
+    }
+    assert_eq!(fast.mem.words(), refr.mem.words(), "memory, {what}");
 }
 
 fn random_stream(seed: u64, cycles: usize, allow_invalid: bool) {
@@ -252,7 +311,19 @@ fn random_stream(seed: u64, cycles: usize, allow_invalid: bool) {
         })
         .collect();
     let fb: Vec<u16> = (0..4 * 1024).map(|_| g.next() as u16).collect();
+    // External memory holds context words, valid or not as the CM (ldctx loads them).
+    let mem: Vec<u32> = (0..MEM_WORDS)
+        .map(|_| {
+            if allow_invalid && g.chance(40) {
+                invalid_word(&mut g)
+            } else {
+                random_word(&mut g)
+            }
+        })
+        .collect();
     for rig in [&mut fast, &mut refr] {
+        assert_eq!(rig.mem.len(), MEM_WORDS as usize);
+        rig.mem.words_mut().copy_from_slice(&mem);
         for &(b, s, c, w) in &pokes {
             rig.m.poke_cm(b, s, c, w);
         }

@@ -308,6 +308,8 @@ pub struct CtxLines {
     pub plan: Plan,
     /// `single[l]`: the plan of a broadcast of set `l` to line `l` only ([`Plan::single`]).
     pub single: [Plan; 8],
+    /// `raw`/`dec` were written since `uniform`, `plan` and `single` were worked out.
+    pub stale: bool,
 }
 
 impl CtxLines {
@@ -317,15 +319,17 @@ impl CtxLines {
         uniform: true,
         plan: Plan::ALL_KEEPP,
         single: [Plan::ALL_KEEPP; 8],
+        stale: false,
     };
 
-    /// Recompute the derived fields after a write to `raw[set]` / `dec[set]`.
-    pub fn update(&mut self, set: usize) {
+    /// Work out the derived fields from `raw` / `dec`.
+    pub fn refresh(&mut self) {
         self.uniform = self.raw.iter().all(|&x| x == self.raw[0]);
         self.plan = Plan::of(&self.raw, &self.dec);
-        // A single-line plan depends on its own set only.
-        let set = set & 7;
-        self.single[set] = Plan::single(set, &self.dec[set]);
+        for (l, p) in self.single.iter_mut().enumerate() {
+            *p = Plan::single(l, &self.dec[l]);
+        }
+        self.stale = false;
     }
 }
 

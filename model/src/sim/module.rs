@@ -169,25 +169,32 @@ impl ContextMemory {
     pub fn words(&self) -> &[u32] {
         &self.raw
     }
-    /// Context `ctx` (modulo the depth) of every set of a block, decoded.
+    /// Context `ctx` (modulo the depth) of every set of a block, decoded, with its derived
+    /// fields brought up to date (see [`ContextMemory::write`]).
     #[inline]
-    pub fn lines(&self, block: usize, ctx: usize) -> &CtxLines {
+    pub fn lines(&mut self, block: usize, ctx: usize) -> &CtxLines {
         // The depth is 16 or 64 (a mask, not a division), whatever else a test may pick.
         let ctx = if self.depth.is_power_of_two() {
             ctx & (self.depth - 1)
         } else {
             ctx % self.depth
         };
-        &self.by_ctx[(block & 1) * self.depth + ctx]
+        let e = &mut self.by_ctx[(block & 1) * self.depth + ctx];
+        if e.stale {
+            e.refresh();
+        }
+        e
     }
     /// Write one word, decoding it once (invalid words are kept and reported when executed).
+    /// The context's broadcast plan is worked out when it is next broadcast, not here: an
+    /// `ldctx` writes each context 8 times (once per set), one word per cycle.
     pub fn write(&mut self, block: usize, set: usize, ctx: usize, w: u32) {
         let i = self.index(block & 1, set & 7, ctx);
         self.raw[i] = w;
         let e = &mut self.by_ctx[(block & 1) * self.depth + ctx % self.depth];
         e.raw[set & 7] = w;
         e.dec[set & 7] = Dec::from_word_or_invalid(w);
-        e.update(set & 7);
+        e.stale = true;
     }
     fn reset(&mut self) {
         self.raw.fill(0);
@@ -459,7 +466,7 @@ impl Module {
         mem: &mut M,
     ) -> Result<Status, ModuleError> {
         if self.is_quiet(cmd) && !self.array.reference() {
-            return self.cycle_quiet(cmd);
+            return self.cycle_quiet(cmd, mem);
         }
         self.cycle_general(cmd, mem)
     }
@@ -681,10 +688,10 @@ impl Module {
 
     // ----- Fast path: the quiet cycle -----
     //
-    // Most cycles of a compute kernel have nothing in flight but the context registers: no
-    // FB broadcast between its two cycles, DMA idle, no Z-buffer request, clear or read-back,
-    // no wfb, and the command is a cbcast or nothing. Then most of `cycle` above does
-    // nothing; `cycle_quiet` does the rest with the same effect (checked against the general
+    // Most cycles of a compute kernel have nothing in flight but the context registers and
+    // perhaps a DMA transfer: no FB broadcast between its two cycles, no Z-buffer request,
+    // clear or read-back, no wfb, and the command is a cbcast or nothing. Then most of `cycle`
+    // above does nothing; `cycle_quiet` does the rest with the same effect (checked against the general
     // path by tests/sim_fastpath.rs, which turns the fast paths off with
     // `set_reference_path`).
 
@@ -695,7 +702,6 @@ impl Module {
             !cmd.valid || (cmd.instr >> 31 == 1 && MOP.get(cmd.instr) == Mop::Cbcast as u32);
         cbcast_or_none
             && !self.stage_valid
-            && !self.dma.st.busy
             && self.zclr.is_none()
             && self.zrd.is_none()
             && self.wfb.is_none()
@@ -705,20 +711,30 @@ impl Module {
 
     /// [`Module::cycle`] for a quiet cycle.
     #[inline(always)]
-    fn cycle_quiet(&mut self, cmd: &Command) -> Result<Status, ModuleError> {
-        let st = self.status();
+    fn cycle_quiet<M: MemPort + ?Sized>(
+        &mut self,
+        cmd: &Command,
+        mem: &mut M,
+    ) -> Result<Status, ModuleError> {
+        let mut st = self.status();
         let w = cmd.instr;
-        let all_lines = cmd.valid && BC_SCOPE.get(w) == 0;
-        if all_lines {
+        // A cbcast to all lines latches straight from the CM at the end of the cycle, unless
+        // an ldctx writes the CM in this cycle (then the CM is read now, as in the general
+        // path).
+        let direct = cmd.valid
+            && BC_SCOPE.get(w) == 0
+            && (!self.dma.st.busy || self.dma.st.kind != DmaKind::Ldctx);
+        if direct {
             self.stats.broadcasts += 1;
         } else if cmd.valid {
             self.fill_broadcast(w, false, false);
         }
         let mut zarb = ZArb::default();
         self.execute_array(&mut zarb)?;
-        if all_lines {
-            // A cbcast to all lines: the CM rows go straight to the context registers (the
-            // DMA is idle, so the CM is the same as at the start of the cycle).
+        if self.dma.st.busy {
+            self.dma_step(&mut st, mem)?;
+        }
+        if direct {
             let dir = BC_RC.get(w) as usize;
             self.array
                 .latch_lines(dir == 1, self.cm.lines(dir, BC_CTX.get(w) as usize));
