@@ -688,20 +688,21 @@ impl Module {
 
     // ----- Fast path: the quiet cycle -----
     //
-    // Most cycles of a compute kernel have nothing in flight but the context registers and
-    // perhaps a DMA transfer: no FB broadcast between its two cycles, no Z-buffer request,
-    // clear or read-back, no wfb, and the command is a cbcast or nothing. Then most of `cycle`
-    // above does nothing; `cycle_quiet` does the rest with the same effect (checked against the general
-    // path by tests/sim_fastpath.rs, which turns the fast paths off with
-    // `set_reference_path`).
+    // Most cycles of a compute kernel have nothing in flight but the broadcasts and perhaps a
+    // DMA transfer: no Z-buffer request, clear or read-back, no wfb, and the command is a
+    // broadcast or nothing. Then most of `cycle` above does nothing; `cycle_quiet` does the
+    // rest with the same effect (checked against the general path by tests/sim_fastpath.rs,
+    // which turns the fast paths off with `set_reference_path`).
 
     /// Whether cycle `cmd` is a quiet one (see above).
     #[inline(always)]
     fn is_quiet(&self, cmd: &Command) -> bool {
-        let cbcast_or_none =
-            !cmd.valid || (cmd.instr >> 31 == 1 && MOP.get(cmd.instr) == Mop::Cbcast as u32);
-        cbcast_or_none
-            && !self.stage_valid
+        let broadcast_or_none = !cmd.valid
+            || (cmd.instr >> 31 == 1 && {
+                let m = MOP.get(cmd.instr);
+                m == Mop::Cbcast as u32 || m == Mop::Sbcb as u32 || m == Mop::Dbcb as u32
+            });
+        broadcast_or_none
             && self.zclr.is_none()
             && self.zrd.is_none()
             && self.wfb.is_none()
@@ -718,16 +719,37 @@ impl Module {
     ) -> Result<Status, ModuleError> {
         let mut st = self.status();
         let w = cmd.instr;
+        // The broadcast reads, as in `cycle_general`.
+        let mut now_valid = false;
+        if self.stage_valid {
+            std::mem::swap(&mut self.now, &mut self.stage);
+            self.stage_valid = false;
+            now_valid = true;
+        }
         // A cbcast to all lines latches straight from the CM at the end of the cycle, unless
-        // an ldctx writes the CM in this cycle (then the CM is read now, as in the general
-        // path).
-        let direct = cmd.valid
-            && BC_SCOPE.get(w) == 0
-            && (!self.dma.st.busy || self.dma.st.kind != DmaKind::Ldctx);
-        if direct {
-            self.stats.broadcasts += 1;
-        } else if cmd.valid {
-            self.fill_broadcast(w, false, false);
+        // an FB broadcast's second cycle or an ldctx writing the CM needs the latch.
+        let mut direct = false;
+        if cmd.valid {
+            let m = MOP.get(w);
+            if m == Mop::Cbcast as u32 {
+                if BC_SCOPE.get(w) == 0
+                    && !now_valid
+                    && (!self.dma.st.busy || self.dma.st.kind != DmaKind::Ldctx)
+                {
+                    self.stats.broadcasts += 1;
+                    direct = true;
+                } else {
+                    self.fill_broadcast(w, false, false);
+                }
+                now_valid = true;
+            } else if m == Mop::Sbcb as u32 {
+                let bank = BC_BANK.get(w);
+                self.fill_broadcast(w, bank == 0, bank == 1);
+                self.stage_valid = true;
+            } else {
+                self.fill_broadcast(w, true, true);
+                self.stage_valid = true;
+            }
         }
         let mut zarb = ZArb::default();
         self.execute_array(&mut zarb)?;
@@ -739,7 +761,7 @@ impl Module {
             self.array
                 .latch_lines(dir == 1, self.cm.lines(dir, BC_CTX.get(w) as usize));
         } else {
-            self.array.latch(cmd.valid.then_some(&*self.now));
+            self.array.latch(now_valid.then_some(&*self.now));
         }
         self.latch_zreq(&zarb);
         // No request was pending, so the Z-buffer did nothing.

@@ -97,7 +97,9 @@ enum Cont {
     Zclr,
 }
 
-const DCACHE: usize = 1024;
+/// Slots of the decoded-instruction cache (direct-mapped by pc): more than the render
+/// kernel's program (about 1.6 k instructions), so its loops never evict each other.
+const DCACHE: usize = 4096;
 
 /// The TinyRISC processor.
 #[derive(Clone, Debug)]
