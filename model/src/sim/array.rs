@@ -459,6 +459,8 @@ pub struct Array {
     pub z: [u8; CELLS],
     pub n: [u8; CELLS],
     pub awake: [u8; CELLS],
+    /// `awake` as a mask (bit i = cell i), kept in step with it by every write.
+    awake_mask: u64,
     pub tag: [u8; CELLS],
     pub fba: [u16; CELLS],
     pub fbb: [u16; CELLS],
@@ -495,6 +497,7 @@ impl Array {
             z: [0; CELLS],
             n: [0; CELLS],
             awake: [1; CELLS],
+            awake_mask: u64::MAX,
             tag: [0; CELLS],
             fba: [0; CELLS],
             fbb: [0; CELLS],
@@ -558,6 +561,7 @@ impl Array {
         self.z[i] = s.z as u8;
         self.n[i] = s.n as u8;
         self.awake[i] = s.awake as u8;
+        self.awake_mask = (self.awake_mask & !(1 << i)) | ((s.awake as u64) << i);
         self.tag[i] = s.tag & 15;
     }
 
@@ -914,12 +918,8 @@ impl Array {
 
     #[inline(always)]
     fn awake_bits(&self) -> u64 {
-        // Everybody awake is the common case, and one 64-byte compare.
-        if self.awake == [1; CELLS] {
-            u64::MAX
-        } else {
-            bits(&self.awake)
-        }
+        debug_assert_eq!(self.awake_mask, bits(&self.awake));
+        self.awake_mask
     }
 
     /// Cells whose flags satisfy the condition truth table `cmask` ([`Dec::cmask`]).
@@ -952,6 +952,7 @@ impl Array {
             let wake = lanes & !awake & tagged;
             cnt.woken += wake.count_ones() as u64;
             for_bits(wake, |i| self.awake[i] = 1);
+            self.awake_mask |= wake;
         } else {
             let sleep = awake & self.cond_bits(d.cmask);
             cnt.slept += sleep.count_ones() as u64;
@@ -960,6 +961,7 @@ impl Array {
                 self.awake[i] = 0;
                 self.tag[i] = tag;
             });
+            self.awake_mask &= !sleep;
         }
     }
 
@@ -1191,6 +1193,7 @@ impl Array {
                     let i = idx(p);
                     if !a && self.tag[i] as u16 == d.imm {
                         self.awake[i] = 1;
+                        self.awake_mask |= 1 << i;
                         cnt.woken += 1;
                     }
                 }
@@ -1202,6 +1205,7 @@ impl Array {
                     let i = idx(p);
                     if a && d.holds(self.z[i] != 0, self.n[i] != 0) {
                         self.awake[i] = 0;
+                        self.awake_mask &= !(1 << i);
                         self.tag[i] = d.imm as u8;
                         cnt.slept += 1;
                     }
