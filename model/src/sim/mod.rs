@@ -355,13 +355,19 @@ impl Machine {
     /// A reset machine with `image` loaded.
     pub fn with_image(cfg: &Config, image: &MemoryImage) -> Result<Machine, SimError> {
         let mut m = Machine::new(cfg)?;
-        m.load(image)?;
+        // A new machine's memory is already zero: no clearing pass over it.
+        m.load_over(image)?;
         Ok(m)
     }
 
     /// Clear memory, load the image, reset everything, pc = image entry.
     pub fn load(&mut self, image: &MemoryImage) -> Result<(), SimError> {
         self.mem.clear();
+        self.load_over(image)
+    }
+
+    /// [`Machine::load`] without clearing memory first.
+    fn load_over(&mut self, image: &MemoryImage) -> Result<(), SimError> {
         self.mem
             .load(image)
             .map_err(|(addr, len)| SimError::ImageOutOfRange {
