@@ -227,34 +227,30 @@ fn random_command(g: &mut Lcg) -> (Command, usize) {
             ),
             0,
         ),
-        16 => (
-            cmd(
+        k @ (16 | 17) => {
+            let (set, bank) = (g.below(2) as u8, g.below(2) as u8);
+            let (rs, rfb) = (1, 2);
+            let i = if k == 16 {
+                let words = 1 + g.below(16) as u16;
                 Instr::Ldfb {
-                    rs: 1,
-                    set: g.below(2) as u8,
-                    bank: g.below(2) as u8,
-                    rfb: 2,
-                    words: 1 + g.below(16) as u16,
-                },
-                g.below(MEM_WORDS - 32),
-                g.below(1024),
-            ),
-            0,
-        ),
-        17 => (
-            cmd(
+                    rs,
+                    set,
+                    bank,
+                    rfb,
+                    words,
+                }
+            } else {
+                let words = 1 + g.below(8) as u16;
                 Instr::Stfb {
-                    rs: 1,
-                    set: g.below(2) as u8,
-                    bank: g.below(2) as u8,
-                    rfb: 2,
-                    words: 1 + g.below(8) as u16,
-                },
-                g.below(MEM_WORDS - 32),
-                g.below(1024),
-            ),
-            0,
-        ),
+                    rs,
+                    set,
+                    bank,
+                    rfb,
+                    words,
+                }
+            };
+            (cmd(i, g.below(MEM_WORDS - 32), g.below(1024)), 0)
+        }
         _ => (Command::default(), 0),
     }
 }

@@ -136,6 +136,9 @@ pub struct ModuleStats {
     pub ignored_commands: u64,
 }
 
+/// No module op (no command, or not a broadcast) for [`Module::broadcast_reads`].
+const NO_MOP: u32 = u32::MAX;
+
 /// Context memory: 2 blocks × 8 sets × depth words, with the pre-decoded form of every word
 /// (architecture.md §4.4). Index `(block·8 + set)·depth + ctx`.
 #[derive(Clone, Debug)]
@@ -497,45 +500,13 @@ impl Module {
         let w = cmd.instr;
 
         // --- Reads of the start-of-cycle state by this cycle's command (§4.1, §4.2, §4.7).
-        let mut now_valid = false;
-        // A cbcast whose contexts latch straight from the CM (see below).
-        let mut direct = false;
-        if self.stage_valid {
-            std::mem::swap(&mut self.now, &mut self.stage);
-            self.stage_valid = false;
-            now_valid = true;
-        }
+        let (now_valid, direct) = self.broadcast_reads(mop.map_or(NO_MOP, |m| m as u32), w);
         match mop {
             Some(Mop::Rcrisc) => {
                 let i = 8 * RC_ROW.get(w) as usize + RC_COL.get(w) as usize;
                 st.rd_data = self.array.out[i];
             }
             Some(Mop::Rcawk) => st.rd_data = self.array.awake_count(),
-            Some(Mop::Cbcast) => {
-                if BC_SCOPE.get(w) == 0
-                    && !now_valid
-                    && !self.array.reference()
-                    && (!self.dma.st.busy || self.dma.st.kind != DmaKind::Ldctx)
-                {
-                    // To all lines, with no ldctx writing the CM this cycle: the CM rows go
-                    // straight to the context registers at the end of the cycle (as in
-                    // `cycle_quiet`), no copy through the latch.
-                    self.stats.broadcasts += 1;
-                    direct = true;
-                } else {
-                    self.fill_broadcast(w, false, false);
-                }
-                now_valid = true;
-            }
-            Some(Mop::Sbcb) => {
-                let bank = BC_BANK.get(w) as usize;
-                self.fill_broadcast(w, bank == 0, bank == 1);
-                self.stage_valid = true;
-            }
-            Some(Mop::Dbcb) => {
-                self.fill_broadcast(w, true, true);
-                self.stage_valid = true;
-            }
             Some(Mop::Zrdz) | Some(Mop::Zrdc) => {
                 let a = cmd.rt as usize;
                 let v = if mop == Some(Mop::Zrdz) {
@@ -719,38 +690,8 @@ impl Module {
     ) -> Result<Status, ModuleError> {
         let mut st = self.status();
         let w = cmd.instr;
-        // The broadcast reads, as in `cycle_general`.
-        let mut now_valid = false;
-        if self.stage_valid {
-            std::mem::swap(&mut self.now, &mut self.stage);
-            self.stage_valid = false;
-            now_valid = true;
-        }
-        // A cbcast to all lines latches straight from the CM at the end of the cycle, unless
-        // an FB broadcast's second cycle or an ldctx writing the CM needs the latch.
-        let mut direct = false;
-        if cmd.valid {
-            let m = MOP.get(w);
-            if m == Mop::Cbcast as u32 {
-                if BC_SCOPE.get(w) == 0
-                    && !now_valid
-                    && (!self.dma.st.busy || self.dma.st.kind != DmaKind::Ldctx)
-                {
-                    self.stats.broadcasts += 1;
-                    direct = true;
-                } else {
-                    self.fill_broadcast(w, false, false);
-                }
-                now_valid = true;
-            } else if m == Mop::Sbcb as u32 {
-                let bank = BC_BANK.get(w);
-                self.fill_broadcast(w, bank == 0, bank == 1);
-                self.stage_valid = true;
-            } else {
-                self.fill_broadcast(w, true, true);
-                self.stage_valid = true;
-            }
-        }
+        let mop = if cmd.valid { MOP.get(w) } else { NO_MOP };
+        let (now_valid, direct) = self.broadcast_reads(mop, w);
         let mut zarb = ZArb::default();
         self.execute_array(&mut zarb)?;
         if self.dma.st.busy {
@@ -770,6 +711,52 @@ impl Module {
         self.cycle += 1;
         self.stats.cycles += 1;
         Ok(st)
+    }
+
+    /// The broadcast reads at the start of a cycle (§4.2): a staged FB broadcast moves to the
+    /// latch; a cbcast fills the latch, or, to all lines with nothing else needing the latch
+    /// (no staged broadcast, no ldctx writing the CM this cycle), is marked `direct`: the CM
+    /// rows go straight to the context registers at the end of the cycle; an FB broadcast
+    /// fills the stage. Returns (contexts reach the cells at the end of the cycle, direct).
+    /// `mop` is the command's module-op code, [`NO_MOP`] for none.
+    #[inline(always)]
+    fn broadcast_reads(&mut self, mop: u32, w: u32) -> (bool, bool) {
+        let mut now_valid = false;
+        if self.stage_valid {
+            std::mem::swap(&mut self.now, &mut self.stage);
+            self.stage_valid = false;
+            now_valid = true;
+        }
+        let mut direct = false;
+        const CBCAST: u32 = Mop::Cbcast as u32;
+        const SBCB: u32 = Mop::Sbcb as u32;
+        const DBCB: u32 = Mop::Dbcb as u32;
+        match mop {
+            CBCAST => {
+                if BC_SCOPE.get(w) == 0
+                    && !now_valid
+                    && !self.array.reference()
+                    && (!self.dma.st.busy || self.dma.st.kind != DmaKind::Ldctx)
+                {
+                    self.stats.broadcasts += 1;
+                    direct = true;
+                } else {
+                    self.fill_broadcast(w, false, false);
+                }
+                now_valid = true;
+            }
+            SBCB => {
+                let bank = BC_BANK.get(w) as usize;
+                self.fill_broadcast(w, bank == 0, bank == 1);
+                self.stage_valid = true;
+            }
+            DBCB => {
+                self.fill_broadcast(w, true, true);
+                self.stage_valid = true;
+            }
+            _ => {}
+        }
+        (now_valid, direct)
     }
 
     /// Read the CM (and FB) for a broadcast into the latch it goes to (§4.2).
