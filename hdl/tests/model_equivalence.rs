@@ -90,7 +90,11 @@ fn cmd(i: Instr, rs: u32) -> Command {
 
 #[test]
 fn rtl_module_equals_model_module_on_random_broadcasts() {
-    for seed in [0x5eed_1234_abcd_0001, 0x0dd_c0ffee_0002, 0xfeed_face_0003] {
+    for seed in [
+        0x5eed_1234_abcd_0001,
+        0x0000_ddc0_ffee_0002,
+        0xfeed_face_0003,
+    ] {
         equal_on_seed(seed);
     }
 }

@@ -434,7 +434,7 @@ fn every_source_and_shift_amount() {
             continue;
         };
         let ctx = Context::da(RcOp::Bypas, 3, a);
-        let st = rng.state().clone();
+        let st = rng.state();
         let st = CellState { awake: true, ..st };
         check(&mut bench, &mut rng, &ctx, &st);
     }

@@ -131,9 +131,9 @@ fn verilog_matches_the_rust_hdl_simulation() {
         count,
     };
     prog.push(c(ldctx(RowCol::Row, row.len() as u16), 1000, 0));
-    prog.extend(std::iter::repeat(nop()).take(row.len()));
+    prog.extend(std::iter::repeat_n(nop(), row.len()));
     prog.push(c(ldctx(RowCol::Col, colb.len() as u16), 2000, 0));
-    prog.extend(std::iter::repeat(nop()).take(colb.len()));
+    prog.extend(std::iter::repeat_n(nop(), colb.len()));
     for (set, bank) in [(0u8, 0u8), (0, 1), (1, 0), (1, 1)] {
         let ldfb = Instr::Ldfb {
             rs: 1,
@@ -147,7 +147,7 @@ fn verilog_matches_the_rust_hdl_simulation() {
             3000 + 16 * set as u32 + 8 * bank as u32,
             3 * bank as u32,
         ));
-        prog.extend(std::iter::repeat(nop()).take(64));
+        prog.extend(std::iter::repeat_n(nop(), 64));
     }
     let fbr = |set, addr, dist| FbRef { set, addr, dist };
     let all = |rc| Lines { rc, only: None };
@@ -184,7 +184,7 @@ fn verilog_matches_the_rust_hdl_simulation() {
             prog.push(nop());
         }
         for k in 0..n as u8 {
-            let rc = if (k + round as u8) % 3 == 0 {
+            let rc = if (k + round as u8).is_multiple_of(3) {
                 RowCol::Col
             } else {
                 RowCol::Row
@@ -230,7 +230,7 @@ fn verilog_matches_the_rust_hdl_simulation() {
         3500,
         1,
     ));
-    prog.extend(std::iter::repeat(nop()).take(14));
+    prog.extend(std::iter::repeat_n(nop(), 14));
     for i in 0..64u8 {
         prog.push(c(
             Instr::Rcrisc {
@@ -250,7 +250,7 @@ fn verilog_matches_the_rust_hdl_simulation() {
         prog.push(nop());
     }
     prog.push(c(Instr::Zclr { rs: 1 }, 0x00abcdef, 0));
-    prog.extend(std::iter::repeat(nop()).take(70));
+    prog.extend(std::iter::repeat_n(nop(), 70));
     prog.push(c(Instr::Zrdc { rd: 1, rs: 2 }, 0, 77));
     prog.push(nop());
 

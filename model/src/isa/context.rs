@@ -493,10 +493,8 @@ impl Context {
         }
         let default_b = OperandB::Src(SrcB::Reg(0), Shift::None);
         match shape {
-            Shape::None | Shape::Target => {
-                if self.cond != Cond::Al {
-                    return unused("cond");
-                }
+            Shape::None | Shape::Target if self.cond != Cond::Al => {
+                return unused("cond");
             }
             _ => {}
         }
