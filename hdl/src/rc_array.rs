@@ -18,7 +18,7 @@
 //! Index arithmetic below is evaluated per unrolled loop iteration by rust-hdl's Verilog
 //! generator: `(i - i % 8) / 8` is the row of cell `i` and `i % 8` its column.
 
-use crate::rc_cell::RcCell;
+use crate::rc_cell::{CellSnapshot, RcCell};
 use rust_hdl::prelude::*;
 
 pub const CELLS: usize = 64;
@@ -67,7 +67,7 @@ pub struct RcArray {
     pub z1_colour: Signal<Out, Bits<24>>,
 
     /// Cell `8 * row + col` (a Vec: 64 cells are too big for the stack).
-    pub cells: Vec<RcCell>,
+    pub cells: Cells,
 
     /// Row and column of cell i, tied to the cells' position inputs.
     row_of: Vec<Constant<Bits<3>>>,
@@ -94,6 +94,9 @@ pub struct RcArray {
     by_row: Signal<Local, Bit>,
     by_col: Signal<Local, Bit>,
     count: Signal<Local, Bits<7>>,
+
+    /// Simulation only: `logic` has run at least once.
+    _evaluated: bool,
 }
 
 impl Default for RcArray {
@@ -125,7 +128,7 @@ impl Default for RcArray {
             z1_y: Default::default(),
             z1_z: Default::default(),
             z1_colour: Default::default(),
-            cells: (0..CELLS).map(|i| RcCell::new(i / 8, i % 8)).collect(),
+            cells: Cells::new((0..CELLS).map(|i| RcCell::new(i / 8, i % 8)).collect()),
             row_of: (0..CELLS)
                 .map(|i| Constant::new(((i / 8) as u64).into()))
                 .collect(),
@@ -151,13 +154,151 @@ impl Default for RcArray {
             by_row: Default::default(),
             by_col: Default::default(),
             count: Default::default(),
+            _evaluated: false,
         }
     }
 }
 
+/// The array's cells, as a `Vec<RcCell>` (same names, same Verilog), with a faster
+/// simulation step. A settle iteration skips a cell that is *settled* (its last update
+/// changed nothing in it) and has nothing new to take: no input pending
+/// ([`RcCell::inputs_pending`]) and, in the first iteration of a settle, its flip-flops as
+/// it left them (a test may poke them between settles). Updating such a cell would
+/// recompute what it holds, so the result is the same. A cell settles after 2-3 of the
+/// ~6 iterations of a clock phase; the rest are spent on the array, the CM and the FB.
+/// `set_eval_shortcut(false)` turns the skip off.
+pub struct Cells {
+    cells: Vec<RcCell>,
+    settled: Vec<bool>,
+    /// Each settled cell's flip-flops after its last update.
+    state: Vec<CellSnapshot>,
+    /// Something changed in the last iteration.
+    changed: bool,
+    /// Some cell's OUT changed in the last iteration (neighbour inputs may be pending).
+    out_changed: bool,
+    /// The last `has_changed` said no: the next iteration starts a settle.
+    fresh: std::cell::Cell<bool>,
+}
+
+impl Cells {
+    fn new(cells: Vec<RcCell>) -> Self {
+        let n = cells.len();
+        Self {
+            cells,
+            settled: vec![false; n],
+            state: vec![CellSnapshot::default(); n],
+            changed: true,
+            out_changed: true,
+            fresh: std::cell::Cell::new(true),
+        }
+    }
+}
+
+impl std::ops::Deref for Cells {
+    type Target = Vec<RcCell>;
+    fn deref(&self) -> &Vec<RcCell> {
+        &self.cells
+    }
+}
+
+impl std::ops::DerefMut for Cells {
+    fn deref_mut(&mut self) -> &mut Vec<RcCell> {
+        // The array's logic writes the cells' inputs (`next`) through here every iteration;
+        // a pending input makes the cell update (`inputs_pending`).
+        &mut self.cells
+    }
+}
+
+impl Logic for Cells {
+    fn update(&mut self) {}
+}
+
+impl Block for Cells {
+    fn connect_all(&mut self) {
+        self.cells.connect_all();
+    }
+
+    fn update_all(&mut self) {
+        let skip = crate::rc_cell::eval_shortcut();
+        let (fresh, neighbours) = (self.fresh.replace(false), self.out_changed);
+        let (mut changed, mut out_changed) = (false, false);
+        let cells = self
+            .cells
+            .iter_mut()
+            .zip(&mut self.settled)
+            .zip(&mut self.state);
+        for ((c, settled), state) in cells {
+            if skip && *settled && !c.inputs_pending(neighbours) && (!fresh || c.state() == *state)
+            {
+                continue;
+            }
+            c.update_all();
+            let ch = c.has_changed();
+            *settled = !ch;
+            if !ch {
+                *state = c.state();
+            }
+            changed |= ch;
+            out_changed |= c.out16.changed;
+        }
+        self.changed = changed;
+        self.out_changed = out_changed;
+    }
+
+    fn has_changed(&self) -> bool {
+        // A skipped cell's signals all had `changed` clear already.
+        if !self.changed {
+            self.fresh.set(true);
+        }
+        self.changed
+    }
+
+    fn accept(&self, name: &str, probe: &mut dyn Probe) {
+        self.cells.accept(name, probe);
+    }
+}
+
 impl Logic for RcArray {
-    #[hdl_gen]
+    /// Simulation shortcut, exact (like the cells'): the logic is a function of the array's
+    /// inputs and the cells' outputs, so when neither changed in the last settle iteration
+    /// it would rewrite the same values. The Verilog is that of [`RcArray::logic`].
     fn update(&mut self) {
+        if self._evaluated && crate::rc_cell::eval_shortcut() && !self.reads_changed() {
+            return;
+        }
+        self._evaluated = true;
+        self.logic();
+    }
+    fn connect(&mut self) {
+        RcArray::connect(self);
+    }
+    fn hdl(&self) -> Verilog {
+        RcArray::hdl(self)
+    }
+}
+
+impl RcArray {
+    /// Did an input of the array, or anything in a cell, change in the last settle
+    /// iteration? (The constants `row_of`, `col_of` never do.)
+    fn reads_changed(&self) -> bool {
+        self.cells.changed
+            || self.clock.changed
+            || self.bc_dir.changed
+            || self.bc_fba_en.changed
+            || self.bc_fbb_en.changed
+            || self.bc_per_line.changed
+            || self.bc_per_pos.changed
+            || self.sel_cell.changed
+            || self.line_sel.changed
+            || self.line_dir.changed
+            || self.bc_line_en.iter().any(|s| s.changed)
+            || self.bc_ctx.iter().any(|s| s.changed)
+            || self.bc_fba.iter().any(|s| s.changed)
+            || self.bc_fbb.iter().any(|s| s.changed)
+    }
+
+    #[hdl_gen]
+    fn logic(&mut self) {
         // Dist 1 (per line) indexes by the line, dist 2 (per cell) by the position; which of
         // row / column that is depends on the direction.
         self.by_row.next = (self.bc_per_line.val() & !self.bc_dir.val())

@@ -36,6 +36,22 @@ pub fn set_eval_shortcut(on: bool) {
     EVAL_SHORTCUT.store(on, Ordering::Relaxed);
 }
 
+pub(crate) fn eval_shortcut() -> bool {
+    EVAL_SHORTCUT.load(Ordering::Relaxed)
+}
+
+/// The values of a cell's flip-flops ([`RcCell::state`]).
+#[derive(Clone, Copy, Default, PartialEq)]
+pub(crate) struct CellSnapshot {
+    regs: [Bits<16>; 16],
+    out: Bits<32>,
+    ctx: Bits<32>,
+    fba: Bits<16>,
+    fbb: Bits<16>,
+    tag: Bits<4>,
+    flags: [bool; 4],
+}
+
 #[derive(LogicBlock)]
 pub struct RcCell {
     pub clock: Signal<In, Clock>,
@@ -253,8 +269,14 @@ impl Logic for RcCell {
     /// outputs would be rewritten with the same values. Skipping it cuts simulation time
     /// (most settle iterations of a cycle change nothing in most cells). The Verilog is that
     /// of [`RcCell::logic`].
+    ///
+    /// The clock alone only reaches the flip-flops' clock inputs: when it is all that
+    /// changed, only those are rewritten.
     fn update(&mut self) {
         if self._evaluated && EVAL_SHORTCUT.load(Ordering::Relaxed) && !self.inputs_changed() {
+            if self.clock.changed {
+                self.clock_tree();
+            }
             return;
         }
         self._evaluated = true;
@@ -284,10 +306,81 @@ impl RcCell {
         self._evaluated = false;
     }
 
-    /// Did anything the logic reads change in the last settle iteration?
+    /// Does an input carry a value the cell has not taken yet (`next` differs from `val`),
+    /// or must `logic` run regardless (first evaluation, a fault just armed)? The inputs
+    /// from other cells' OUT (N, S, E, W, QR, QC, XR, XC) are looked at only with
+    /// `neighbours`: they can only be pending after some cell's OUT changed.
+    /// [`crate::rc_array::Cells`] skips a cell for which this is false and in which the
+    /// last update changed nothing: updating it again would change nothing.
+    #[inline]
+    pub(crate) fn inputs_pending(&self, neighbours: bool) -> bool {
+        fn p<T: Synth>(s: &Signal<In, T>) -> bool {
+            s.next != s.val()
+        }
+        !self._evaluated
+            || p(&self.clock)
+            || p(&self.ctx_in)
+            || p(&self.fba_in)
+            || p(&self.fbb_in)
+            || p(&self.dir_in)
+            || p(&self.row)
+            || p(&self.col)
+            || (neighbours
+                && (p(&self.north)
+                    || p(&self.south)
+                    || p(&self.east)
+                    || p(&self.west)
+                    || p(&self.qr0)
+                    || p(&self.qr1)
+                    || p(&self.qr2)
+                    || p(&self.qr3)
+                    || p(&self.qc0)
+                    || p(&self.qc1)
+                    || p(&self.qc2)
+                    || p(&self.qc3)
+                    || p(&self.xr)
+                    || p(&self.xc)))
+    }
+
+    /// What `logic` does with the clock: every flip-flop's clock input follows it.
+    fn clock_tree(&mut self) {
+        let k = self.clock.val();
+        for r in self.regs.iter_mut() {
+            r.clock.next = k;
+        }
+        self.out_reg.clock.next = k;
+        self.flag_z.clock.next = k;
+        self.flag_n.clock.next = k;
+        self.asleep.clock.next = k;
+        self.tag.clock.next = k;
+        self.ctx.clock.next = k;
+        self.fba.clock.next = k;
+        self.fbb.clock.next = k;
+        self.dir.clock.next = k;
+    }
+
+    /// Every flip-flop's output (what `q.val()` reads), for [`crate::rc_array::Cells`].
+    pub(crate) fn state(&self) -> CellSnapshot {
+        CellSnapshot {
+            regs: std::array::from_fn(|i| self.regs[i].q.val()),
+            out: self.out_reg.q.val(),
+            ctx: self.ctx.q.val(),
+            fba: self.fba.q.val(),
+            fbb: self.fbb.q.val(),
+            tag: self.tag.q.val(),
+            flags: [
+                self.flag_z.q.val(),
+                self.flag_n.q.val(),
+                self.asleep.q.val(),
+                self.dir.q.val(),
+            ],
+        }
+    }
+
+    /// Did anything the logic reads, other than the clock, change in the last settle
+    /// iteration?
     fn inputs_changed(&self) -> bool {
         let ins = [
-            self.clock.changed,
             self.row.changed,
             self.col.changed,
             self.ctx_in.changed,

@@ -370,8 +370,15 @@ fn vcd_trace_uses_the_shared_names() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// The cells' evaluation shortcut and the array's skipping of settled cells
+/// (`hdl::rc_array::Cells`) change nothing: not the state after each cycle, and not any
+/// signal of the full rust-hdl dump (which would show an input a skipped cell had not
+/// taken), on a program that reads the neighbours, the quadrants, the express lanes and
+/// OUT, sleeps and wakes, with registers poked before the first cycle.
 #[test]
 fn evaluation_shortcut_changes_nothing() {
+    let dir = std::env::temp_dir().join(format!("morpho-hdl-shortcut-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
     let prog = vec![
         Context::dab(
             RcOp::Macab,
@@ -401,6 +408,8 @@ fn evaluation_shortcut_changes_nothing() {
         for i in 0..64 {
             r.design_mut().array.cells[i].regs[3].q.next = ((i * 977) as u64).into();
         }
+        let vcd = dir.join(format!("dump-{shortcut}.vcd"));
+        r.dump_to(&vcd).unwrap();
         let mut states = vec![];
         for c in 0..120u32 {
             let k = 1 + (c * 7 + c / 5) % prog.len() as u32;
@@ -412,12 +421,19 @@ fn evaluation_shortcut_changes_nothing() {
             step(&mut r, &cbcast(lines, k as u8), &mut mem);
             states.push(r.cells());
         }
+        r.finish().unwrap();
         hdl::rc_cell::set_eval_shortcut(true);
-        states
+        // The value changes, after the header (whose identifiers may differ).
+        let text = std::fs::read_to_string(&vcd).unwrap();
+        let body = text.split("$enddefinitions").nth(1).unwrap().to_string();
+        (states, body)
     };
     let slow = run(false);
     let fast = run(true);
-    assert_eq!(slow, fast);
+    let _ = std::fs::remove_dir_all(&dir);
+    assert_eq!(slow.0, fast.0);
+    assert!(slow.1.len() > 100_000, "dump of {} bytes", slow.1.len());
+    assert!(slow.1 == fast.1, "the full dumps differ");
 }
 
 #[test]
