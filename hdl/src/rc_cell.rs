@@ -276,11 +276,15 @@ impl Logic for RcCell {
         if self._evaluated && EVAL_SHORTCUT.load(Ordering::Relaxed) && !self.inputs_changed() {
             if self.clock.changed {
                 self.clock_tree();
+                self.commit_clock_tree();
             }
             return;
         }
         self._evaluated = true;
         self.logic();
+        if EVAL_SHORTCUT.load(Ordering::Relaxed) {
+            self.commit_clock_tree();
+        }
         if self._fault_mask != 0 {
             // Rust-side only: the exported Verilog is that of `logic`, without the fault.
             let mask: Bits<32> = (self._fault_mask as u64).into();
@@ -357,6 +361,24 @@ impl RcCell {
         self.fba.clock.next = k;
         self.fbb.clock.next = k;
         self.dir.clock.next = k;
+    }
+
+    /// The flip-flops' clock inputs take the value just written to them now rather than in
+    /// their own update after this one: the edge reaches them in the iteration the cell's
+    /// clock changes, as if the clock tree had no delta delay.
+    fn commit_clock_tree(&mut self) {
+        for r in self.regs.iter_mut() {
+            r.clock.update_all();
+        }
+        self.out_reg.clock.update_all();
+        self.flag_z.clock.update_all();
+        self.flag_n.clock.update_all();
+        self.asleep.clock.update_all();
+        self.tag.clock.update_all();
+        self.ctx.clock.update_all();
+        self.fba.clock.update_all();
+        self.fbb.clock.update_all();
+        self.dir.clock.update_all();
     }
 
     /// Every flip-flop's output (what `q.val()` reads), for [`crate::rc_array::Cells`].
