@@ -268,6 +268,12 @@ impl Logic for RcArray {
         }
         self._evaluated = true;
         self.logic();
+        if crate::rc_cell::eval_shortcut() && self.clock.changed {
+            // The cells see the edge in this iteration (they update after the array).
+            for c in self.cells.iter_mut() {
+                c.clock.update_all();
+            }
+        }
     }
     fn connect(&mut self) {
         RcArray::connect(self);

@@ -323,6 +323,7 @@ impl RcCell {
         }
         !self._evaluated
             || p(&self.clock)
+            || self.clock.changed
             || p(&self.ctx_in)
             || p(&self.fba_in)
             || p(&self.fbb_in)
