@@ -251,6 +251,9 @@ fn random_command(g: &mut Lcg) -> (Command, usize) {
             };
             (cmd(i, g.below(MEM_WORDS - 32), g.below(1024)), 0)
         }
+        // A Z clear now and then (32 cycles on the rigs' 8 x 8 Z-buffer, colour on cmd_rs),
+        // with broadcasts, Z requests and DMA going on around it.
+        18 if g.chance(6) => (cmd(Instr::Zclr { rs: 1 }, g.next(), 0), 0),
         _ => (Command::default(), 0),
     }
 }
@@ -268,6 +271,11 @@ fn assert_same(fast: &Rig, refr: &Rig, what: &str) {
         fast.m.zbuf().depths(),
         refr.m.zbuf().depths(),
         "Z depths, {what}"
+    );
+    assert_eq!(
+        fast.m.zbuf().colours(),
+        refr.m.zbuf().colours(),
+        "Z colours, {what}"
     );
     assert_eq!(fast.m.cm().words(), refr.m.cm().words(), "CM, {what}");
     for (set, bank) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
