@@ -182,8 +182,53 @@ impl Default for ReconfigurableModule {
 }
 
 impl Logic for ReconfigurableModule {
-    #[hdl_gen]
+    /// Simulation only (the Verilog is that of [`ReconfigurableModule::logic`]): with the
+    /// shortcuts on, the clock takes its new value at once in every flip-flop and block it
+    /// drives, so an edge reaches them in the iteration it reaches the module.
     fn update(&mut self) {
+        self.logic();
+        if crate::rc_cell::eval_shortcut() && self.clock.changed {
+            self.commit_clock_tree();
+        }
+    }
+    fn connect(&mut self) {
+        ReconfigurableModule::connect(self);
+    }
+    fn hdl(&self) -> Verilog {
+        ReconfigurableModule::hdl(self)
+    }
+}
+
+impl ReconfigurableModule {
+    fn commit_clock_tree(&mut self) {
+        self.exec.clock.update_all();
+        self.fbp_valid.clock.update_all();
+        self.fbp_dir.clock.update_all();
+        self.fbp_mask.clock.update_all();
+        self.fbp_per_line.clock.update_all();
+        self.fbp_per_pos.clock.update_all();
+        self.fbp_a_en.clock.update_all();
+        self.fbp_b_en.clock.update_all();
+        self.wfp_valid.clock.update_all();
+        self.wfp_line.clock.update_all();
+        self.wfp_dir.clock.update_all();
+        self.wfp_set.clock.update_all();
+        self.wfp_bank.clock.update_all();
+        self.wfp_addr.clock.update_all();
+        self.zrd_valid.clock.update_all();
+        self.zrd_colour.clock.update_all();
+        for f in self.fbp_ctx.iter_mut() {
+            f.clock.update_all();
+        }
+        self.cm.clock.update_all();
+        self.fb.clock.update_all();
+        self.dma.clock.update_all();
+        self.array.clock.update_all();
+        self.zbuf.clock.update_all();
+    }
+
+    #[hdl_gen]
+    fn logic(&mut self) {
         dff_setup!(
             self,
             clock,
