@@ -276,7 +276,6 @@ impl Logic for RcCell {
         if self._evaluated && EVAL_SHORTCUT.load(Ordering::Relaxed) && !self.inputs_changed() {
             if self.clock.changed {
                 self.clock_tree();
-                self.commit_clock_tree();
             }
             return;
         }
@@ -347,39 +346,37 @@ impl RcCell {
                     || p(&self.xc)))
     }
 
-    /// What `logic` does with the clock: every flip-flop's clock input follows it.
+    /// `f` on every flip-flop's clock input.
+    fn dff_clocks(&mut self, mut f: impl FnMut(&mut Signal<In, Clock>)) {
+        for r in self.regs.iter_mut() {
+            f(&mut r.clock);
+        }
+        f(&mut self.out_reg.clock);
+        f(&mut self.flag_z.clock);
+        f(&mut self.flag_n.clock);
+        f(&mut self.asleep.clock);
+        f(&mut self.tag.clock);
+        f(&mut self.ctx.clock);
+        f(&mut self.fba.clock);
+        f(&mut self.fbb.clock);
+        f(&mut self.dir.clock);
+    }
+
+    /// What `logic` does with the clock (every flip-flop's clock input follows it), with
+    /// the commit of [`RcCell::commit_clock_tree`].
     fn clock_tree(&mut self) {
         let k = self.clock.val();
-        for r in self.regs.iter_mut() {
-            r.clock.next = k;
-        }
-        self.out_reg.clock.next = k;
-        self.flag_z.clock.next = k;
-        self.flag_n.clock.next = k;
-        self.asleep.clock.next = k;
-        self.tag.clock.next = k;
-        self.ctx.clock.next = k;
-        self.fba.clock.next = k;
-        self.fbb.clock.next = k;
-        self.dir.clock.next = k;
+        self.dff_clocks(|c| {
+            c.next = k;
+            c.update_all();
+        });
     }
 
     /// The flip-flops' clock inputs take the value just written to them now rather than in
     /// their own update after this one: the edge reaches them in the iteration the cell's
     /// clock changes, as if the clock tree had no delta delay.
     fn commit_clock_tree(&mut self) {
-        for r in self.regs.iter_mut() {
-            r.clock.update_all();
-        }
-        self.out_reg.clock.update_all();
-        self.flag_z.clock.update_all();
-        self.flag_n.clock.update_all();
-        self.asleep.clock.update_all();
-        self.tag.clock.update_all();
-        self.ctx.clock.update_all();
-        self.fba.clock.update_all();
-        self.fbb.clock.update_all();
-        self.dir.clock.update_all();
+        self.dff_clocks(|c| c.update_all());
     }
 
     /// Every flip-flop's output (what `q.val()` reads), for [`crate::rc_array::Cells`].
