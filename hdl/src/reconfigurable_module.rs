@@ -200,6 +200,9 @@ impl Logic for ReconfigurableModule {
 }
 
 impl ReconfigurableModule {
+    /// The clock inputs `logic` writes, committed now. One left out of this list (a new
+    /// flip-flop) still works: it takes the edge one iteration later, as it would with the
+    /// shortcuts off.
     fn commit_clock_tree(&mut self) {
         self.exec.clock.update_all();
         self.fbp_valid.clock.update_all();
