@@ -252,7 +252,12 @@ pub struct RenderOutput {
 
 /// The viewport limit of the kernel engines (the Z-buffer of the model and the RTL).
 pub fn check_viewport(w: u32, h: u32) -> Result<(), KernelError> {
-    if w == 0 || h == 0 || w > MAX_VIEWPORT || h > MAX_VIEWPORT {
+    if w == 0 || h == 0 {
+        return Err(KernelError::Unsupported(format!(
+            "viewport {w}x{h} is empty: width and height must be 1..={MAX_VIEWPORT}"
+        )));
+    }
+    if w > MAX_VIEWPORT || h > MAX_VIEWPORT {
         return Err(KernelError::Unsupported(format!(
             "viewport {w}x{h} is larger than the hardware supports: the Z-buffer is at most \
              {MAX_VIEWPORT}x{MAX_VIEWPORT} (width and height 1..={MAX_VIEWPORT})"

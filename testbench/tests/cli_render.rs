@@ -220,6 +220,14 @@ fn viewport_limit_is_clear() {
             r.stderr
         );
     }
+    let r = morpho(&["render", "builtin:triangle", "--size", "0x64"]);
+    assert_eq!(r.code, 2, "{}", r.stderr);
+    assert!(
+        r.stderr
+            .contains("viewport 0x64 is empty: width and height must be 1..=4096"),
+        "{}",
+        r.stderr
+    );
     let r = morpho(&[
         "render",
         "builtin:triangle",
