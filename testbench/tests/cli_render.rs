@@ -203,31 +203,29 @@ fn both_engines_agree_on_a_chunked_render() {
 
 #[test]
 fn viewport_limit_is_clear() {
-    for engine in ["model", "rtl", "both"] {
-        let r = morpho(&[
-            "render",
-            "builtin:triangle",
-            "--engine",
-            engine,
-            "--size",
+    for (size, message) in [
+        (
             "8192x64",
-        ]);
-        assert_eq!(r.code, 2, "{}", r.stderr);
-        assert!(
-            r.stderr
-                .contains("larger than the hardware supports: the Z-buffer is at most 4096x4096"),
-            "{}",
-            r.stderr
-        );
+            "larger than the hardware supports: the Z-buffer is at most 4096x4096",
+        ),
+        (
+            "0x64",
+            "viewport 0x64 is empty: width and height must be 1..=4096",
+        ),
+    ] {
+        for engine in ["model", "rtl", "both"] {
+            let r = morpho(&[
+                "render",
+                "builtin:triangle",
+                "--engine",
+                engine,
+                "--size",
+                size,
+            ]);
+            assert_eq!(r.code, 2, "{}", r.stderr);
+            assert!(r.stderr.contains(message), "{}", r.stderr);
+        }
     }
-    let r = morpho(&["render", "builtin:triangle", "--size", "0x64"]);
-    assert_eq!(r.code, 2, "{}", r.stderr);
-    assert!(
-        r.stderr
-            .contains("viewport 0x64 is empty: width and height must be 1..=4096"),
-        "{}",
-        r.stderr
-    );
     let r = morpho(&[
         "render",
         "builtin:triangle",
