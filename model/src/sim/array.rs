@@ -338,7 +338,10 @@ impl CtxLines {
 /// per-line classification): which lines only count (KEEPP), which take effect one by one
 /// (PTARG, PBRAN, ZSTOR) and which distinct ordinary contexts run, each once over the lanes
 /// of every line holding it. Lines as bit masks (bit `l` = line `l`).
+// Aligned so that copies are whole words: byte-aligned, its copy out of an `Option` went
+// through the stack in pieces and stalled on store forwarding (measured on the latch).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[repr(align(8))]
 pub struct Plan {
     pub keepp: u8,
     /// PTARG / PBRAN / ZSTOR lines.

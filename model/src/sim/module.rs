@@ -148,7 +148,14 @@ pub struct ContextMemory {
     /// The same words context-major, pre-decoded: entry `block·depth + ctx` holds what an
     /// all-lines broadcast of `ctx` sends (set `l` to line `l`), copied in one go.
     by_ctx: Vec<CtxLines>,
+    /// Words decoded lately, direct-mapped by a hash of the word: a kernel reloads the
+    /// same few dozen contexts over and over (and an `ldctx` writes each to 8 sets), so
+    /// most writes find their decoding here. Not state: a pure function's cache.
+    decoded: Box<[(u32, Dec); DEC_CACHE]>,
 }
+
+/// Entries of [`ContextMemory`]'s decode cache (a power of two).
+const DEC_CACHE: usize = 256;
 
 impl ContextMemory {
     fn new(depth: usize) -> Self {
@@ -156,7 +163,19 @@ impl ContextMemory {
             depth,
             raw: vec![0; 16 * depth],
             by_ctx: vec![CtxLines::RESET; 2 * depth],
+            // Word 0 (KEEPP) is its own decoding, so the empty cache is already right.
+            decoded: Box::new([(0, Dec::from_word_or_invalid(0)); DEC_CACHE]),
         }
+    }
+    /// [`Dec::from_word_or_invalid`], through the cache.
+    #[inline]
+    fn decode(&mut self, w: u32) -> Dec {
+        let h = (w.wrapping_mul(0x9E37_79B1) >> 24) as usize & (DEC_CACHE - 1);
+        let e = &mut self.decoded[h];
+        if e.0 != w {
+            *e = (w, Dec::from_word_or_invalid(w));
+        }
+        e.1
     }
     pub fn depth(&self) -> usize {
         self.depth
@@ -194,9 +213,10 @@ impl ContextMemory {
     pub fn write(&mut self, block: usize, set: usize, ctx: usize, w: u32) {
         let i = self.index(block & 1, set & 7, ctx);
         self.raw[i] = w;
+        let d = self.decode(w);
         let e = &mut self.by_ctx[(block & 1) * self.depth + ctx % self.depth];
         e.raw[set & 7] = w;
-        e.dec[set & 7] = Dec::from_word_or_invalid(w);
+        e.dec[set & 7] = d;
         e.stale = true;
     }
     fn reset(&mut self) {
@@ -653,7 +673,13 @@ impl Module {
             let n = zarb.count[port] as u64;
             self.stats.z.requests[port] += n;
             self.stats.z.conflicts[port] += n.saturating_sub(1);
-            self.zreq[port] = zarb.win[port].map(|(_, r)| r);
+            // No request, no winner: most cycles, and not reading `win` then spares a
+            // load of what was just written piecewise (a store-forwarding stall).
+            self.zreq[port] = if n == 0 {
+                None
+            } else {
+                zarb.win[port].map(|(_, r)| r)
+            };
         }
     }
 

@@ -58,7 +58,10 @@ pub struct Command {
 }
 
 /// The module's status outputs in a cycle.
+// Aligned so that the per-cycle copy into `Module::last_status` moves whole words (with
+// byte alignment it stalled on store forwarding after the fields were built one by one).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Hash)]
+#[repr(align(8))]
 pub struct Status {
     pub dma_busy: bool,
     pub dma_set: u8,
