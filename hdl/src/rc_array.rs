@@ -263,12 +263,13 @@ impl Logic for RcArray {
     /// inputs and the cells' outputs, so when neither changed in the last settle iteration
     /// it would rewrite the same values. The Verilog is that of [`RcArray::logic`].
     fn update(&mut self) {
-        if self._evaluated && crate::rc_cell::eval_shortcut() && !self.reads_changed() {
+        let shortcut = crate::rc_cell::eval_shortcut();
+        if self._evaluated && shortcut && !self.reads_changed() {
             return;
         }
         self._evaluated = true;
         self.logic();
-        if crate::rc_cell::eval_shortcut() && self.clock.changed {
+        if shortcut && self.clock.changed {
             // The cells see the edge in this iteration (they update after the array).
             for c in self.cells.iter_mut() {
                 c.clock.update_all();

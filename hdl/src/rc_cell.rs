@@ -273,7 +273,8 @@ impl Logic for RcCell {
     /// The clock alone only reaches the flip-flops' clock inputs: when it is all that
     /// changed, only those are rewritten.
     fn update(&mut self) {
-        if self._evaluated && EVAL_SHORTCUT.load(Ordering::Relaxed) && !self.inputs_changed() {
+        let shortcut = eval_shortcut();
+        if self._evaluated && shortcut && !self.inputs_changed() {
             if self.clock.changed {
                 self.clock_tree();
             }
@@ -281,7 +282,7 @@ impl Logic for RcCell {
         }
         self._evaluated = true;
         self.logic();
-        if EVAL_SHORTCUT.load(Ordering::Relaxed) {
+        if shortcut {
             self.commit_clock_tree();
         }
         if self._fault_mask != 0 {

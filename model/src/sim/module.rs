@@ -673,13 +673,7 @@ impl Module {
             let n = zarb.count[port] as u64;
             self.stats.z.requests[port] += n;
             self.stats.z.conflicts[port] += n.saturating_sub(1);
-            // No request, no winner: most cycles, and not reading `win` then spares a
-            // load of what was just written piecewise (a store-forwarding stall).
-            self.zreq[port] = if n == 0 {
-                None
-            } else {
-                zarb.win[port].map(|(_, r)| r)
-            };
+            self.zreq[port] = zarb.win[port].map(|(_, r)| r);
         }
     }
 
