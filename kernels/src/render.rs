@@ -824,7 +824,7 @@ impl ModelEngine {
         while !self.m.halted() && self.m.cycle() < self.max_cycles {
             let stop = (self.m.cycle() + POLL_CYCLES).min(self.max_cycles);
             match &mut self.labels {
-                None => while self.m.cycle() < stop && self.m.step()? {},
+                None => self.m.advance(stop)?,
                 Some((labels, counts)) => {
                     // Attribute each cycle to the label at or below the pc.
                     while self.m.cycle() < stop && !self.m.halted() {

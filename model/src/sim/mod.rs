@@ -573,10 +573,46 @@ impl Machine {
     }
 
     fn run_inner(&mut self, max_cycles: u64) -> Result<RunReport, SimError> {
+        self.advance(max_cycles)?;
+        Ok(self.report(max_cycles))
+    }
+
+    /// Run until halt or until `max_cycles` cycles have run in total, as [`Machine::step`] would
+    /// one by one (idle stretches in one go, see [`Machine::run`]), leaving an open VCD open:
+    /// for callers that run a machine in pieces.
+    pub fn advance(&mut self, max_cycles: u64) -> Result<(), SimError> {
         while !self.risc.halted() && self.cycle < max_cycles {
+            // After a stall, a stretch of cycles in which nothing moves but the DMA and the
+            // Z clear may follow: run it in one go (the same state as stepping it).
+            if self.last_stall && self.skip_idle(max_cycles - self.cycle)? > 0 {
+                continue;
+            }
             self.step()?;
         }
-        Ok(self.report(max_cycles))
+        Ok(())
+    }
+
+    /// If the TinyRISC is in a lasting stall ([`TinyRisc::lasting_stall`]) and the module is
+    /// idle ([`Module::idle`]), run up to `max` of its cycles at once, exactly as [`Machine::step`]
+    /// would one by one (not while tracing or writing a VCD, which sample every cycle).
+    /// Returns the cycles run.
+    fn skip_idle(&mut self, max: u64) -> Result<u64, SimError> {
+        if self.trace.is_some() || self.wave.is_some() || !self.module.idle() {
+            return Ok(0);
+        }
+        let pre = self.module.status();
+        let dma = self.module.dma();
+        let busy = dma.busy.then_some(dma.kind);
+        let Some(hold) = self.risc.lasting_stall(&pre, busy, &self.mem) else {
+            return Ok(0);
+        };
+        let (n, res) = self.module.run_idle(max, hold, &mut self.mem);
+        // A failed cycle was begun: the TinyRISC stalled in it, as in `step`.
+        self.risc.add_stall_cycles(hold, n + res.is_err() as u64);
+        self.cycle += n;
+        self.last_cmd = Command::default();
+        res.map_err(|e| self.module_error(e))?;
+        Ok(n)
     }
 
     /// How often [`Machine::run_until`] calls back: rare enough to cost nothing per cycle,

@@ -8,7 +8,9 @@ use super::array::{
     set_line, Array, BadContext, CellCounters, CtxLines, Dec, Latch, ZArb, CELLS, LINE_CELLS,
 };
 use super::memory::MemPort;
-use super::state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest, ZWrite};
+use super::state::{
+    CellState, Command, DmaKind, DmaState, Hold, Status, ZCycle, ZRequest, ZWrite,
+};
 use crate::isa::risc::{
     BC_ADDR, BC_BANK, BC_CTX, BC_DIST, BC_FBSET, BC_LINE, BC_RC, BC_SCOPE, CTX_BLOCK, CTX_COUNT,
     CTX_FIRST, CTX_SET, DMA_BANK, DMA_FBSET, DMA_WORDS, MOP, RC_COL, RC_ROW,
@@ -564,18 +566,7 @@ impl Module {
         } else if mop == Some(Mop::Zclr) {
             self.stats.ignored_commands += 1;
         }
-        if let Some(zc) = self.zclr.as_mut() {
-            for e in [2 * zc.next, 2 * zc.next + 1] {
-                if let Some(d) = self.z.depth.get_mut(e as usize) {
-                    *d = 0;
-                    self.z.colour[e as usize] = zc.colour;
-                }
-            }
-            zc.next += 1;
-            if zc.next >= zc.total {
-                self.zclr = None;
-            }
-        }
+        self.zclr_step(1);
 
         // --- DMA: this cycle's transfer step, then a new transfer (busy from next cycle).
         if self.dma.st.busy {
@@ -629,6 +620,90 @@ impl Module {
         self.cycle += 1;
         self.stats.cycles += 1;
         Ok(st)
+    }
+
+    /// `k` cycles of a Z clear in progress (two entries a cycle, §4.7); `k` must not
+    /// exceed the cycles it has left.
+    #[inline(always)]
+    fn zclr_step(&mut self, k: u64) {
+        if let Some(zc) = self.zclr.as_mut() {
+            let n = self.z.depth.len();
+            let (a, b) = ((2 * zc.next).min(n as u64) as usize, (2 * (zc.next + k)).min(n as u64) as usize);
+            self.z.depth[a..b].fill(0);
+            self.z.colour[a..b].fill(zc.colour);
+            zc.next += k;
+            if zc.next >= zc.total {
+                self.zclr = None;
+            }
+        }
+    }
+
+    /// Nothing in flight but perhaps the DMA and a Z clear: no context in the cells or the
+    /// broadcast pipeline, no Z request, read-back or FB write pending (and the fast paths
+    /// on). A cycle with no command then only moves the DMA and the clear on.
+    pub fn idle(&self) -> bool {
+        !self.array.loaded
+            && !self.stage_valid
+            && self.zreq[0].is_none()
+            && self.zreq[1].is_none()
+            && self.wfb.is_none()
+            && self.zrd.is_none()
+            && !self.array.reference()
+    }
+
+    /// Up to `max` cycles with no command from an [`Module::idle`] state, for as long as
+    /// `hold` holds on the start-of-cycle status: exactly what that many [`Module::cycle`]s
+    /// with an invalid command do, without the per-cycle work that has nothing to do (a
+    /// clear with no DMA goes in one step). Returns the cycles run and, if a cycle failed
+    /// (a DMA access out of memory), its error: that cycle then counts as in
+    /// [`Module::cycle`] (begun, not finished).
+    pub fn run_idle<M: MemPort + ?Sized>(
+        &mut self,
+        max: u64,
+        hold: Hold,
+        mem: &mut M,
+    ) -> (u64, Result<(), ModuleError>) {
+        debug_assert!(self.idle());
+        let mut n = 0u64;
+        let res = loop {
+            if n == max {
+                break Ok(());
+            }
+            let mut st = self.status();
+            if !hold.holds(&st) {
+                break Ok(());
+            }
+            if !self.dma.st.busy {
+                if let Some(zc) = &self.zclr {
+                    // Only the clear moves: all its cycles (or up to `max`) at once.
+                    let k = (zc.total - zc.next).min(max - n);
+                    self.zclr_step(k);
+                    self.last_status = st;
+                    n += k;
+                    self.cycle += k;
+                    continue;
+                }
+            }
+            self.zclr_step(1);
+            if self.dma.st.busy {
+                if let Err(e) = self.dma_step(&mut st, mem) {
+                    break Err(e);
+                }
+            }
+            self.last_status = st;
+            n += 1;
+            self.cycle += 1;
+        };
+        // Every cycle begun: the cells ran KEEPP or slept (the failed one too).
+        let begun = n + res.is_err() as u64;
+        let aw = self.array.awake_count() as u64;
+        self.stats.cells.idle += begun * aw;
+        self.stats.cells.sleeping += begun * (CELLS as u64 - aw);
+        if n > 0 {
+            self.last_z = ZCycle::default();
+        }
+        self.stats.cycles += n;
+        (n, res)
     }
 
     /// The cells execute their context registers (§4.3); the Z requests they form.

@@ -3,7 +3,7 @@
 //! It drives the module through the command bus and reads the module's [`Status`].
 
 use super::memory::Memory;
-use super::state::{Command, Status};
+use super::state::{Command, DmaKind, Hold, Status};
 use crate::isa::risc::{BC_FBSET, DMA_FBSET, RC_COL, RC_ROW};
 use crate::isa::{Instr, InstrError, Mop, Opc};
 
@@ -196,6 +196,58 @@ impl TinyRisc {
         let i = Instr::decode(word).map_err(|reason| RiscError::Decode { pc, word, reason })?;
         *slot = (pc, word, i, i.encode());
         Ok((i, slot.3))
+    }
+
+    /// The stall the next cycle starts, if it is one that lasts unchanged while its
+    /// [`Hold`] holds (no other state moves: no bubble, second cycle or load-use pending,
+    /// the instruction at pc decoded, not an `stfb` in flight that could rewrite it).
+    /// `dma` is the DMA's kind when busy. For [`crate::sim::Machine::run`]'s idle stretches.
+    pub fn lasting_stall(&self, pre: &Status, dma: Option<DmaKind>, mem: &Memory) -> Option<Hold> {
+        if self.halted || self.bubble || self.last_lw.is_some() {
+            return None;
+        }
+        match self.cont {
+            Cont::Zclr if pre.zclr_busy => return Some(Hold::Zclr),
+            Cont::None => {}
+            _ => return None,
+        }
+        if dma == Some(DmaKind::Stfb) {
+            return None;
+        }
+        let pc = self.pc;
+        let word = mem.get(pc)?;
+        let slot = &self.dcache[pc as usize % DCACHE];
+        if slot.0 != pc || slot.1 != word {
+            return None;
+        }
+        let fb_busy = |set: u32| pre.dma_busy && pre.dma_is_fb && pre.dma_set as u32 == set;
+        // The order of `begin_cycle`'s stall rules; the array is idle, so no drain.
+        match slot.2 {
+            Instr::Ldctx { .. } | Instr::Ldfb { .. } | Instr::Stfb { .. } | Instr::Dwait
+                if pre.dma_busy =>
+            {
+                Some(Hold::Dma)
+            }
+            Instr::Sbcb { fb, .. } | Instr::Dbcb { fb, .. } if fb_busy(fb.set as u32) => {
+                Some(Hold::Fb(fb.set))
+            }
+            Instr::Wfb { set, .. } | Instr::Wfbi { set, .. } if fb_busy(set as u32) => {
+                Some(Hold::Fb(set))
+            }
+            Instr::Halt if pre.dma_busy => Some(Hold::Halt),
+            _ => None,
+        }
+    }
+
+    /// Count `n` cycles of a lasting stall ([`TinyRisc::lasting_stall`]).
+    pub fn add_stall_cycles(&mut self, hold: Hold, n: u64) {
+        let s = &mut self.stats.stalls;
+        match hold {
+            Hold::Zclr => s.zclr += n,
+            Hold::Dma => s.dma_busy += n,
+            Hold::Fb(_) => s.fb_interlock += n,
+            Hold::Halt => s.halt_drain += n,
+        }
     }
 
     /// First half of a cycle: decide stall or issue from the module's start-of-cycle status

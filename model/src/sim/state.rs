@@ -99,3 +99,30 @@ pub struct ZCycle {
     pub req: [Option<ZRequest>; 2],
     pub writes: [Option<ZWrite>; 2],
 }
+
+/// A TinyRISC stall that lasts, unchanged, for as long as one module condition holds, with
+/// nothing else going on (docs/architecture.md §4.1): what lets [`crate::sim::Machine::run`]
+/// run such stretches in one go ([`crate::sim::module::Module::run_idle`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Hold {
+    /// `zclr` waits for the Z clear to finish.
+    Zclr,
+    /// `ldctx`/`ldfb`/`stfb`/`dwait` wait for the DMA.
+    Dma,
+    /// An FB broadcast or write to this set waits for the DMA transfer into it.
+    Fb(u8),
+    /// `halt` waits for the DMA.
+    Halt,
+}
+
+impl Hold {
+    /// Whether the stall goes on in a cycle whose start-of-cycle status is `s`.
+    #[inline]
+    pub fn holds(self, s: &Status) -> bool {
+        match self {
+            Hold::Zclr => s.zclr_busy,
+            Hold::Dma | Hold::Halt => s.dma_busy,
+            Hold::Fb(set) => s.dma_busy && s.dma_is_fb && s.dma_set == set,
+        }
+    }
+}
