@@ -289,6 +289,7 @@ fn col_table(p: &KernelParams) -> ColTable {
     // Span [x0, x_last] in the window; empty spans sleep on L1 before anything is scaled.
     t.add("XLO", "MAXAB r2 r3 FBB nout");
     t.add("XHI", "MINAB r0 r0 FBB nout");
+    t.add("XNW", "BYPAS r2 r3 nout"); // no window: the span is the edges' own
     t.add("DEC0", "DECMT r0 r0 nout");
     t.add("KK", "SUBAB r6 r2 r0");
     t.add("PBE", "PBRANGT L1");
@@ -542,10 +543,12 @@ impl<'a> Prog<'a> {
     }
     /// Start the DMA job of the batch at $7 (chunk state $3, $4, $13), $7 moves on.
     fn dma_job(&mut self) {
-        // Word 0 of a batch is its setup mode (0 cells, 1 host): 7 or 8 chunks follow.
+        // Bit 0 of a batch's word 0 is its setup mode (0 cells, 1 host): 7 or 8 chunks
+        // follow. (Bit 1, the window flag, is read at the batch's start.)
         self.line("lw $13, 0($7)");
         self.line("addi $3, $7, 1");
         self.line("addi $4, $0, 0");
+        self.line("andi $13, $13, 1");
         self.line(format!("addi $13, $13, {}", CHUNKS - 1));
         self.line(format!("addi $7, $7, {BATCH_WORDS}"));
     }
@@ -563,7 +566,8 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
          // $2 batches left, $3/$4/$13 DMA chunk address/chunks issued/chunks, $7 next batch,\n\
          // $1 awake count, $6 scratch, $9 Z clear word, $10 header,\n\
          // $11 cells active at the last refill, $12 refill threshold,\n\
-         // $8 the batch's setup mode, $14 the setup image, $15 the pixel loop's contexts.\n\
+         // $8 the batch's setup mode, $5 its window flag, $14 the setup image,\n\
+         // $15 the pixel loop's contexts.\n\
          .equ HDR, {}\n.equ SETUP_IMAGE, {}\n.entry main",
         p.data_base, setup_base
     );
@@ -600,7 +604,10 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
         g.dma_step(s);
         g.line(format!("j fin_{s}"));
         g.label(format!("go_{s}"));
+        // $5: the window flag of this batch (its word 0 is the last job's, one batch back).
+        g.line(format!("lw $5, -{BATCH_WORDS}($7)"));
         g.line(format!("addi $8, $13, -{}", CHUNKS - 1));
+        g.line("srli $5, $5, 1");
         g.line("addi $2, $2, -1");
         g.line(format!("beq $2, $0, nonext_{s}"));
         g.dma_job();
@@ -696,8 +703,16 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
         }
         g.cb("EMIN");
         g.cb("EMAX");
+        // The x window, only in batches where a piece needs it (pack::WINDOW_FLAG): two FB
+        // reads (32 cycles) against one context.
+        let (nowin, win) = (g.fresh("_nowin"), g.fresh("_win"));
+        g.line(format!("beq $5, $0, {nowin}"));
         g.fb("XLO", slot::MYZ_XLO, Bus::B, s);
         g.fb("XHI", slot::MYR_XHI, Bus::B, s);
+        g.line(format!("j {win}"));
+        g.label(&nowin);
+        g.cb("XNW");
+        g.label(&win);
         g.cb("DEC0");
         g.cb("KK");
         g.cb("PBE");

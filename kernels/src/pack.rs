@@ -160,7 +160,11 @@ impl Packer {
     }
 }
 
-/// Which setup a batch's words carry (word 0 of the batch, docs/kernels.md §3.1).
+/// Bit of a batch's word 0 set when a piece of the batch needs its x window
+/// ([`crate::setup::Piece::needs_window`]); bit 0 is the [`SetupMode`].
+pub const WINDOW_FLAG: u32 = 2;
+
+/// Which setup a batch's words carry (bit 0 of the batch's word 0, docs/kernels.md §3.1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SetupMode {
     /// The cells compute the edge fields: the host sends the vertices in their place.
@@ -190,7 +194,7 @@ fn put(words: &mut [u32], bank: usize, e: usize, v: i16) {
     }
 }
 
-/// A batch as memory words: its setup mode, then the two FB banks: entry
+/// A batch as memory words: its setup mode (and [`WINDOW_FLAG`]), then the two FB banks: entry
 /// `e = 64·slot + 8·col + row` of bank 0 is half `e % 2` (low first) of word `1 + e/2`; bank
 /// 1 follows from entry 256 on, then entries 0..255 (the slots the cells write in cell
 /// mode, which the DMA then skips): word `513 + ((e + 768) mod 1024)/2`.
@@ -202,7 +206,8 @@ pub fn batch_words(b: &Batch, host_setup: bool, out: &mut Vec<u32>) -> SetupMode
     let start = out.len();
     out.resize(start + BATCH_WORDS as usize, 0);
     let mode = setup_mode(b, host_setup);
-    out[start] = mode as u32;
+    let window = b.iter().any(|p| p.needs_window());
+    out[start] = mode as u32 | if window { WINDOW_FLAG } else { 0 };
     let words = &mut out[start + 1..];
     for (cell, p) in b.iter().enumerate() {
         let (row, col) = (cell / 8, cell % 8);

@@ -174,6 +174,20 @@ impl Piece {
         );
         (e1.min(e2), e1.max(e2))
     }
+
+    /// Whether the x window clips any of the piece's spans, i.e. whether the row step must
+    /// clamp them to `[xlo, xhi)`: some row's left bound is left of `xlo` or its right bound
+    /// right of `xhi`. Each edge's bound is monotone in the row (a straight edge), so the
+    /// first and last rows decide. A batch none of whose pieces needs it skips the clamp
+    /// (docs/kernels.md §4).
+    pub fn needs_window(&self) -> bool {
+        let rows = self.rows();
+        if rows == 0 {
+            return false;
+        }
+        let ((l1, r1), (l2, r2)) = (self.bounds(1), self.bounds(rows));
+        l1.min(l2) < self.xlo as i64 || r1.max(r2) > self.xhi as i64
+    }
 }
 
 /// Which half of its triangle a piece belongs to.

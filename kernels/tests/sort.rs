@@ -216,10 +216,11 @@ fn cells_set_up_like_the_host() {
         // 0, never a computed value.
         let mut words = Vec::new();
         kernels::pack::batch_words(batch, false, &mut words);
-        assert_eq!(words[0], SetupMode::Cells as u32);
+        assert_eq!(words[0] & 1, SetupMode::Cells as u32);
         let mut host = Vec::new();
         kernels::pack::batch_words(batch, true, &mut host);
-        assert_eq!(host[0], SetupMode::Host as u32);
+        assert_eq!(host[0] & 1, SetupMode::Host as u32);
+        assert_eq!(words[0] >> 1, host[0] >> 1, "the same window flag");
         assert_ne!(words[1..], host[1..]);
         // Bank 1's first 256 entries, the D and b0 the cells write, come last and are not
         // even loaded in cell mode: all 0.
