@@ -28,16 +28,6 @@ fn cfg() -> Config {
     }
 }
 
-fn ldfb(rs: u8, set: u8, bank: u8, rfb: u8, words: u16) -> Instr {
-    Instr::Ldfb {
-        rs,
-        set,
-        bank,
-        rfb,
-        words,
-    }
-}
-
 /// Every lasting stall: DMA busy (ldfb behind ldfb, ldctx, dwait), the FB interlock (sbcb
 /// and wfbi on the set being loaded), the Z clear with and without a DMA beside it, an
 /// stfb in flight (not skipped: it could rewrite the program), halt waiting for the DMA.
@@ -57,7 +47,17 @@ fn program() -> ImageBuilder {
     b.op(ldctx(2, 0, RowCol::Row, 0, 8)); // waits again
     b.op(Instr::Dwait);
     b.op(ldfb(1, 0, 1, 0, 100));
-    b.op(sbcb(Lines { rc: RowCol::Row, only: None }, 0, 0, 1, 0, Dist::PerCell)); // FB interlock on set 0
+    b.op(sbcb(
+        Lines {
+            rc: RowCol::Row,
+            only: None,
+        },
+        0,
+        0,
+        1,
+        0,
+        Dist::PerCell,
+    )); // FB interlock on set 0
     b.op(ldfb(1, 1, 0, 0, 150));
     b.op(Instr::Wfbi {
         line: 2,
@@ -116,7 +116,11 @@ fn runs_equal_steps_wherever_they_stop() {
             let limit = run.cycle() + 1 + g.below([5, 60, 700][seed as usize % 3]);
             run.run(limit).unwrap();
             while step.cycle() < run.cycle() && step.step().unwrap() {}
-            same(&run, &step, &format!("seed {seed}, stopped at {}", run.cycle()));
+            same(
+                &run,
+                &step,
+                &format!("seed {seed}, stopped at {}", run.cycle()),
+            );
         }
         assert_eq!(run.cycle(), total);
     }

@@ -49,7 +49,9 @@ fn runs_and_steps_agree_on_the_bench_frames() {
         let mut g = 0x9e37_79b9_7f4a_7c15u64;
         let mut stops = 0;
         while !run.halted() {
-            g = g.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            g = g
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let limit = run.cycle() + 1 + (g >> 33) % 3000;
             run.run(limit).unwrap();
             while step.cycle() < run.cycle() && step.step().unwrap() {}

@@ -8,9 +8,7 @@ use super::array::{
     set_line, Array, BadContext, CellCounters, CtxLines, Dec, Latch, ZArb, CELLS, LINE_CELLS,
 };
 use super::memory::MemPort;
-use super::state::{
-    CellState, Command, DmaKind, DmaState, Hold, Status, ZCycle, ZRequest, ZWrite,
-};
+use super::state::{CellState, Command, DmaKind, DmaState, Hold, Status, ZCycle, ZRequest, ZWrite};
 use crate::isa::risc::{
     BC_ADDR, BC_BANK, BC_CTX, BC_DIST, BC_FBSET, BC_LINE, BC_RC, BC_SCOPE, CTX_BLOCK, CTX_COUNT,
     CTX_FIRST, CTX_SET, DMA_BANK, DMA_FBSET, DMA_WORDS, MOP, RC_COL, RC_ROW,
@@ -628,7 +626,10 @@ impl Module {
     fn zclr_step(&mut self, k: u64) {
         if let Some(zc) = self.zclr.as_mut() {
             let n = self.z.depth.len();
-            let (a, b) = ((2 * zc.next).min(n as u64) as usize, (2 * (zc.next + k)).min(n as u64) as usize);
+            let (a, b) = (
+                (2 * zc.next).min(n as u64) as usize,
+                (2 * (zc.next + k)).min(n as u64) as usize,
+            );
             self.z.depth[a..b].fill(0);
             self.z.colour[a..b].fill(zc.colour);
             zc.next += k;

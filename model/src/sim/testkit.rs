@@ -152,6 +152,17 @@ pub fn sbcb(lines: Lines, ctx: u8, set: u8, bank: u8, addr: u16, dist: Dist) -> 
     }
 }
 
+/// `ldfb rs, set, bank, rfb, words`.
+pub fn ldfb(rs: u8, set: u8, bank: u8, rfb: u8, words: u16) -> Instr {
+    Instr::Ldfb {
+        rs,
+        set,
+        bank,
+        rfb,
+        words,
+    }
+}
+
 /// `ldctx rs, set, block, ctx, count`.
 pub fn ldctx(rs: u8, set: u8, block: RowCol, ctx: u8, count: u16) -> Instr {
     Instr::Ldctx {

@@ -5,7 +5,7 @@ pub use model::isa::{
     Cond, Context, Dist, FbRef, Instr, Lines, Mop, Opc, OperandB, RcOp, RowCol, Shift, SrcA, SrcB,
 };
 pub use model::sim::testkit::{
-    addi, cbcast_all, cbcast_line, context_image, ldctx, sbcb, ImageBuilder, NOP,
+    addi, cbcast_all, cbcast_line, context_image, ldctx, ldfb, sbcb, ImageBuilder, NOP,
 };
 pub use model::sim::{
     CellState, Command, Config, Machine, Memory, Module, ModuleConfig, Outcome, RunReport,
