@@ -67,6 +67,9 @@ pub struct KernelParams {
     pub data_base: u32,
     /// Span-loop unrolling: iterations between `rcawk` checks (1 or 2).
     pub unroll: u32,
+    /// Iterations between checks in batches with long spans (`pack::LONG_SPANS_FLAG`);
+    /// 0: no such loop (every batch uses `unroll`).
+    pub unroll_long: u32,
     pub refill: Refill,
     /// Interpolation fraction bits F (the shift of every interpolation product); must equal
     /// the setup's `SetupOptions::frac_bits` (`format::check_frac_bits`).
@@ -90,6 +93,7 @@ impl Default for KernelParams {
         KernelParams {
             data_base: 0,
             unroll: 2,
+            unroll_long: 4,
             refill: Refill::Sync,
             frac_bits: format::F,
             interpolate: [true; CHANNELS],
@@ -566,8 +570,8 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
          // $2 batches left, $3/$4/$13 DMA chunk address/chunks issued/chunks, $7 next batch,\n\
          // $1 awake count, $6 scratch, $9 Z clear word, $10 header,\n\
          // $11 cells active at the last refill, $12 refill threshold,\n\
-         // $8 the batch's setup mode, $5 its window flag, $14 the setup image,\n\
-         // $15 the pixel loop's contexts.\n\
+         // $8 the batch's setup mode, $5 its window flag, $9 (after the clear) its\n\
+         // long-spans flag, $14 the setup image, $15 the pixel loop's contexts.\n\
          .equ HDR, {}\n.equ SETUP_IMAGE, {}\n.entry main",
         p.data_base, setup_base
     );
@@ -579,6 +583,10 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
     g.line("li $14, SETUP_IMAGE");
     g.line("li $15, __ctx_row_base");
     g.line("li $10, HDR");
+    if p.refill == Refill::Sync {
+        // Refill threshold: the span loop runs until no cell is awake.
+        g.line("addi $12, $0, 1");
+    }
     g.line("lw $2, 0($10)");
     g.line("lw $9, 1($10)");
     g.line(format!("addi $7, $10, {HEADER_WORDS}"));
@@ -608,6 +616,11 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
         g.line(format!("lw $5, -{BATCH_WORDS}($7)"));
         g.line(format!("addi $8, $13, -{}", CHUNKS - 1));
         g.line("srli $5, $5, 1");
+        if p.unroll_long > 0 {
+            // $9 (the clear word, free after the clear): long spans in this batch.
+            g.line("andi $9, $5, 2");
+        }
+        g.line("andi $5, $5, 1");
         g.line("addi $2, $2, -1");
         g.line(format!("beq $2, $0, nonext_{s}"));
         g.dma_job();
@@ -762,23 +775,33 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
         g.line("rcawk $11");
         g.line(format!("beq $11, $0, refill_{s}"));
         match p.refill {
-            Refill::Sync => g.line("addi $12, $0, 1"),
+            // The threshold is 1 for the whole run (set at the start).
+            Refill::Sync => {}
             Refill::Async(k) => {
                 g.line(format!("srai $12, $11, {}", k.clamp(1, 6)));
                 g.line("sub $12, $11, $12");
             }
         }
-        g.label(format!("span_{s}"));
-        for _ in 0..p.unroll.clamp(1, 2) {
-            for t in 0..PERIOD {
-                g.line(format!("cbcast 0,0,row,{t}"));
-            }
+        if p.unroll_long > 0 {
+            g.line(format!("bne $9, $0, spanlong_{s}"));
         }
-        g.line("rcawk $1");
-        g.line("slt $6, $1, $12");
-        g.line(format!("beq $6, $0, span_{s}"));
-        g.line("move $11, $1");
-        g.line(format!("j refill_{s}"));
+        let mut span_loop = |g: &mut Prog, label: String, unroll: u32| {
+            g.label(&label);
+            for _ in 0..unroll {
+                for t in 0..PERIOD {
+                    g.line(format!("cbcast 0,0,row,{t}"));
+                }
+            }
+            g.line("rcawk $1");
+            g.line("slt $6, $1, $12");
+            g.line(format!("beq $6, $0, {label}"));
+            g.line("move $11, $1");
+            g.line(format!("j refill_{s}"));
+        };
+        span_loop(&mut g, format!("span_{s}"), p.unroll.clamp(1, 2));
+        if p.unroll_long > 0 {
+            span_loop(&mut g, format!("spanlong_{s}"), p.unroll_long.clamp(1, 8));
+        }
         g.label(format!("done_{s}"));
         g.line("beq $2, $0, finish");
         g.line(format!("j batch_{o}"));

@@ -164,6 +164,15 @@ impl Packer {
 /// ([`crate::setup::Piece::needs_window`]); bit 0 is the [`SetupMode`].
 pub const WINDOW_FLAG: u32 = 2;
 
+/// Bit of a batch's word 0 set when a piece of the batch has a span of at least
+/// [`LONG_SPAN`] pixels: the kernel then checks for finished spans every
+/// `KernelParams::unroll_long` iterations instead of every `unroll` (docs/kernels.md §5).
+pub const LONG_SPANS_FLAG: u32 = 4;
+
+/// Span width (pixels) from which the longer span loop pays: it saves about 1.25 cycles an
+/// iteration and overshoots the row's last span by about one iteration more.
+pub const LONG_SPAN: i64 = 32;
+
 /// Which setup a batch's words carry (bit 0 of the batch's word 0, docs/kernels.md §3.1).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum SetupMode {
@@ -194,7 +203,8 @@ fn put(words: &mut [u32], bank: usize, e: usize, v: i16) {
     }
 }
 
-/// A batch as memory words: its setup mode (and [`WINDOW_FLAG`]), then the two FB banks: entry
+/// A batch as memory words: its setup mode (and [`WINDOW_FLAG`], [`LONG_SPANS_FLAG`]), then
+/// the two FB banks: entry
 /// `e = 64·slot + 8·col + row` of bank 0 is half `e % 2` (low first) of word `1 + e/2`; bank
 /// 1 follows from entry 256 on, then entries 0..255 (the slots the cells write in cell
 /// mode, which the DMA then skips): word `513 + ((e + 768) mod 1024)/2`.
@@ -207,7 +217,9 @@ pub fn batch_words(b: &Batch, host_setup: bool, out: &mut Vec<u32>) -> SetupMode
     out.resize(start + BATCH_WORDS as usize, 0);
     let mode = setup_mode(b, host_setup);
     let window = b.iter().any(|p| p.needs_window());
-    out[start] = mode as u32 | if window { WINDOW_FLAG } else { 0 };
+    let long = b.iter().any(|p| p.span_width() >= LONG_SPAN);
+    out[start] =
+        mode as u32 | if window { WINDOW_FLAG } else { 0 } | if long { LONG_SPANS_FLAG } else { 0 };
     let words = &mut out[start + 1..];
     for (cell, p) in b.iter().enumerate() {
         let (row, col) = (cell / 8, cell % 8);

@@ -73,6 +73,9 @@ pub struct RenderOptions {
     /// Span-loop unrolling: iterations between awake checks (1 or 2; 2 saves ~3 of 38
     /// cycles per iteration and costs up to one extra iteration per row).
     pub unroll: u32,
+    /// Iterations between awake checks in batches with long spans (0: always `unroll`;
+    /// default 4, docs/kernels.md §5).
+    pub unroll_long: u32,
     /// When finished cells get their next row.
     pub refill: gen::Refill,
     /// Word address of the scene data (default: after the kernel image).
@@ -126,6 +129,7 @@ impl Default for RenderOptions {
             max_cycles: 4_000_000_000,
             setup: SetupOptions::default(),
             unroll: 2,
+            unroll_long: 4,
             refill: gen::Refill::Sync,
             data_base: None,
             clocks_mhz: vec![450.0, 100.0],
@@ -674,6 +678,7 @@ impl Chunker<'_, '_, '_> {
             let general = gen::KernelParams {
                 data_base: 0,
                 unroll: opts.unroll,
+                unroll_long: opts.unroll_long,
                 refill: opts.refill,
                 frac_bits: opts.setup.frac_bits,
                 subpixel_bits: self.bits,

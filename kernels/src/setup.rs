@@ -188,6 +188,23 @@ impl Piece {
         let ((l1, r1), (l2, r2)) = (self.bounds(1), self.bounds(rows));
         l1.min(l2) < self.xlo as i64 || r1.max(r2) > self.xhi as i64
     }
+
+    /// The widest of the piece's spans in pixels (in its window; the first or the last row:
+    /// the width of a trapezoid is linear in the row). 0 for a piece with no rows.
+    pub fn span_width(&self) -> i64 {
+        let rows = self.rows();
+        if rows == 0 {
+            return 0;
+        }
+        [1, rows]
+            .into_iter()
+            .map(|n| {
+                let (l, r) = self.bounds(n);
+                (r.min(self.xhi as i64) - l.max(self.xlo as i64)).max(0)
+            })
+            .max()
+            .unwrap_or(0)
+    }
 }
 
 /// Which half of its triangle a piece belongs to.

@@ -108,6 +108,11 @@ pub struct Args {
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=2))]
     unroll: u32,
 
+    /// Span-loop iterations between awake checks in batches with long spans (0: as
+    /// `--unroll`)
+    #[arg(long, default_value_t = 4, value_parser = clap::value_parser!(u32).range(0..=8))]
+    unroll_long: u32,
+
     /// When finished cells get their next row: `sync` (the source's scheme: all cells
     /// finish their span, then all advance) or `async:K` (refill once 1/2^K of the active
     /// cells have finished, parking the others)
@@ -246,6 +251,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             None,
             &kernels::gen::KernelParams {
                 unroll: args.unroll,
+                unroll_long: args.unroll_long,
                 refill: args.refill,
                 ..Default::default()
             },
@@ -272,6 +278,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         vcd: args.vcd.clone(),
         max_cycles: args.max_cycles,
         unroll: args.unroll,
+        unroll_long: args.unroll_long,
         refill: args.refill,
         clocks_mhz: args.clock_mhz.clone(),
         compare: !args.no_compare,
