@@ -221,7 +221,9 @@ impl TinyRisc {
             return None;
         }
         let fb_busy = |set: u32| pre.dma_busy && pre.dma_is_fb && pre.dma_set as u32 == set;
-        // The order of `begin_cycle`'s stall rules; the array is idle, so no drain.
+        // `begin_cycle`'s stall rules, in its order; the array is idle, so no drain. (Written
+        // twice on purpose: one shared function made every cycle 4–7 % slower. The idle-stretch
+        // tests compare the two paths' stall counters.)
         match slot.2 {
             Instr::Ldctx { .. } | Instr::Ldfb { .. } | Instr::Stfb { .. } | Instr::Dwait
                 if pre.dma_busy =>
