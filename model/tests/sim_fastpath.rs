@@ -231,14 +231,7 @@ fn random_command(g: &mut Lcg) -> (Command, usize) {
             let (set, bank) = (g.below(2) as u8, g.below(2) as u8);
             let (rs, rfb) = (1, 2);
             let i = if k == 16 {
-                let words = 1 + g.below(16) as u16;
-                Instr::Ldfb {
-                    rs,
-                    set,
-                    bank,
-                    rfb,
-                    words,
-                }
+                ldfb(rs, set, bank, rfb, 1 + g.below(16) as u16)
             } else {
                 let words = 1 + g.below(8) as u16;
                 Instr::Stfb {
