@@ -11,6 +11,7 @@
 //! - [`render`]: the whole pipeline on the model, with the measurements and the error
 //!   against the reference (`morpho render`).
 pub mod accuracy;
+pub mod cellplanes;
 pub mod cellsetup;
 pub mod emu;
 pub mod format;

@@ -169,6 +169,11 @@ pub const WINDOW_FLAG: u32 = 2;
 /// `KernelParams::unroll_long` iterations instead of every `unroll` (docs/kernels.md §5).
 pub const LONG_SPANS_FLAG: u32 = 4;
 
+/// Bit of a batch's word 0 set when the cells set up the batch's attribute planes
+/// (docs/kernels.md §3.3): every piece is [`Piece::planes_ok`], the batch is in cell mode
+/// and the kernel was built with `cell_planes`. The plane slots then carry the inputs.
+pub const PLANES_FLAG: u32 = 8;
+
 /// Span width (pixels) from which the longer span loop pays: it saves about 1.25 cycles an
 /// iteration and overshoots the row's last span by about one iteration more.
 pub const LONG_SPAN: i64 = 32;
@@ -211,15 +216,26 @@ fn put(words: &mut [u32], bank: usize, e: usize, v: i16) {
 /// In cell mode the edge slots carry the in-cell setup's inputs instead
 /// ([`crate::cellsetup::INPUTS`], row-major: entry `64·slot + 8·row + col`). Returns the
 /// mode.
-pub fn batch_words(b: &Batch, host_setup: bool, out: &mut Vec<u32>) -> SetupMode {
+/// With `cell_planes` (a kernel built with them), a cell-mode batch whose pieces are all
+/// [`Piece::planes_ok`] sets [`PLANES_FLAG`] and carries the plane inputs
+/// ([`crate::cellplanes::input_at`], row-major) in the plane slots.
+pub fn batch_words(
+    b: &Batch,
+    host_setup: bool,
+    cell_planes: bool,
+    out: &mut Vec<u32>,
+) -> SetupMode {
     use crate::cellsetup::INPUTS;
     let start = out.len();
     out.resize(start + BATCH_WORDS as usize, 0);
     let mode = setup_mode(b, host_setup);
     let window = b.iter().any(|p| p.needs_window());
     let long = b.iter().any(|p| p.span_width() >= LONG_SPAN);
-    out[start] =
-        mode as u32 | if window { WINDOW_FLAG } else { 0 } | if long { LONG_SPANS_FLAG } else { 0 };
+    let planes = cell_planes && mode == SetupMode::Cells && b.iter().all(|p| p.planes_ok);
+    out[start] = mode as u32
+        | if window { WINDOW_FLAG } else { 0 }
+        | if long { LONG_SPANS_FLAG } else { 0 }
+        | if planes { PLANES_FLAG } else { 0 };
     let words = &mut out[start + 1..];
     for (cell, p) in b.iter().enumerate() {
         let (row, col) = (cell / 8, cell % 8);
@@ -244,22 +260,35 @@ pub fn batch_words(b: &Batch, host_setup: bool, out: &mut Vec<u32>) -> SetupMode
             for (v, sl) in p.cell_inputs().iter().zip(INPUTS) {
                 put(words, 0, 64 * sl + cell, *v);
             }
+            if planes {
+                for (i, v) in p.pin.iter().enumerate() {
+                    let (sl, bank) = crate::cellplanes::input_at(i);
+                    put(words, bank as usize, 64 * sl + cell, *v);
+                }
+            }
         }
     }
     debug_assert_eq!(slot::COUNT * 64, 1024);
     mode
 }
 
-/// Header + batches, to be placed at the kernel's data base; and how many batches are in
-/// host mode.
-pub fn data_words(batches: &[Box<Batch>], clear_word: u32, host_setup: bool) -> (Vec<u32>, u64) {
+/// Header + batches, to be placed at the kernel's data base; how many batches are in
+/// host mode, and how many have their planes set up by the cells.
+pub fn data_words(
+    batches: &[Box<Batch>],
+    clear_word: u32,
+    host_setup: bool,
+    cell_planes: bool,
+) -> (Vec<u32>, u64, u64) {
     let mut v = Vec::with_capacity(HEADER_WORDS as usize + batches.len() * BATCH_WORDS as usize);
     v.extend_from_slice(&[batches.len() as u32, clear_word, 0, 0]);
-    let mut host = 0;
+    let (mut host, mut planes) = (0, 0);
     for b in batches {
-        host += u64::from(batch_words(b, host_setup, &mut v) == SetupMode::Host);
+        let at = v.len();
+        host += u64::from(batch_words(b, host_setup, cell_planes, &mut v) == SetupMode::Host);
+        planes += u64::from(v[at] & PLANES_FLAG != 0);
     }
-    (v, host)
+    (v, host, planes)
 }
 
 #[cfg(test)]

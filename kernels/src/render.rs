@@ -189,6 +189,9 @@ pub struct KernelStats {
     /// Batches whose edges the host set up (host mode: `--host-setup`, or a piece the
     /// cells cannot set up); the others the cells set up (docs/kernels.md §3.1).
     pub batches_host_setup: u64,
+    /// Batches whose attribute planes the cells set up (`--cell-planes`, docs/kernels.md
+    /// §3.3); the host set up the others' planes.
+    pub batches_cell_planes: u64,
     /// Kernel runs: 1, or more for scenes of over [`CHUNK_BATCHES`] batches.
     pub chunks: u64,
     /// Fragments sent to the Z-buffer and on screen (= the reference's fragment count).
@@ -451,6 +454,7 @@ pub fn render_with(
         chunks: 0,
         batches: 0,
         host_batches: 0,
+        planes_batches: 0,
         bits,
         triangles: 0,
         poll: progress,
@@ -516,6 +520,7 @@ pub fn render_with(
     }
     drop(last);
     let (n_chunks, n_batches, n_host) = (chunks.chunks, chunks.batches, chunks.host_batches);
+    let n_planes = chunks.planes_batches;
     let specialisation = chunks
         .specialisation
         .take()
@@ -557,6 +562,7 @@ pub fn render_with(
     stats.profile = out.profile;
     stats.chunks = n_chunks;
     stats.batches_host_setup = n_host;
+    stats.batches_cell_planes = n_planes;
     let reference = reference(opts.compare)?;
     let error = reference.as_ref().map(|(r, s)| compare(&fb, &depth, r, s));
     Ok(RenderOutput {
@@ -650,6 +656,8 @@ struct Chunker<'a, 'b, 'c> {
     chunks: u64,
     batches: u64,
     host_batches: u64,
+    /// Batches whose attribute planes the cells set up (docs/kernels.md §3.3).
+    planes_batches: u64,
     /// Sub-pixel bits S (the in-cell setup computes in grid units).
     bits: u32,
     triangles: u64,
@@ -683,6 +691,7 @@ impl Chunker<'_, '_, '_> {
                 frac_bits: opts.setup.frac_bits,
                 subpixel_bits: self.bits,
                 reentrant: chunked,
+                cell_planes: opts.setup.cell_planes,
                 ..gen::KernelParams::default()
             };
             let params = if opts.full_kernel || chunked {
@@ -743,8 +752,10 @@ impl Chunker<'_, '_, '_> {
         // the background (`chunks` of an empty slice would run nothing).
         let empty = batches.is_empty().then_some(batches);
         for part in batches.chunks(step).chain(empty) {
-            let (mut data, host) = pack::data_words(part, clear, opts.host_setup);
+            let (mut data, host, planes) =
+                pack::data_words(part, clear, opts.host_setup, opts.setup.cell_planes);
             self.host_batches += host;
+            self.planes_batches += planes;
             data[2] = (self.chunks > 0) as u32;
             engine.run_chunk(&data, &mut |name: &str, c: u64| poll(name, c, triangles))?;
             self.chunks += 1;
@@ -948,6 +959,7 @@ fn kernel_stats(
         pieces,
         batches,
         batches_host_setup: 0,
+        batches_cell_planes: 0,
         chunks: 1,
         fragments,
         fragments_per_cycle: fragments as f64 / cycles.max(1) as f64,
@@ -1064,9 +1076,11 @@ impl RenderReport {
             );
             let _ = writeln!(
                 s,
-                "edge setup: {} batches in the cells, {} on the host",
+                "edge setup: {} batches in the cells, {} on the host; attribute planes: {} batches in the cells, {} on the host",
                 k.batches - k.batches_host_setup,
-                k.batches_host_setup
+                k.batches_host_setup,
+                k.batches_cell_planes,
+                k.batches - k.batches_cell_planes
             );
             for sp in &k.speed {
                 let _ = writeln!(
@@ -1165,10 +1179,17 @@ pub fn machine_for_triangles(
     let (batches, _) = packer.finish();
     let params = gen::KernelParams {
         subpixel_bits: tris.first().map_or(4, |t| t.fixed.bits),
+        frac_bits: setup.frac_bits,
+        cell_planes: setup.cell_planes,
         ..gen::KernelParams::default()
     };
     let kernel = gen::build(None, &params).map_err(|e| KernelError::Asm(e.to_string()))?;
-    let (data, _) = pack::data_words(&batches, format::clear_word([0, 0, 0]), host_setup);
+    let (data, _, _) = pack::data_words(
+        &batches,
+        format::clear_word([0, 0, 0]),
+        host_setup,
+        setup.cell_planes,
+    );
     let mut image = kernel.image.clone();
     let data_end = kernel.data_base as usize + data.len();
     image.segments.push(Segment {

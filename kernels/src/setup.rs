@@ -78,6 +78,13 @@ pub struct Piece {
     /// when a vertex lies beyond the 16-bit grid or an intermediate would not fit; such a
     /// batch is sent in host mode.
     pub cell_ok: bool,
+    /// *Raw input of the in-cell plane setup* (docs/kernels.md §3.3,
+    /// [`crate::cellplanes::input_at`]): per channel the vertex value c0 and the
+    /// differences d1, d2 (colours halved), then the hint word.
+    pub pin: [i16; 13],
+    /// The attribute fields hold what the cells compute from `pin` ([`crate::cellplanes`]):
+    /// its batch may let the cells set up the planes.
+    pub planes_ok: bool,
 }
 
 /// Slots of the per-cell table in a frame-buffer set: slot k holds `(bank 0, bank 1)`
@@ -146,6 +153,7 @@ impl Piece {
             dl: 1,
             dr: 1,
             cell_ok: true,
+            planes_ok: true,
             ..Piece::default()
         }
     }
@@ -236,6 +244,11 @@ pub struct SetupOptions {
     /// Interpolation fraction bits F (docs/kernels.md §2; `format::check_frac_bits`): the
     /// kernel must be generated with the same F (`gen::KernelParams::frac_bits`).
     pub frac_bits: u32,
+    /// Let the cells set up the attribute planes (docs/kernels.md §3.3): vertices are put
+    /// in counter-clockwise order (no pixel changes) and each piece gets the values the
+    /// cells compute, when they are valid. The kernel must be generated with
+    /// `gen::KernelParams::cell_planes`.
+    pub cell_planes: bool,
 }
 
 impl Default for SetupOptions {
@@ -246,6 +259,7 @@ impl Default for SetupOptions {
             tile_rows: 4,
             tile_work: 8192,
             frac_bits: format::F,
+            cell_planes: false,
         }
     }
 }
@@ -328,6 +342,11 @@ pub struct Planes {
     pub ddy: [f64; CHANNELS],
     pub x0: f64,
     pub y0: f64,
+    /// The vertex values (kernel units, input order), for the cells' own plane setup.
+    pub vals: [[f64; CHANNELS]; 3],
+    /// The cells set up the planes ([`SetupOptions::cell_planes`]): pieces get the cells'
+    /// values ([`crate::cellplanes`]) when their inputs allow.
+    pub cell: bool,
 }
 
 impl Planes {
@@ -356,6 +375,8 @@ impl Planes {
             ddy: [0.0; CHANNELS],
             x0: p[0][0],
             y0: p[0][1],
+            vals,
+            cell: false,
         };
         for c in 0..CHANNELS {
             let (d1, d2) = (vals[1][c] - vals[0][c], vals[2][c] - vals[0][c]);
@@ -451,12 +472,23 @@ pub fn setup_triangle(
     height: u32,
     opts: &SetupOptions,
 ) -> Result<Vec<(Half, Piece)>, SetupError> {
-    let t = &st.fixed;
     format::check_frac_bits(opts.frac_bits).map_err(SetupError::Params)?;
+    // The cells' plane setup needs A2 > 0: swapping v1 and v2 changes no pixel (the
+    // coverage does not depend on the vertex order, tests/sort.rs), only the order the
+    // cells see.
+    let mut ccw = *st;
+    if opts.cell_planes && st.fixed.area2() < 0 {
+        ccw.v.swap(1, 2);
+        ccw.fixed.x.swap(1, 2);
+        ccw.fixed.y.swap(1, 2);
+    }
+    let st = &ccw;
+    let t = &st.fixed;
     let f = opts.frac_bits;
-    let Some(planes) = Planes::of(st) else {
+    let Some(mut planes) = Planes::of(st) else {
         return Ok(Vec::new());
     };
+    planes.cell = opts.cell_planes;
     let mut out = Vec::new();
     // Tiles of at most max_width × (about) tile_rows, all of (nearly) one size: the cells
     // of a batch advance row by row together, so equal tiles keep them equally busy.
@@ -699,7 +731,80 @@ fn fit(
             p.b0lo[c] = lo as i16;
         }
     }
+    if planes.cell && p.cell_ok {
+        cell_planes(&mut p, planes, bits, f, e, [reach_x, reach_y]);
+    }
     Ok(p)
+}
+
+/// The cells' own planes for `p` ([`crate::cellplanes`]): when they are valid, they replace
+/// the host's in the record (the cells write exactly them) and the piece is `planes_ok`.
+/// Valid: no 16-bit overflow, values within 8 units of the host's plane over the piece's
+/// reach (a wrapped division is far off), and vertex depths at least 20 units inside the
+/// 15-bit range, so that the larger error cannot wrap a depth.
+#[allow(clippy::too_many_arguments)]
+fn cell_planes(p: &mut Piece, planes: &Planes, bits: u32, f: u32, e: u32, reach: [i128; 2]) {
+    use crate::cellplanes::{hi_at, hint, input_at, lo_at, m_at, my_at, program, run};
+    let (vx, vy) = (p.vx.map(i128::from), p.vy.map(i128::from));
+    let a2 = (vx[1] - vx[0]) * (vy[2] - vy[0]) - (vy[1] - vy[0]) * (vx[2] - vx[0]);
+    let Some(hw) = hint(a2, bits, f, e) else {
+        return;
+    };
+    let mut pin = [0i16; 13];
+    for c in 0..CHANNELS {
+        // Depth as is, colours halved: every difference then fits 16 bits.
+        let q = |k: usize| {
+            let v = planes.vals[k][c];
+            (if c == 0 { v } else { v / 2.0 }).round() as i64
+        };
+        let (c0, d1, d2) = (q(0), q(1) - q(0), q(2) - q(0));
+        if ![c0, d1, d2].iter().all(|&v| fits16(v)) {
+            return;
+        }
+        pin[3 * c..3 * c + 3].copy_from_slice(&[c0 as i16, d1 as i16, d2 as i16]);
+    }
+    pin[12] = hw;
+    let mut fb = p.slots();
+    for (i, &v) in pin.iter().enumerate() {
+        let (sl, b) = input_at(i);
+        fb[sl][b as usize] = v;
+    }
+    let (fb, overflows) = run(program(bits, f), fb, p.cell_inputs());
+    let at = |(sl, b): (usize, u32)| fb[sl][b as usize];
+    let one = (1i64 << f) as f64;
+    let mut q = *p;
+    for c in 0..CHANNELS {
+        (q.m[c], q.my[c], q.b0hi[c]) = (at(m_at(c)), at(my_at(c)), at(hi_at(c)));
+        q.b0lo[c] = if c == 0 { 0 } else { at(lo_at(c)) };
+        // How far the cells' plane strays from the host's within the piece's reach of the
+        // reference pixel (vertex values rounded to integers, halved colours and the
+        // 15-bit A2 move small pieces' mantissas by several units but their values by less
+        // than one; a wrapped division moves them by thousands).
+        let base = |p: &Piece| p.b0hi[c] as f64 + p.b0lo[c] as f64 / one;
+        let dev = (base(&q) - base(p)).abs()
+            + ((q.m[c] as f64 - p.m[c] as f64).abs() * reach[0] as f64
+                + (q.my[c] as f64 - p.my[c] as f64).abs() * reach[1] as f64)
+                * p.step as f64
+                / one;
+        if dev > 8.0 {
+            return;
+        }
+    }
+    if overflows != 0 {
+        return;
+    }
+    // Every covered pixel's centre lies in the triangle, where the exact depth is between
+    // the vertices' depths: with the host's error and the cells' deviation from it (each
+    // well under 8 units) and the row step's floors (2 down), the depth must stay a 15-bit
+    // unsigned value, which the format's one unit of margin alone no longer guarantees.
+    let z = [0, 1, 2].map(|k| planes.vals[k][0]);
+    let (zmin, zmax) = (z[0].min(z[1]).min(z[2]), z[0].max(z[1]).max(z[2]));
+    if zmin < 20.0 || zmax > 32767.0 - 20.0 {
+        return;
+    }
+    q.pin = pin;
+    q.planes_ok = true;
+    *p = q;
 }
 
 /// Whether the cells' own setup of `p` ([`crate::cellsetup`]) writes exactly its edge

@@ -223,3 +223,44 @@ fn colour_accuracy_statistics() {
     );
     assert!(rate < 0.002, "mismatch rate {rate}");
 }
+
+#[test]
+fn cell_planes_accuracy_statistics() {
+    // The same random triangles with the cells' own planes (docs/kernels.md §3.3): how many
+    // pieces get them, and the channel mismatch rate against the reference.
+    let mut rng = 12345u64;
+    let mut next = || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        (rng >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let opts = SetupOptions {
+        cell_planes: true,
+        ..SetupOptions::default()
+    };
+    let (mut frags, mut diff, mut pieces, mut ok) = (0u64, 0u64, 0u64, 0u64);
+    for _ in 0..300 {
+        let p: [[f64; 2]; 3] =
+            std::array::from_fn(|_| [next() * 140.0 - 6.0, next() * 140.0 - 6.0]);
+        let c: [[f64; 3]; 3] = std::array::from_fn(|_| [next(), next(), next()]);
+        let d = [next(), next(), next()];
+        if let Some(st) = tri(p, d, c, 4) {
+            let r = check(&st, 128, 128, &opts);
+            assert_eq!(r.overflows, 0);
+            assert!(r.max_err <= 1);
+            frags += r.fragments;
+            diff += r.colour_diff;
+            for (_, p) in setup_triangle(&st, 128, 128, &opts).unwrap() {
+                pieces += 1;
+                ok += u64::from(p.planes_ok);
+            }
+        }
+    }
+    let rate = diff as f64 / (3 * frags) as f64;
+    eprintln!(
+        "{frags} fragments, channel mismatch rate {:.4}%, {ok} of {pieces} pieces with the cells' planes",
+        100.0 * rate
+    );
+    assert!(ok as f64 >= 0.95 * pieces as f64, "{ok} of {pieces}");
+}

@@ -215,10 +215,10 @@ fn cells_set_up_like_the_host() {
         // The host does not send the edge values: those entries hold the setup's inputs or
         // 0, never a computed value.
         let mut words = Vec::new();
-        kernels::pack::batch_words(batch, false, &mut words);
+        kernels::pack::batch_words(batch, false, false, &mut words);
         assert_eq!(words[0] & 1, SetupMode::Cells as u32);
         let mut host = Vec::new();
-        kernels::pack::batch_words(batch, true, &mut host);
+        kernels::pack::batch_words(batch, true, false, &mut host);
         assert_eq!(host[0] & 1, SetupMode::Host as u32);
         assert_eq!(words[0] >> 1, host[0] >> 1, "the same window flag");
         assert_ne!(words[1..], host[1..]);

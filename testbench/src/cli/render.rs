@@ -141,6 +141,11 @@ pub struct Args {
     #[arg(long)]
     host_setup: bool,
 
+    /// Let the cells also set up the attribute planes (depth and colour gradients and bases,
+    /// docs/kernels.md §3.3); batches whose pieces they cannot set up keep the host's
+    #[arg(long)]
+    cell_planes: bool,
+
     /// Sub-pixel bits S (default: the largest safe for the size; 4 up to 2047 px)
     #[arg(long, value_name = "S")]
     subpixel_bits: Option<u32>,
@@ -253,6 +258,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 unroll: args.unroll,
                 unroll_long: args.unroll_long,
                 refill: args.refill,
+                cell_planes: args.cell_planes,
                 ..Default::default()
             },
         )
@@ -260,6 +266,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         write_output(Some(&dir.join("kernel.s")), k.program.as_bytes())?;
         write_output(Some(&dir.join("kernel.ctx")), k.contexts.as_bytes())?;
         write_output(Some(&dir.join("setup.ctx")), k.setup_contexts.as_bytes())?;
+        for (i, text) in k.plane_contexts.iter().enumerate() {
+            write_output(Some(&dir.join(format!("planes{i}.ctx"))), text.as_bytes())?;
+        }
     }
     let opts = RenderOptions {
         engine: match args.engine {
@@ -300,6 +309,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             kernels::SetupOptions {
                 frac_bits: args.frac_bits,
                 tile_work: args.tile_work,
+                cell_planes: args.cell_planes,
                 ..base
             }
         },
