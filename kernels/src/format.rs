@@ -53,11 +53,14 @@ pub const K12: i64 = 2047;
 /// operand (`MULAB … r7`), and 2048 would read as −2048.
 pub const MAX_EXP: u32 = 10;
 
-/// Depth scale: depth d ∈ [0, 1] (larger = closer) is carried as `1 + d·32765`, a 15-bit
-/// value with one unit of margin at both ends: interpolation errors (≤ 1 unit) can then
-/// neither reach 0x8000 (a 16-bit overflow) nor go negative (which the unsigned depth test
-/// would read as the closest possible depth).
-pub const DEPTH_SCALE: f64 = 32765.0;
+/// Depth scale: depth d ∈ [0, 1] (larger = closer) is carried as `16 + d·32735`, a 15-bit
+/// value with 16 units of margin at both ends: interpolation errors (≤ 2 units with the
+/// host's planes, ≤ 12 with the cells', docs/kernels.md §3.3) can then neither reach 0x8000
+/// (a 16-bit overflow) nor go negative (which the unsigned depth test would read as the
+/// closest possible depth).
+pub const DEPTH_SCALE: f64 = 32735.0;
+/// The depth of d = 0.
+pub const DEPTH_OFFSET: f64 = 16.0;
 
 /// Colour bias: a channel c ∈ [0, 1] is carried as `(c·255 + 0.5)·256 − 32768`, a signed
 /// 8.8 value. Bits 15..8 of its two's-complement pattern are `floor(c·255 + 0.5) XOR 0x80`:
@@ -73,7 +76,7 @@ pub fn colour_value(c: f64) -> f64 {
 
 /// The kernel's value of a depth in [0, 1] (real).
 pub fn depth_value(d: f64) -> f64 {
-    1.0 + d.clamp(0.0, 1.0) * DEPTH_SCALE
+    DEPTH_OFFSET + d.clamp(0.0, 1.0) * DEPTH_SCALE
 }
 
 /// A Z-buffer colour word (as the kernel stores it) to RGB8.

@@ -400,6 +400,9 @@ fn setup_region_text(p: &KernelParams, region: crate::cellsetup::Region, s: &mut
     }
 }
 
+/// Contexts per load of a plane image (docs/kernels.md §3.3).
+const PLANE_PART: usize = 8;
+
 /// Word offset of plane image `k` from the setup image (docs/kernels.md §3.3): each takes
 /// at most 32 contexts × 8 sets.
 pub const fn plane_image_offset(k: usize) -> u32 {
@@ -586,30 +589,53 @@ impl<'a> Prog<'a> {
             }
         }
     }
-    /// The plane setup of FB set `set` ([`crate::cellplanes::program`]): each image loads
-    /// over row contexts 0..31 (from `$14` + [`plane_image_offset`]), with a `dwait`
-    /// before the first of its contexts is used.
+    /// The plane setup of FB set `set` ([`crate::cellplanes::program`]). Each image loads
+    /// over row contexts 0..31 (from `$14` + [`plane_image_offset`]) in parts of
+    /// [`PLANE_PART`] contexts, in the order they are first used: the first part at the
+    /// image's start, each next part at the first use of the one before (its `ldctx` waits
+    /// for that one to arrive), and a `dwait` before the first use of the last part. So the
+    /// cells run each part while the next one loads.
     fn planes(&mut self, p: &KernelParams, set: u32) {
         use crate::cellplanes::Step;
         let prog = crate::cellplanes::program(p.subpixel_bits, p.frac_bits);
         let edge = crate::cellsetup::program(p.subpixel_bits);
-        let mut wait = false;
+        // (image, contexts in it, next part to issue, parts whose first use came)
+        let mut cur: Option<(usize, usize, usize)> = None;
+        let mut used_parts = 0usize;
         for st in &prog.steps {
             let ctx = match *st {
                 Step::Load { ctx, .. } | Step::Op(ctx) | Step::Write { ctx, .. } => Some(ctx),
                 _ => None,
             };
-            if ctx.is_some() && wait {
-                self.line("dwait");
-                wait = false;
+            if let (Some(k), Some((img, n, next))) = (ctx, cur.as_mut()) {
+                let part = prog.index[k] / PLANE_PART;
+                let parts = n.div_ceil(PLANE_PART);
+                while used_parts <= part {
+                    if *next < parts {
+                        let (a, b) = (*next * PLANE_PART, (*n).min((*next + 1) * PLANE_PART));
+                        self.line(format!(
+                            "addi $6, $14, {}",
+                            plane_image_offset(*img) + 8 * a as u32
+                        ));
+                        self.line(format!("ldctx $6,0,row,{a},{}", 8 * (b - a)));
+                        *next += 1;
+                    } else if used_parts + 1 == parts {
+                        self.line("dwait");
+                    }
+                    used_parts += 1;
+                }
             }
             let cmt = |k: usize| format!("     // {}", prog.ctxs[k].name);
             match *st {
                 Step::Image(k) => {
+                    // (A label per image, for `--profile`.)
+                    self.label(format!("planes{k}_{set}"));
                     let n = prog.image_ctxs(k).len();
+                    let b = n.min(PLANE_PART);
                     self.line(format!("addi $6, $14, {}", plane_image_offset(k)));
-                    self.line(format!("ldctx $6,0,row,0,{}", 8 * n));
-                    wait = true;
+                    self.line(format!("ldctx $6,0,row,0,{}", 8 * b));
+                    cur = Some((k, n, 1));
+                    used_parts = 0;
                 }
                 Step::EdgeLoad(input) => {
                     let ctx = edge
@@ -769,6 +795,7 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
             // (Test hook: every plane value in the FB here.)
             g.label(format!("_planes_{s}"));
             g.label(format!("_edges_{s}"));
+            g.label(format!("edges_{s}"));
         } else {
             g.line(format!("bne $8, $0, _hostset_{s}"));
         }

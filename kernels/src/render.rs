@@ -171,7 +171,7 @@ pub struct ImageError {
     /// Pixels covered in one image and not in the other.
     pub coverage_mismatches: u64,
     pub reference_fragments: u64,
-    /// Depth error in kernel depth units (`1 + d·32765`) over the pixels both cover.
+    /// Depth error in kernel depth units (`16 + d·32735`) over the pixels both cover.
     pub depth_max_error: f64,
     pub depth_mean_error: f64,
     /// Max abs error per channel R, G, B.
@@ -545,7 +545,7 @@ pub fn render_with(
         *d = if *z == 0 {
             0.0
         } else {
-            (*z as f64 - 1.0) / format::DEPTH_SCALE
+            (*z as f64 - format::DEPTH_OFFSET) / format::DEPTH_SCALE
         };
     }
 

@@ -739,8 +739,8 @@ fn fit(
 
 /// The cells' own planes for `p` ([`crate::cellplanes`]): when they are valid, they replace
 /// the host's in the record (the cells write exactly them) and the piece is `planes_ok`.
-/// Valid: no 16-bit overflow, values within 8 units of the host's plane over the piece's
-/// reach (a wrapped division is far off), and vertex depths at least 20 units inside the
+/// Valid: no 16-bit overflow, values within 8 units of the host's plane over the triangle
+/// (a wrapped division is far off), and vertex depths at least 12 units inside the
 /// 15-bit range, so that the larger error cannot wrap a depth.
 #[allow(clippy::too_many_arguments)]
 fn cell_planes(p: &mut Piece, planes: &Planes, bits: u32, f: u32, e: u32, reach: [i128; 2]) {
@@ -776,16 +776,35 @@ fn cell_planes(p: &mut Piece, planes: &Planes, bits: u32, f: u32, e: u32, reach:
     for c in 0..CHANNELS {
         (q.m[c], q.my[c], q.b0hi[c]) = (at(m_at(c)), at(my_at(c)), at(hi_at(c)));
         q.b0lo[c] = if c == 0 { 0 } else { at(lo_at(c)) };
-        // How far the cells' plane strays from the host's within the piece's reach of the
-        // reference pixel (vertex values rounded to integers, halved colours and the
-        // 15-bit A2 move small pieces' mantissas by several units but their values by less
-        // than one; a wrapped division moves them by thousands).
+        // How far the cells' plane strays from the host's where the piece has pixels: in
+        // the piece's reach of the reference pixel, and in the triangle (its vertices bound
+        // a plane's difference over it; covered pixels' centres lie in it). Vertex values
+        // rounded to integers, halved colours and the 15-bit A2 move a small triangle's
+        // mantissas by tens of units but its values by a few; a wrapped division moves them
+        // by thousands. A mantissa with no reach multiplies 0.
         let base = |p: &Piece| p.b0hi[c] as f64 + p.b0lo[c] as f64 / one;
-        let dev = (base(&q) - base(p)).abs()
-            + ((q.m[c] as f64 - p.m[c] as f64).abs() * reach[0] as f64
-                + (q.my[c] as f64 - p.my[c] as f64).abs() * reach[1] as f64)
-                * p.step as f64
-                / one;
+        let dm = if reach[0] > 0 {
+            q.m[c] as f64 - p.m[c] as f64
+        } else {
+            0.0
+        };
+        let dmy = if reach[1] > 0 {
+            q.my[c] as f64 - p.my[c] as f64
+        } else {
+            0.0
+        };
+        let db = base(&q) - base(p);
+        let unit = p.step as f64 / one;
+        let in_reach = db.abs() + (dm.abs() * reach[0] as f64 + dmy.abs() * reach[1] as f64) * unit;
+        let grid = (1i64 << bits) as f64;
+        let in_triangle = (0..3)
+            .map(|k| {
+                let x = p.vx[k] as f64 / grid - 0.5 - p.xref as f64;
+                let y = p.vy[k] as f64 / grid - 0.5 - p.yref as f64;
+                (db + (dm * x + dmy * y) * unit).abs()
+            })
+            .fold(0.0, f64::max);
+        let dev = in_reach.min(in_triangle);
         if dev > 8.0 {
             return;
         }
@@ -794,12 +813,12 @@ fn cell_planes(p: &mut Piece, planes: &Planes, bits: u32, f: u32, e: u32, reach:
         return;
     }
     // Every covered pixel's centre lies in the triangle, where the exact depth is between
-    // the vertices' depths: with the host's error and the cells' deviation from it (each
-    // well under 8 units) and the row step's floors (2 down), the depth must stay a 15-bit
-    // unsigned value, which the format's one unit of margin alone no longer guarantees.
+    // the vertices' depths: with the host's error (2 units), the cells' deviation from it
+    // (≤ 8) and the row step's floors (2 down), the depth stays a 15-bit unsigned value if
+    // the vertices keep 12 units from the ends (the format keeps 16, format::DEPTH_OFFSET).
     let z = [0, 1, 2].map(|k| planes.vals[k][0]);
     let (zmin, zmax) = (z[0].min(z[1]).min(z[2]), z[0].max(z[1]).max(z[2]));
-    if zmin < 20.0 || zmax > 32767.0 - 20.0 {
+    if zmin < 12.0 || zmax > 32767.0 - 12.0 {
         return;
     }
     q.pin = pin;

@@ -357,6 +357,8 @@ pub struct Row {
     /// coordinates leave the 16-bit grid sends its batches in host mode.
     pub batches_cells: u64,
     pub batches_host: u64,
+    /// Batches whose attribute planes the cells set up (with `cell_planes`, §3.3).
+    pub batches_planes: u64,
     /// Covered pixels whose colour differs from the reference's (the tie cases' measure).
     pub pixels_differing: u64,
     /// The load error's message (LoadError cases).
@@ -367,6 +369,15 @@ pub struct Row {
 /// Render one case with one strategy (through a temporary `.tri` file), compared with
 /// the reference.
 pub fn render_case(c: &Case, strategy: Strategy) -> Result<RenderOutput, KernelError> {
+    render_case_with(c, strategy, false)
+}
+
+/// [`render_case`], with the cells' attribute planes if `cell_planes` (docs/kernels.md §3.3).
+pub fn render_case_with(
+    c: &Case,
+    strategy: Strategy,
+    cell_planes: bool,
+) -> Result<RenderOutput, KernelError> {
     // A name unique to the process and call: tests render cases in parallel.
     static SEQ: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let seq = SEQ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -401,6 +412,10 @@ pub fn render_case(c: &Case, strategy: Strategy) -> Result<RenderOutput, KernelE
         strategy,
         lighting,
         shading: Shading::Gouraud,
+        setup: crate::setup::SetupOptions {
+            cell_planes,
+            ..Default::default()
+        },
         ..RenderOptions::default()
     };
     let out = render(&path.to_string_lossy(), &opts);
@@ -410,7 +425,12 @@ pub fn render_case(c: &Case, strategy: Strategy) -> Result<RenderOutput, KernelE
 
 /// Render one case with one strategy: its row.
 pub fn run_case(c: &Case, strategy: Strategy) -> Result<Row, KernelError> {
-    let out = render_case(c, strategy);
+    run_case_with(c, strategy, false)
+}
+
+/// [`run_case`], with the cells' attribute planes if `cell_planes`.
+pub fn run_case_with(c: &Case, strategy: Strategy, cell_planes: bool) -> Result<Row, KernelError> {
+    let out = render_case_with(c, strategy, cell_planes);
     let mut row = Row {
         case: c.name.into(),
         checks: c.checks.into(),
@@ -424,6 +444,7 @@ pub fn run_case(c: &Case, strategy: Strategy) -> Result<Row, KernelError> {
         overflow_events: 0,
         batches_cells: 0,
         batches_host: 0,
+        batches_planes: 0,
         pixels_differing: 0,
         error: None,
         pass: false,
@@ -449,6 +470,7 @@ pub fn run_case(c: &Case, strategy: Strategy) -> Result<Row, KernelError> {
             row.overflow_events = k.overflow_events;
             row.batches_cells = k.batches - k.batches_host_setup;
             row.batches_host = k.batches_host_setup;
+            row.batches_planes = k.batches_cell_planes;
             row.pixels_differing = e.pixels_differing;
             if c.expect == Expect::TieAnyWinner {
                 // Every covered pixel has a colour the reference has somewhere (one of
@@ -510,10 +532,16 @@ fn default_lighting() -> Lighting {
 
 /// Every case with both strategies.
 pub fn run_all() -> Result<Vec<Row>, KernelError> {
+    run_all_with(false)
+}
+
+/// [`run_all`], with the cells' attribute planes if `cell_planes` (`morpho stiff
+/// --cell-planes`).
+pub fn run_all_with(cell_planes: bool) -> Result<Vec<Row>, KernelError> {
     let mut rows = Vec::new();
     for c in cases() {
         for s in [Strategy::S1, Strategy::S2] {
-            rows.push(run_case(&c, s)?);
+            rows.push(run_case_with(&c, s, cell_planes)?);
         }
     }
     Ok(rows)
@@ -522,7 +550,7 @@ pub fn run_all() -> Result<Vec<Row>, KernelError> {
 /// The table of `morpho stiff`.
 pub fn table(rows: &[Row]) -> String {
     let mut s = format!(
-        "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>6} {:>8} {:>10} {:<7} {}\n",
+        "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>6} {:>8} {:>10} {:>6} {:<7} {}\n",
         "case",
         "st",
         "in",
@@ -533,13 +561,14 @@ pub fn table(rows: &[Row]) -> String {
         "differ",
         "overflow",
         "cells/host",
+        "planes",
         "verdict",
         "checks"
     );
     for r in rows {
         let _ = writeln!(
             s,
-            "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>6} {:>8} {:>10} {:<7} {}{}",
+            "{:<18} {:>2} {:>5} {:>5} {:>7} {:>8} {:>7} {:>6} {:>8} {:>10} {:>6} {:<7} {}{}",
             r.case,
             r.strategy,
             r.triangles_in,
@@ -550,6 +579,7 @@ pub fn table(rows: &[Row]) -> String {
             r.pixels_differing,
             r.overflow_events,
             format!("{}/{}", r.batches_cells, r.batches_host),
+            r.batches_planes,
             if r.pass { "pass" } else { "FAIL" },
             r.checks,
             r.error

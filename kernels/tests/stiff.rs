@@ -3,7 +3,7 @@
 //! non-finite input rejected at load, the depth-tie winner, the host's setup only where the
 //! cells cannot do it. ~3 s (test profile).
 
-use kernels::stiff::{cases, render_case, run_case, Case, Expect};
+use kernels::stiff::{cases, render_case, run_case, run_case_with, Case, Expect};
 use kernels::Strategy;
 
 fn get(name: &str) -> Case {
@@ -11,6 +11,22 @@ fn get(name: &str) -> Case {
         .into_iter()
         .find(|c| c.name == name)
         .unwrap_or_else(|| panic!("no case {name}"))
+}
+
+#[test]
+fn every_case_passes_with_the_cells_planes() {
+    // The same checks with the cells' attribute planes (docs/kernels.md §3.3); a batch
+    // whose pieces they cannot set up keeps the host's planes.
+    let mut planes = 0;
+    for c in cases() {
+        for s in [Strategy::S1, Strategy::S2] {
+            let r = run_case_with(&c, s, true).unwrap_or_else(|e| panic!("{} {s:?}: {e}", c.name));
+            assert_eq!(r.overflow_events, 0, "{}: overflow events", c.name);
+            assert!(r.pass, "{} {s:?}: {r:?}", c.name);
+            planes += r.batches_planes;
+        }
+    }
+    assert!(planes > 0);
 }
 
 #[test]

@@ -153,6 +153,68 @@ fn both_engines_agree_on_host_and_cell_mode_batches() {
 }
 
 #[test]
+fn cell_planes_agree_on_both_engines() {
+    // --cell-planes: the cells also set up the attribute planes (docs/kernels.md §3.3).
+    // The ball: every batch so, the model and the RTL agree, no overflow, the reference's
+    // coverage; the report says who set up the planes.
+    let d = scratch("render-cell-planes");
+    let j = ball_json(
+        &d.join("planes.png"),
+        &["--cell-planes", "--engine", "both"],
+    );
+    let batches = j["kernel"]["batches"].as_u64().unwrap();
+    assert_eq!(j["kernel"]["batches_cell_planes"], batches);
+    assert_eq!(j["kernel"]["overflow_events"], 0);
+    assert_eq!(j["error"]["coverage_mismatches"], 0);
+    assert!(j["error"]["max_abs_error"].as_u64().unwrap() <= 1);
+    let text = ok(&[
+        "render",
+        "builtin:icosphere:2",
+        "--size",
+        "48x48",
+        "--cell-planes",
+    ])
+    .stdout;
+    assert!(
+        text.contains(&format!(
+            "attribute planes: {batches} batches in the cells, 0 on the host"
+        )),
+        "{text}"
+    );
+    // A batch in host mode (the far-off-screen vertex) among cell-planes ones: all three
+    // branches of the batch start, and both engines still agree.
+    let cases = kernels::stiff::cases();
+    let get = |n: &str| cases.iter().find(|c| c.name == n).expect("stiff case");
+    let mut case = get("far-off-screen").clone();
+    let small = get("one-pixel").tris[0];
+    case.tris.extend(std::iter::repeat_n(small, 70));
+    let tri = d.join("mixed.tri");
+    std::fs::write(&tri, kernels::stiff::tri_text(&case)).unwrap();
+    let r = ok(&[
+        "render",
+        s(&tri),
+        "--engine",
+        "both",
+        "--cell-planes",
+        "--json",
+        "-",
+    ]);
+    let j = json(&r);
+    let (batches, host, planes) = (
+        j["kernel"]["batches"].as_u64().unwrap(),
+        j["kernel"]["batches_host_setup"].as_u64().unwrap(),
+        j["kernel"]["batches_cell_planes"].as_u64().unwrap(),
+    );
+    assert!(
+        0 < host && 0 < planes && host + planes == batches,
+        "{host} host, {planes} planes of {batches}"
+    );
+    assert!(r.stderr.contains("model and RTL agree"), "{}", r.stderr);
+    assert_eq!(j["kernel"]["overflow_events"], 0);
+    assert_eq!(j["error"]["coverage_mismatches"], 0);
+}
+
+#[test]
 fn chunked_render_keeps_the_image() {
     // The ball's batches in kernel runs of 2: same image, re-entry costs cycles.
     let d = scratch("render-chunks");

@@ -18,10 +18,13 @@ pub struct Args {
     /// Write the rows as JSON to FILE
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
+    /// Let the cells set up the attribute planes too (docs/kernels.md §3.3)
+    #[arg(long)]
+    cell_planes: bool,
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let rows = kernels::stiff::run_all().map_err(|e| match e {
+    let rows = kernels::stiff::run_all_with(args.cell_planes).map_err(|e| match e {
         KernelError::Asm(m) => CliError::Internal(m),
         KernelError::Sim(e) => CliError::Internal(format!("simulation: {e}")),
         other => CliError::input(other.to_string()),
