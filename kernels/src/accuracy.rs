@@ -27,6 +27,8 @@ pub struct Grid {
     pub subpixel_drops: Vec<u32>,
     pub frac_bits: Vec<u32>,
     pub shadings: Vec<Shading>,
+    /// Attribute planes set up by the host (false) or by the cells (true, §3.3).
+    pub planes: Vec<bool>,
 }
 
 impl Default for Grid {
@@ -37,6 +39,7 @@ impl Default for Grid {
             subpixel_drops: vec![0, 1, 2],
             frac_bits: vec![format::F, 7, 4],
             shadings: vec![Shading::Gouraud, Shading::Flat],
+            planes: vec![false],
         }
     }
 }
@@ -49,6 +52,8 @@ pub struct Row {
     pub subpixel_bits: u32,
     pub frac_bits: u32,
     pub shading: String,
+    /// Who set up the attribute planes: "host" or "cells" (docs/kernels.md §3.3).
+    pub planes: String,
     /// Against the reference with the same shading at the finest S.
     pub error: ImageError,
     /// Against the Gouraud reference at the finest S (the plot's and the front's measure).
@@ -65,8 +70,16 @@ pub struct Row {
 impl Row {
     pub fn label(&self) -> String {
         format!(
-            "s{} S{} F{} {}",
-            self.strategy, self.subpixel_bits, self.frac_bits, self.shading
+            "s{} S{} F{} {}{}",
+            self.strategy,
+            self.subpixel_bits,
+            self.frac_bits,
+            self.shading,
+            if self.planes == "cells" {
+                " cell-planes"
+            } else {
+                ""
+            }
         )
     }
 }
@@ -139,7 +152,8 @@ pub fn run(
         * grid.strategies.len()
         * grid.subpixel_drops.len()
         * grid.frac_bits.len()
-        * grid.shadings.len();
+        * grid.shadings.len()
+        * grid.planes.len();
     let mut rows = Vec::new();
     let mut savings = Vec::new();
     let mut size = (0, 0);
@@ -165,8 +179,13 @@ pub fn run(
                     let Some(s) = finest.checked_sub(drop).filter(|&s| s >= 1) else {
                         continue;
                     };
-                    for &f in &grid.frac_bits {
+                    for (&f, &cells) in grid
+                        .frac_bits
+                        .iter()
+                        .flat_map(|f| grid.planes.iter().map(move |p| (f, p)))
+                    {
                         let mut o = base.clone();
+                        o.setup.cell_planes = cells;
                         o.size = Some((w, h));
                         o.strategy = strategy;
                         o.shading = shading;
@@ -188,6 +207,7 @@ pub fn run(
                             subpixel_bits: s,
                             frac_bits: f,
                             shading: shading_name(shading).into(),
+                            planes: if cells { "cells" } else { "host" }.into(),
                             error,
                             psnr_vs_gouraud_db: vs_gouraud.psnr_db,
                             psnr_vs_phong_db: vs_phong.psnr_db,
@@ -273,8 +293,8 @@ impl Report {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{:<22} {:>2} {:>2} {:>2} {:<7} {:>7} {:>11} {:>7} {:>9} {:>6} {:>9} {:>9} {:>7} {:>8} {:>8} {:>4} pareto",
-            "scene", "st", "S", "F", "shading", "PSNR", "max R/G/B", "%diff", "depth max", "mean", "coverage", "cycles", "wall s", "vs Gour.", "vs Phong", "ovf"
+            "{:<22} {:>2} {:>2} {:>2} {:<7} {:<6} {:>7} {:>11} {:>7} {:>9} {:>6} {:>9} {:>9} {:>7} {:>8} {:>8} {:>4} pareto",
+            "scene", "st", "S", "F", "shading", "planes", "PSNR", "max R/G/B", "%diff", "depth max", "mean", "coverage", "cycles", "wall s", "vs Gour.", "vs Phong", "ovf"
         );
         let db = |p: f64| {
             if p.is_infinite() {
@@ -287,12 +307,13 @@ impl Report {
             let e = &r.error;
             let _ = writeln!(
                 s,
-                "{:<22} {:>2} {:>2} {:>2} {:<7} {:>7} {:>11} {:>7.3} {:>9.2} {:>6.2} {:>9} {:>9} {:>7.3} {:>8} {:>8} {:>4} {}",
+                "{:<22} {:>2} {:>2} {:>2} {:<7} {:<6} {:>7} {:>11} {:>7.3} {:>9.2} {:>6.2} {:>9} {:>9} {:>7.3} {:>8} {:>8} {:>4} {}",
                 r.scene,
                 r.strategy,
                 r.subpixel_bits,
                 r.frac_bits,
                 r.shading,
+                r.planes,
                 db(e.psnr_db),
                 format!("{}/{}/{}", e.max_abs_error_rgb[0], e.max_abs_error_rgb[1], e.max_abs_error_rgb[2]),
                 e.pixels_differing_pct,

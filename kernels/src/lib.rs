@@ -4,6 +4,7 @@
 //! - [`format`]: the fixed-point formats and their ranges.
 //! - [`setup`]: triangle → trapezoid pieces (edge walkers, attribute planes).
 //! - [`cellsetup`]: the edge setup the cells run at each batch start, and its host replica.
+//! - [`cellplanes`]: the attribute-plane setup the cells run with `cell_planes`, likewise.
 //! - [`emu`]: a bit-exact software replica of one cell's arithmetic (the tests' oracle).
 //! - [`gen`]: the kernel sources (contexts + TinyRISC program), generated as text and
 //!   assembled by `model::asm`.

@@ -15,10 +15,11 @@
 //! The host runs this for every piece, but in a batch in *cell mode* it sends only the
 //! triangle's vertices ([`Piece::vx`], [`Piece::vy`]):
 //! the cells sort them and compute both edge walkers themselves ([`crate::cellsetup`]),
-//! exactly these values. The host keeps the tiling (row ranges, x windows) and the
-//! attribute planes, and a piece whose in-cell computation would not give its values
-//! ([`Piece::cell_ok`]: coordinates beyond 16 bits, far off screen) sends its batch in
-//! host mode, with every value computed here.
+//! exactly these values. The host keeps the tiling (row ranges, x windows) and, unless
+//! [`SetupOptions::cell_planes`] lets the cells compute them too ([`crate::cellplanes`],
+//! whose values the record then holds), the attribute planes; a piece whose in-cell
+//! computation would not give its values ([`Piece::cell_ok`]: coordinates beyond 16 bits,
+//! far off screen) sends its batch in host mode, with every value computed here.
 
 use crate::format::{self, fits16, K12, MAX_EXP};
 use scene::raster::FixedTriangle;

@@ -16,6 +16,7 @@ fn grid_rows_errors_and_front() {
         subpixel_drops: vec![0, 2],
         frac_bits: vec![10, 3],
         shadings: vec![Shading::Gouraud, Shading::Flat],
+        planes: vec![false, true],
     };
     let mut seen = 0;
     let rep = run(
@@ -28,8 +29,8 @@ fn grid_rows_errors_and_front() {
         },
     )
     .expect("grid runs");
-    assert_eq!(rep.rows.len(), 8);
-    assert_eq!(seen, 8);
+    assert_eq!(rep.rows.len(), 16);
+    assert_eq!(seen, 16);
     for r in &rep.rows {
         assert_eq!(r.overflow_events, 0, "{}", r.label());
         assert!(r.cycles > 0 && r.wall_seconds > 0.0);
@@ -38,7 +39,9 @@ fn grid_rows_errors_and_front() {
             assert_eq!(r.error.coverage_mismatches, 0, "{}", r.label());
             if r.frac_bits == 10 {
                 assert!(r.error.max_abs_error <= 1, "{}", r.label());
-                assert!(r.error.depth_max_error <= 2.0, "{}", r.label());
+                // The host's planes: 2 units; the cells' (§3.3): 12.
+                let bound = if r.planes == "host" { 2.0 } else { 12.0 };
+                assert!(r.error.depth_max_error <= bound, "{}", r.label());
             }
         } else {
             // S = 2 snaps differently from the reference grid.
@@ -51,7 +54,9 @@ fn grid_rows_errors_and_front() {
     let find = |sh: &str| {
         rep.rows
             .iter()
-            .find(|r| r.shading == sh && r.subpixel_bits == 4 && r.frac_bits == 10)
+            .find(|r| {
+                r.shading == sh && r.subpixel_bits == 4 && r.frac_bits == 10 && r.planes == "host"
+            })
             .unwrap()
     };
     assert!(find("flat").cycles < find("gouraud").cycles);
@@ -91,6 +96,7 @@ fn pareto_front_is_the_non_dominated_set() {
         subpixel_drops: vec![0],
         frac_bits: vec![10],
         shadings: vec![Shading::Gouraud],
+        planes: vec![false],
     };
     let mut rows = run(&["builtin:triangle".to_string()], &base, &grid, |_, _| {})
         .expect("runs")

@@ -58,6 +58,15 @@ pub struct Args {
     )]
     shading: Vec<String>,
 
+    /// Who sets up the attribute planes (host, cells: docs/kernels.md §3.3)
+    #[arg(
+        long,
+        value_name = "WHO,…",
+        value_delimiter = ',',
+        default_value = "host"
+    )]
+    planes: Vec<String>,
+
     /// Write the rows as JSON to FILE
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -90,11 +99,21 @@ pub fn run(args: Args) -> Result<(), CliError> {
     for &f in &args.frac_bits {
         kernels::format::check_frac_bits(f).map_err(CliError::Usage)?;
     }
+    let planes = args
+        .planes
+        .iter()
+        .map(|p| match p.as_str() {
+            "host" => Ok(false),
+            "cells" => Ok(true),
+            _ => Err(CliError::Usage(format!("planes '{p}': host or cells"))),
+        })
+        .collect::<Result<Vec<_>, _>>()?;
     let grid = Grid {
         strategies,
         subpixel_drops: args.subpixel_drops.clone(),
         frac_bits: args.frac_bits.clone(),
         shadings,
+        planes,
     };
     let base = RenderOptions {
         size: Some(args.size),
@@ -104,7 +123,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         * grid.strategies.len()
         * grid.subpixel_drops.len()
         * grid.frac_bits.len()
-        * grid.shadings.len();
+        * grid.shadings.len()
+        * grid.planes.len();
     let bar = testbench::progress::Progress::new(total as u64, "configurations", "accuracy");
     let report = run_grid(&args.scenes, &base, &grid, |done, _| {
         bar.set_position(done as u64);
