@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""Accuracy of the proposed in-cell attribute-plane setup (docs/kernels.md §9).
+"""Accuracy of the in-cell attribute-plane setup, as designed before it was built
+(docs/kernels.md §3.3, §9; the product is kernels/src/cellplanes.rs).
 
-Not the product: an integer model of the arithmetic the cells would run, to size the
-error before anything is built. Per random triangle (S = 4, F = 10, screen 2047²):
+Not the product: an integer model of the arithmetic the cells run, written to size the
+error before anything was built. Per random triangle (S = 4, F = 10, screen 2047²):
 
 - vertex values quantised as sent (depth integer, colours halved);
 - A2 and the numerators exact, A2 normalised to 16 bits (truncated), each mantissa one

@@ -10,7 +10,7 @@
 //! [`run`] executes the same context texts through the model's ALU for the host, which
 //! keeps in each piece record exactly what the cells will write.
 //!
-//! The arithmetic (A2 > 0: the host orders the vertices counter-clockwise, which changes no
+//! The arithmetic (A2 > 0: the host orders the vertices so, by swapping v1 and v2, which changes no
 //! pixel, docs/kernels.md §3.3). With e1 = v1 − v0, e2 = v2 − v0 (grid units), the
 //! reference pixel's centre P and u, w = P − v0:
 //!

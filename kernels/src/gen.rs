@@ -761,6 +761,8 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
         g.label(format!("go_{s}"));
         // $5: the window flag of this batch (its word 0 is the last job's, one batch back).
         g.line(format!("lw $5, -{BATCH_WORDS}($7)"));
+        // (Between the load and its first use: no load-use stall.)
+        g.line("addi $2, $2, -1");
         // $8: the setup mode (bit 0) and, with cell planes, the planes flag (bit 3).
         g.line(format!(
             "andi $8, $5, {}",
@@ -772,7 +774,6 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
             g.line("andi $9, $5, 2");
         }
         g.line("andi $5, $5, 1");
-        g.line("addi $2, $2, -1");
         g.line(format!("beq $2, $0, nonext_{s}"));
         g.dma_job();
         g.line(format!("j init_{s}"));

@@ -245,8 +245,8 @@ pub struct SetupOptions {
     /// Interpolation fraction bits F (docs/kernels.md §2; `format::check_frac_bits`): the
     /// kernel must be generated with the same F (`gen::KernelParams::frac_bits`).
     pub frac_bits: u32,
-    /// Let the cells set up the attribute planes (docs/kernels.md §3.3): vertices are put
-    /// in counter-clockwise order (no pixel changes) and each piece gets the values the
+    /// Let the cells set up the attribute planes (docs/kernels.md §3.3): vertices are
+    /// ordered so that A2 > 0 (no pixel changes) and each piece gets the values the
     /// cells compute, when they are valid. The kernel must be generated with
     /// `gen::KernelParams::cell_planes`.
     pub cell_planes: bool,
