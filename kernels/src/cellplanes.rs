@@ -19,11 +19,11 @@
 //!   operand is 12 bits, so each B factor is split at bit 11 (two MACs and a `<<11`).
 //! - Barycentric weights of P, 2^15 fixed point: `λ1 = ⌊((u,w) × e2·2^(15−sA) + ⌊D/2⌋)/D⌋`,
 //!   `λ2` the same with `e1 × (u,w)`; 16 DIVST steps each.
-//! - Per channel, from the vertex value c0 and the differences d1, d2 (colours halved, so
-//!   that a difference fits 16 bits): the base `T = c0·2^15 + λ1·d1 + λ2·d2` plus a fixed
-//!   rounding offset, shifted to `hi` (and `hi·2^F + lo` for colours).
+//! - Per channel, from the vertex value c0 and the differences d1, d2 (colours halved when
+//!   a difference would not fit 16 bits): the base `T = c0·2^15 + λ1·d1 + λ2·d2` plus a
+//!   fixed rounding offset, shifted to `hi` (and `hi·2^F + lo` for colours).
 //! - The mantissas `m = round(N·2^v/D)` for `N = d1·e2y − d2·e1y` (x) and
-//!   `d2·e1x − d1·e2x` (y), with v = S + F − e − sA (+1 for the halved colours): OUT =
+//!   `d2·e1x − d1·e2x` (y), with v = S + F − e − sA (+1 for halved colours): OUT =
 //!   `N·2^v + D·2^15 + ⌊D/2⌋`, and 16 DIVST steps give `2^15 + m`.
 //!
 //! Variable shifts of OUT are a chain of four predicated constant shifts by 8, 4, 2, 1,
@@ -326,7 +326,12 @@ fn build(s: u32, f: u32) -> Program {
         let (name, text) = if at.1 == 0 { A[i % 3] } else { B[i % 3] };
         b.load(name, text, at);
     };
+    // δ'' for halved colours; twice it for whole ones (hint bit 4: T is then twice as
+    // large, and so are the shifts by one more).
     let colour_delta = (1u32 << 13) + (1u32 << (13 - f));
+    let whole = |b: &mut Builder| {
+        b.op("FC", "CMPAB r14 #0");
+    };
     for c in 0..4 {
         for k in 0..3 {
             load(&mut b, 3 * c + k);
@@ -338,11 +343,18 @@ fn build(s: u32, f: u32) -> Program {
         } else {
             (colour_delta >> 11, colour_delta & 2047)
         };
+        if c > 0 {
+            b.op("FT", "ANDAB r14 r15 #16 nout"); // NE: whole colours
+        }
         if h != 0 {
             b.op(
                 if c == 0 { "BHZ" } else { "BHC" },
                 format!("MACAB out r0 #{h}"),
             );
+            if c > 0 {
+                whole(&mut b);
+                b.op("BHC2", format!("MACAB out r0 #{h} ?NE"));
+            }
         }
         b.op("B1", "MACAB out r1 r3");
         b.op("B2", "MACAB out r8 r6");
@@ -354,9 +366,13 @@ fn build(s: u32, f: u32) -> Program {
         } else {
             if l != 0 {
                 b.op("BLC", format!("MACAB out r0 #{l}"));
+                whole(&mut b);
+                b.op("BLC2", format!("MACAB out r0 #{l} ?NE"));
             }
-            b.op("BHI", "MACAB r10 r12 r12 >>14 nout");
             b.op("BHP", format!("MACAB out r12 r12 >>{}", 14 - f));
+            whole(&mut b);
+            b.op("BH1", "MACAB out r12 r12 >>1 ?NE");
+            b.op("BHI", format!("MACAB r10 r12 r12 >>{f} nout"));
             b.write(
                 "WLO",
                 format!("ANDAB out OUT #{}", (1u32 << f) - 1),
@@ -397,9 +413,11 @@ fn build(s: u32, f: u32) -> Program {
             ),
         ] {
             b.cross(names, a, bh, bl);
-            b.op("VZ", "SHRAB r14 r15 #12 nout");
-            if c > 0 {
-                b.op("VC", "INCMT r14 r14 nout");
+            if c == 0 {
+                b.op("VZ", "SHRAB r14 r15 #12 nout");
+            } else {
+                b.op("VC1", "SHRAB r14 r15 #8 nout");
+                b.op("VC2", "ANDAB r14 r14 #15 nout");
             }
             b.chain();
             for _ in 0..16 {
@@ -479,21 +497,22 @@ pub fn run(
     (fb, c.overflows)
 }
 
-/// The hint word: bits 15..12 the depth mantissas' shift v = S + F − e − sA (the colours'
-/// is v + 1), bits 3..0 15 − sA, where sA normalises A2 (> 0) to 15 bits. `None`
-/// when a shift is out of range (pieces of very large triangles: their batch keeps the
-/// host's planes).
-pub fn hint(a2: i128, s: u32, f: u32, e: u32) -> Option<i16> {
+/// The hint word: bits 15..12 the depth mantissas' shift v = S + F − e − sA, bits 11..8
+/// the colours' (v + 1 when `halved`), bit 4 set for whole (not halved) colours, bits 3..0
+/// 15 − sA, where sA normalises A2 (> 0) to 15 bits. `None` when a shift is out of range
+/// (pieces of very large triangles: their batch keeps the host's planes).
+pub fn hint(a2: i128, s: u32, f: u32, e: u32, halved: bool) -> Option<i16> {
     if a2 <= 0 {
         return None;
     }
     let bits = 128 - a2.leading_zeros();
     let sa = bits.saturating_sub(15);
     let v = (s + f).checked_sub(e + sa)?;
-    if sa > 15 || v + 1 > 15 {
+    let vc = v + u32::from(halved);
+    if sa > 15 || vc > 15 {
         return None;
     }
-    Some(((v << 12) | (15 - sa)) as u16 as i16)
+    Some(((v << 12) | (vc << 8) | (u32::from(!halved) << 4) | (15 - sa)) as u16 as i16)
 }
 
 #[cfg(test)]

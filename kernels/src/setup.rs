@@ -83,9 +83,13 @@ pub struct Piece {
     /// [`crate::cellplanes::input_at`]): per channel the vertex value c0 and the
     /// differences d1, d2 (colours halved), then the hint word.
     pub pin: [i16; 13],
-    /// The attribute fields hold what the cells compute from `pin` ([`crate::cellplanes`]):
-    /// its batch may let the cells set up the planes.
+    /// The cells' planes from `pin` ([`crate::cellplanes`]) are valid (within
+    /// [`CELL_PLANES_TOLERANCE`] of the host's): its batch may let the cells set them up.
     pub planes_ok: bool,
+    /// What the cells compute from `pin`: `m`, `my`, `b0hi`, `b0lo` per channel, when
+    /// `planes_ok` ([`Piece::with_cell_planes`]). A batch whose planes the host sends
+    /// carries the host's own, more exact values.
+    pub cell_planes: [[i16; CHANNELS]; 4],
 }
 
 /// Slots of the per-cell table in a frame-buffer set: slot k holds `(bank 0, bank 1)`
@@ -157,6 +161,16 @@ impl Piece {
             planes_ok: true,
             ..Piece::default()
         }
+    }
+
+    /// The piece as the cells set it up when its batch lets them compute the planes: the
+    /// attribute fields replaced by [`Piece::cell_planes`] (`self` unless `planes_ok`).
+    pub fn with_cell_planes(&self) -> Piece {
+        let mut p = *self;
+        if p.planes_ok {
+            [p.m, p.my, p.b0hi, p.b0lo] = p.cell_planes;
+        }
+        p
     }
 
     /// The in-cell setup's inputs, in [`crate::cellsetup::INPUTS`] order.
@@ -738,25 +752,35 @@ fn fit(
     Ok(p)
 }
 
-/// The cells' own planes for `p` ([`crate::cellplanes`]): when they are valid, they replace
-/// the host's in the record (the cells write exactly them) and the piece is `planes_ok`.
-/// Valid: no 16-bit overflow, values within 8 units of the host's plane over the triangle
-/// (a wrapped division is far off), and vertex depths at least 12 units inside the
+/// How far the cells' planes may stray from the host's over a piece's pixels: depth (in
+/// depth units: the format keeps 16 of margin) and colour (in 1/256 of an LSB). Large
+/// smooth triangles exceed the colours' (the mantissas' 2^−14 over long spans, the
+/// barycentric weights' 2^−15 times the triangle's whole value range): 8 units there made
+/// 0.7 % of a full-screen triangle's pixels differ from the reference, against 0.03 % with
+/// the host's planes (docs/kernels.md §3.3).
+pub const CELL_PLANES_TOLERANCE: [f64; 2] = [8.0, 2.0];
+
+/// The cells' own planes for `p` ([`crate::cellplanes`]): when they are valid, the piece
+/// keeps them in `cell_planes` (what the cells will write) and is `planes_ok`.
+/// Valid: no 16-bit overflow, values within [`CELL_PLANES_TOLERANCE`] of the host's plane
+/// over the piece's pixels (a wrapped division is far off), and vertex depths at least 12 units inside the
 /// 15-bit range, so that the larger error cannot wrap a depth.
 #[allow(clippy::too_many_arguments)]
 fn cell_planes(p: &mut Piece, planes: &Planes, bits: u32, f: u32, e: u32, reach: [i128; 2]) {
     use crate::cellplanes::{hi_at, hint, input_at, lo_at, m_at, my_at, program, run};
     let (vx, vy) = (p.vx.map(i128::from), p.vy.map(i128::from));
     let a2 = (vx[1] - vx[0]) * (vy[2] - vy[0]) - (vy[1] - vy[0]) * (vx[2] - vx[0]);
-    let Some(hw) = hint(a2, bits, f, e) else {
+    // Colours whole when every difference fits 16 bits (lit meshes), else all halved.
+    let q = |k: usize, c: usize| planes.vals[k][c].round() as i64;
+    let halved = (1..CHANNELS).any(|c| (1..3).any(|k| !fits16(q(k, c) - q(0, c))));
+    let Some(hw) = hint(a2, bits, f, e, halved) else {
         return;
     };
     let mut pin = [0i16; 13];
     for c in 0..CHANNELS {
-        // Depth as is, colours halved: every difference then fits 16 bits.
         let q = |k: usize| {
             let v = planes.vals[k][c];
-            (if c == 0 { v } else { v / 2.0 }).round() as i64
+            (if c > 0 && halved { v / 2.0 } else { v }).round() as i64
         };
         let (c0, d1, d2) = (q(0), q(1) - q(0), q(2) - q(0));
         if ![c0, d1, d2].iter().all(|&v| fits16(v)) {
@@ -806,7 +830,7 @@ fn cell_planes(p: &mut Piece, planes: &Planes, bits: u32, f: u32, e: u32, reach:
             })
             .fold(0.0, f64::max);
         let dev = in_reach.min(in_triangle);
-        if dev > 8.0 {
+        if dev > CELL_PLANES_TOLERANCE[usize::from(c > 0)] {
             return;
         }
     }
@@ -822,9 +846,9 @@ fn cell_planes(p: &mut Piece, planes: &Planes, bits: u32, f: u32, e: u32, reach:
     if zmin < 12.0 || zmax > 32767.0 - 12.0 {
         return;
     }
-    q.pin = pin;
-    q.planes_ok = true;
-    *p = q;
+    p.pin = pin;
+    p.planes_ok = true;
+    p.cell_planes = [q.m, q.my, q.b0hi, q.b0lo];
 }
 
 /// Whether the cells' own setup of `p` ([`crate::cellsetup`]) writes exactly its edge

@@ -24,7 +24,9 @@ impl Rng {
         (self.0 >> 11) as f64 / (1u64 << 53) as f64
     }
     /// A random triangle over the screen (and a little beyond), some with a flat edge;
-    /// depths away from the range's ends.
+    /// depths and colours varying as over a lit mesh (a few tenths across a triangle):
+    /// full-range random colours on tiny triangles are the pieces the host keeps
+    /// (`setup::CELL_PLANES_TOLERANCE`).
     fn triangle(&mut self) -> ScreenTriangle {
         loop {
             let mut p: [[f64; 2]; 3] = std::array::from_fn(|_| {
@@ -36,8 +38,13 @@ impl Rng {
             if self.next() < 0.3 {
                 p[1][1] = p[0][1];
             }
-            let d = [0; 3].map(|_| 0.05 + 0.9 * self.next());
-            let c: [[f64; 3]; 3] = std::array::from_fn(|_| [self.next(), self.next(), self.next()]);
+            let (d0, c0) = (
+                0.1 + 0.6 * self.next(),
+                [self.next(), self.next(), self.next()],
+            );
+            let d = [0; 3].map(|_| d0 + 0.2 * self.next());
+            let c: [[f64; 3]; 3] =
+                std::array::from_fn(|_| c0.map(|v| (0.8 * v + 0.2 * self.next()).min(1.0)));
             let Some(fixed) = FixedTriangle::snap(p, 4) else {
                 continue;
             };
@@ -71,8 +78,17 @@ fn planes_opts() -> SetupOptions {
 
 #[test]
 fn cells_write_the_replicas_planes() {
+    // Triangles whose pieces all get the cells' planes (the others' batches keep the
+    // host's, `setup::CELL_PLANES_TOLERANCE`), so that the first batch is in that mode.
     let mut r = Rng(777);
-    let tris: Vec<_> = (0..60).map(|_| r.triangle()).collect();
+    let mut tris = Vec::new();
+    while tris.len() < 60 {
+        let t = r.triangle();
+        let pieces = kernels::setup::setup_triangle(&t, W, H, &planes_opts()).expect("setup");
+        if pieces.iter().all(|(_, p)| p.planes_ok) {
+            tris.push(t);
+        }
+    }
     for s in [Strategy::S2, Strategy::S1] {
         let (mut m, k, batches) =
             machine_for_triangles(&tris, W, H, s, &planes_opts(), false).expect("machine");
@@ -108,6 +124,7 @@ fn cells_write_the_replicas_planes() {
             if piece.rows() == 0 {
                 continue;
             }
+            let piece = piece.with_cell_planes();
             let (row, col) = (cell / 8, cell % 8);
             let fb = |(sl, bank): (usize, u32)| {
                 fbsnap[bank as usize * depth + 64 * sl + 8 * col + row] as i16
@@ -129,8 +146,9 @@ fn cells_write_the_replicas_planes() {
     }
 }
 
-/// A jittered grid of triangles, each vertex with its own depth and colour: no two
-/// triangles overlap, so every pixel has one owner in both images.
+/// A jittered grid of triangles, each vertex with its own depth and colour (smooth over
+/// the screen, with a little noise): no two triangles overlap, so every pixel has one
+/// owner in both images.
 type MeshPoint = ([f64; 2], f64, [f64; 3]);
 
 fn mesh(r: &mut Rng) -> Vec<ScreenTriangle> {
@@ -143,11 +161,11 @@ fn mesh(r: &mut Rng) -> Vec<ScreenTriangle> {
                         |r: &mut Rng, edge: bool| if edge { 0.0 } else { 3.0 * (r.next() - 0.5) };
                     let x = i as f64 * W as f64 / nx as f64 + jit(r, i == 0 || i == nx);
                     let y = j as f64 * H as f64 / ny as f64 + jit(r, j == 0 || j == ny);
-                    (
-                        [x, y],
-                        0.05 + 0.9 * r.next(),
-                        [r.next(), r.next(), r.next()],
-                    )
+                    // Smooth over the screen, with a little noise per vertex.
+                    let (u, v) = (x / W as f64, y / H as f64);
+                    let mut n = || 0.05 * r.next();
+                    let c = [0.9 * u + n(), 0.9 * v + n(), 0.9 * (1.0 - u) + n()];
+                    ([x, y], 0.1 + 0.5 * u + 0.3 * v + n(), c)
                 })
                 .collect()
         })
@@ -211,10 +229,9 @@ fn cell_planes_keep_coverage_and_stay_within_one_lsb() {
                 w[0] & PLANES_FLAG != 0
             })
             .count();
-        assert_eq!(
-            planes,
-            batches.len(),
-            "S{}: batches with the cells' planes",
+        assert!(
+            planes > 0,
+            "S{}: no batch with the cells' planes",
             s.number()
         );
         let got: BTreeSet<(u32, u32)> = (0..W * H)
@@ -241,9 +258,10 @@ fn cell_planes_keep_coverage_and_stay_within_one_lsb() {
             differ += usize::from(a != b);
         }
         eprintln!(
-            "S{}: {differ} of {} covered pixels differ from the host-planes image",
+            "S{}: {differ} of {} covered pixels differ from the host-planes image; {planes} of {} batches with the cells' planes",
             s.number(),
-            covered.len()
+            covered.len(),
+            batches.len()
         );
     }
 }

@@ -54,6 +54,12 @@ fn check(st: &ScreenTriangle, w: u32, h: u32, opts: &SetupOptions) -> Check {
         cell_ok: pieces.iter().all(|(_, p)| p.cell_ok),
     };
     for (_, p) in &pieces {
+        // With the cells' planes, what the cells compute (docs/kernels.md §3.3).
+        let p = &if opts.cell_planes {
+            p.with_cell_planes()
+        } else {
+            *p
+        };
         let cell = run_piece(p, |f| {
             assert!(
                 got.insert((f.x, f.y)),
@@ -262,5 +268,8 @@ fn cell_planes_accuracy_statistics() {
         "{frags} fragments, channel mismatch rate {:.4}%, {ok} of {pieces} pieces with the cells' planes",
         100.0 * rate
     );
-    assert!(ok as f64 >= 0.95 * pieces as f64, "{ok} of {pieces}");
+    // Full-saturation random colours on small triangles are the hard case: the host keeps
+    // the planes of about a sixth of the pieces (`setup::CELL_PLANES_TOLERANCE`).
+    assert!(ok as f64 >= 0.75 * pieces as f64, "{ok} of {pieces}");
+    assert!(rate < 0.0025, "mismatch rate {rate}");
 }
