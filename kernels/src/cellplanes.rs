@@ -308,7 +308,8 @@ fn build(s: u32, f: u32) -> Program {
 
     // Bases: T = c0·2^15 + λ1·d1 + λ2·d2 + δ'' (δ'' = H·2^11 + L); depth hi = T >> 15
     // (δ'' = 1.5·2^15: round(t + 1), the + 1 offsetting the row step's two floors);
-    // colours (halved) hi·2^F + lo = T >> (14 − F) with δ'' = (½ + 2^−F·½)·2^14.
+    // halved colours hi·2^F + lo = T >> (14 − F) with δ'' = (½ + 2^−F·½)·2^14, whole ones
+    // twice δ'' and one more shift.
     b.room(20);
     b.sealed = true;
     let load = |b: &mut Builder, i: usize| {
@@ -525,6 +526,10 @@ mod tests {
             for f in 1..=10 {
                 let p = program(s, f);
                 assert!(p.images() <= 4, "S {s} F {f}: {} images", p.images());
+                if (s, f) == (4, 10) {
+                    let n: Vec<usize> = (0..p.images()).map(|k| p.image_ctxs(k).len()).collect();
+                    eprintln!("S 4 F 10: contexts per image {n:?}");
+                }
                 for k in 0..p.images() {
                     assert!(p.image_ctxs(k).len() <= IMAGE_CTX);
                 }

@@ -599,7 +599,8 @@ impl<'a> Prog<'a> {
         use crate::cellplanes::Step;
         let prog = crate::cellplanes::program(p.subpixel_bits, p.frac_bits);
         let edge = crate::cellsetup::program(p.subpixel_bits);
-        // (image, contexts in it, next part to issue, parts whose first use came)
+        // The current image: (number, its contexts, the next part to load); and how many of
+        // its parts have been used so far.
         let mut cur: Option<(usize, usize, usize)> = None;
         let mut used_parts = 0usize;
         for st in &prog.steps {
