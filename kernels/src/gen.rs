@@ -514,6 +514,22 @@ impl<'a> Prog<'a> {
         self.line("addi $4, $4, 1");
         self.label(&skip);
     }
+    /// Every cell's OUT to slot `sl` of `bank` in FB set `set` (8 column-line `wfbi`: entry
+    /// `64·sl + 8·col + row`, the record's layout).
+    fn write_cols(&mut self, set: u32, sl: usize, bank: u32) {
+        for line in 0..8 {
+            self.line(format!(
+                "wfbi {line},col,{set},{bank},{}",
+                64 * sl + 8 * line
+            ));
+        }
+    }
+    /// 16 DIVST steps (column context `DIV`).
+    fn divide(&mut self) {
+        for _ in 0..16 {
+            self.cb("DIV");
+        }
+    }
     /// The in-cell setup of FB set `set` ([`crate::cellsetup::program`]). The setup image
     /// loads in two parts: contexts 0..19 while the resident loads and sort run, 20.. from
     /// the first use of a reloaded context (that `ldctx` waits for the first part, so no
@@ -566,22 +582,13 @@ impl<'a> Prog<'a> {
                 }
                 Step::LoadYPre => self.fb("S_YP", slot::KR_YPRE, Bus::B, set),
                 Step::Op(k) => self.line(cbcast(k)),
-                Step::Div => {
-                    for _ in 0..16 {
-                        self.cb("DIV");
-                    }
-                }
+                Step::Div => self.divide(),
                 Step::Write {
                     ctx,
                     to: (sl, bank),
                 } => {
                     self.line(cbcast(ctx));
-                    for line in 0..8 {
-                        self.line(format!(
-                            "wfbi {line},col,{set},{bank},{}",
-                            64 * sl + 8 * line
-                        ));
-                    }
+                    self.write_cols(set, sl, bank);
                 }
             }
             if Some(i) == last_reloaded {
@@ -673,22 +680,13 @@ impl<'a> Prog<'a> {
                 }
                 Step::LoadCol(sl) => self.fb("S_YP", sl, Bus::B, set),
                 Step::Op(k) => self.line(format!("cbcast 0,0,row,{}{}", prog.index[k], cmt(k))),
-                Step::Div => {
-                    for _ in 0..16 {
-                        self.cb("DIV");
-                    }
-                }
+                Step::Div => self.divide(),
                 Step::Write {
                     ctx,
                     to: (sl, bank),
                 } => {
                     self.line(format!("cbcast 0,0,row,{}{}", prog.index[ctx], cmt(ctx)));
-                    for line in 0..8 {
-                        self.line(format!(
-                            "wfbi {line},col,{set},{bank},{}",
-                            64 * sl + 8 * line
-                        ));
-                    }
+                    self.write_cols(set, sl, bank);
                 }
             }
         }
@@ -866,9 +864,7 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
             g.fb("LD", dslot, Bus::B, s);
             g.fb("RR", rrslot, Bus::A, s);
             g.fb("KADD", kslot, Bus::A, s);
-            for _ in 0..16 {
-                g.cb("DIV");
-            }
+            g.divide();
             g.fb(qn, qslot, Bus::A, s);
             g.cb(aq);
             g.fb(b0, b0slot, Bus::B, s);
