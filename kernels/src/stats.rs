@@ -166,6 +166,8 @@ pub struct StatsOptions {
     pub sort: bool,
     pub refill: Refill,
     pub max_cycles: u64,
+    /// Let the cells set up the attribute planes too (docs/kernels.md §3.3).
+    pub cell_planes: bool,
 }
 
 impl Default for StatsOptions {
@@ -179,6 +181,7 @@ impl Default for StatsOptions {
             sort: true,
             refill: Refill::Sync,
             max_cycles: 20_000_000_000,
+            cell_planes: false,
         }
     }
 }
@@ -237,6 +240,10 @@ pub fn run_stats(
                 refill: o.refill,
                 max_cycles: o.max_cycles,
                 compare: false,
+                setup: crate::setup::SetupOptions {
+                    cell_planes: o.cell_planes,
+                    ..Default::default()
+                },
                 ..RenderOptions::default()
             };
             let t = std::time::Instant::now();

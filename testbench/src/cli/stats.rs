@@ -43,6 +43,10 @@ pub struct Args {
     #[arg(long)]
     no_sort: bool,
 
+    /// Let the cells set up the attribute planes too (docs/kernels.md §3.3)
+    #[arg(long)]
+    cell_planes: bool,
+
     /// Write the rows as JSON to FILE
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
@@ -65,6 +69,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         meshes: args.meshes.clone(),
         strategies,
         sort: !args.no_sort,
+        cell_planes: args.cell_planes,
         ..StatsOptions::default()
     };
     let rows = run_stats(&opts, |r| {
