@@ -81,7 +81,8 @@ pub struct Piece {
     pub cell_ok: bool,
     /// *Raw input of the in-cell plane setup* (docs/kernels.md §3.3,
     /// [`crate::cellplanes::input_at`]): per channel the vertex value c0 and the
-    /// differences d1, d2 (colours halved), then the hint word.
+    /// differences d1, d2 (colours halved when a difference would not fit 16 bits), then the
+    /// hint word.
     pub pin: [i16; 13],
     /// The cells' planes from `pin` ([`crate::cellplanes`]) are valid (within
     /// [`CELL_PLANES_TOLERANCE`] of the host's): its batch may let the cells set them up.
