@@ -1023,27 +1023,24 @@ pub fn generate(params: &KernelParams) -> Result<KernelSource, AsmError> {
         Some(Source::new("kernel.ctx", &contexts)),
         &opts,
     )?;
-    let img = build_kernel(
-        None,
-        Some(Source::new("setup.ctx", &setup_contexts)),
-        &KernelOptions {
-            ctx_base: setup_base,
-            ..KernelOptions::default()
-        },
-    )?;
-    k.image.segments.extend(
-        img.image
-            .segments
-            .into_iter()
-            .filter(|s| !s.words.is_empty()),
-    );
+    // The reloaded context images (the setup image, then the plane images), each
+    // assembled alone at its address and appended to the kernel's image.
     let plane_contexts = plane_image_texts(params);
-    for (i, text) in plane_contexts.iter().enumerate() {
+    let images = std::iter::once(("setup.ctx".to_string(), &setup_contexts, setup_base)).chain(
+        plane_contexts.iter().enumerate().map(|(i, t)| {
+            (
+                format!("planes{i}.ctx"),
+                t,
+                setup_base + plane_image_offset(i),
+            )
+        }),
+    );
+    for (name, text, ctx_base) in images {
         let img = build_kernel(
             None,
-            Some(Source::new(&format!("planes{i}.ctx"), text)),
+            Some(Source::new(&name, text)),
             &KernelOptions {
-                ctx_base: setup_base + plane_image_offset(i),
+                ctx_base,
                 ..KernelOptions::default()
             },
         )?;

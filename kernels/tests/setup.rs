@@ -198,10 +198,9 @@ fn tiles_partition_a_large_triangle() {
     );
 }
 
-#[test]
-fn colour_accuracy_statistics() {
-    // Many random triangles on a 128×128 screen: fraction of channel values that differ
-    // from the reference by one LSB.
+/// The statistics tests' triangles: 300 random ones (xorshift, fixed seed) around a
+/// 128×128 screen, with full-saturation random colours and depths.
+fn random_screen_triangles() -> Vec<ScreenTriangle> {
     let mut rng = 12345u64;
     let mut next = || {
         rng ^= rng << 13;
@@ -209,18 +208,27 @@ fn colour_accuracy_statistics() {
         rng ^= rng << 17;
         (rng >> 11) as f64 / (1u64 << 53) as f64
     };
+    (0..300)
+        .filter_map(|_| {
+            let p: [[f64; 2]; 3] =
+                std::array::from_fn(|_| [next() * 140.0 - 6.0, next() * 140.0 - 6.0]);
+            let c: [[f64; 3]; 3] = std::array::from_fn(|_| [next(), next(), next()]);
+            let d = [next(), next(), next()];
+            tri(p, d, c, 4)
+        })
+        .collect()
+}
+
+#[test]
+fn colour_accuracy_statistics() {
+    // Many random triangles on a 128×128 screen: fraction of channel values that differ
+    // from the reference by one LSB.
     let (mut frags, mut diff) = (0u64, 0u64);
-    for _ in 0..300 {
-        let p: [[f64; 2]; 3] =
-            std::array::from_fn(|_| [next() * 140.0 - 6.0, next() * 140.0 - 6.0]);
-        let c: [[f64; 3]; 3] = std::array::from_fn(|_| [next(), next(), next()]);
-        let d = [next(), next(), next()];
-        if let Some(st) = tri(p, d, c, 4) {
-            let r = check(&st, 128, 128, &SetupOptions::default());
-            assert_eq!(r.overflows, 0);
-            frags += r.fragments;
-            diff += r.colour_diff;
-        }
+    for st in random_screen_triangles() {
+        let r = check(&st, 128, 128, &SetupOptions::default());
+        assert_eq!(r.overflows, 0);
+        frags += r.fragments;
+        diff += r.colour_diff;
     }
     let rate = diff as f64 / (3 * frags) as f64;
     eprintln!(
@@ -234,33 +242,20 @@ fn colour_accuracy_statistics() {
 fn cell_planes_accuracy_statistics() {
     // The same random triangles with the cells' own planes (docs/kernels.md §3.3): how many
     // pieces get them, and the channel mismatch rate against the reference.
-    let mut rng = 12345u64;
-    let mut next = || {
-        rng ^= rng << 13;
-        rng ^= rng >> 7;
-        rng ^= rng << 17;
-        (rng >> 11) as f64 / (1u64 << 53) as f64
-    };
     let opts = SetupOptions {
         cell_planes: true,
         ..SetupOptions::default()
     };
     let (mut frags, mut diff, mut pieces, mut ok) = (0u64, 0u64, 0u64, 0u64);
-    for _ in 0..300 {
-        let p: [[f64; 2]; 3] =
-            std::array::from_fn(|_| [next() * 140.0 - 6.0, next() * 140.0 - 6.0]);
-        let c: [[f64; 3]; 3] = std::array::from_fn(|_| [next(), next(), next()]);
-        let d = [next(), next(), next()];
-        if let Some(st) = tri(p, d, c, 4) {
-            let r = check(&st, 128, 128, &opts);
-            assert_eq!(r.overflows, 0);
-            assert!(r.max_err <= 1);
-            frags += r.fragments;
-            diff += r.colour_diff;
-            for (_, p) in setup_triangle(&st, 128, 128, &opts).unwrap() {
-                pieces += 1;
-                ok += u64::from(p.planes_ok);
-            }
+    for st in random_screen_triangles() {
+        let r = check(&st, 128, 128, &opts);
+        assert_eq!(r.overflows, 0);
+        assert!(r.max_err <= 1);
+        frags += r.fragments;
+        diff += r.colour_diff;
+        for (_, p) in setup_triangle(&st, 128, 128, &opts).unwrap() {
+            pieces += 1;
+            ok += u64::from(p.planes_ok);
         }
     }
     let rate = diff as f64 / (3 * frags) as f64;
