@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Run every test of the workspace. Installs the EDA tools the hdl tests need (yosys,
+# Run every test of the workspace. Installs the EDA tools the hdl and eda tests need (yosys,
 # iverilog, verilator) and cargo-fuzz when they are missing, then `cargo test --workspace`
 # (the test profile is optimised in Cargo.toml, so the simulators run at speed), then
 # scripts/fuzz.sh with a short budget per target.

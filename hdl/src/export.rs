@@ -2,17 +2,17 @@
 //!
 //! [`export_verilog`] runs rust-hdl's design checks (every input driven, no combinational
 //! read-before-write, no writes to inputs) and returns the Verilog (top module `top`).
-//! [`export_and_check`] writes it and runs, through [`crate::eda`]:
+//! [`export_and_check`] writes it and runs, through the `eda` crate:
 //! - Yosys `read_verilog -noautowire; hierarchy -check -top top; proc; check -assert;
 //!   synth -top top; stat`, failing on implicit nets, undriven wires and latches;
 //! - `verilator --lint-only -Wall`, with only what rust-hdl's generator always produces
 //!   waived (see [`LINT_WAIVERS`]);
 //! - `iverilog -g2005` compile.
 
-use crate::eda::{self, EdaError, LintReport, YosysReport};
 use crate::reconfigurable_module::ReconfigurableModule;
 use crate::verilog_dedup;
 use crate::{ConfigError, RtlConfig};
+use eda::{EdaError, LintReport, YosysReport};
 use rust_hdl::prelude::*;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;

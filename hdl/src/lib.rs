@@ -9,7 +9,6 @@ pub mod bits_ext;
 pub mod context_memory;
 pub mod decode;
 pub mod dma;
-pub mod eda;
 pub mod export;
 pub mod frame_buffer;
 pub mod harness;

@@ -349,7 +349,7 @@ fn vcd_trace_uses_the_shared_names() {
     step(&mut r, &nop(), &mut mem);
     r.finish().unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
-    let vars = hdl::eda::vcd_variables(&text);
+    let vars = eda::vcd_variables(&text);
     let has = |scope: &str, name: &str| vars.iter().any(|(s, n)| s == scope && n == name);
     assert!(has("morpho", "cycle"));
     assert!(has("morpho.cmd", "instr"));

@@ -9,7 +9,6 @@
 
 mod common;
 use common::*;
-use hdl::eda;
 use model::isa::*;
 use model::sim::state::Command;
 

@@ -10,7 +10,7 @@
 
 use crate::drive::{self, Beat};
 use crate::threeway;
-use hdl::eda::{self, Testbench};
+use eda::Testbench;
 use hdl::harness::RtlModule;
 use kernels::setup::SetupOptions;
 use kernels::Strategy;

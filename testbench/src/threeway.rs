@@ -6,7 +6,7 @@
 //! DMA's registered address). Optionally it writes rust-hdl's full-hierarchy VCD
 //! ([`hdl::harness::RtlModule::dump_to`], 10 ns per cycle).
 //!
-//! [`write_testbench`] exports the Verilog and an [`hdl::eda::Testbench`] that replays that
+//! [`write_testbench`] exports the Verilog and an [`eda::Testbench`] that replays that
 //! stimulus, one line per cycle, with the same clock phases (inputs at 10t ns with the clock
 //! low, rising edge at 10t+5); [`run_icarus`] and [`run_verilator`] (`-fno-gate`, `--trace`)
 //! simulate it and dump VCD. The dumps' `tb.dut` / `TOP.tb.dut` scope is rust-hdl's `uut`
@@ -14,7 +14,7 @@
 //! for `wavediff`.
 
 use crate::drive::{Beat, Driven, Driver, Fault};
-use hdl::eda::{self, SimRun, Testbench};
+use eda::{SimRun, Testbench};
 use hdl::harness::RtlModule;
 use hdl::RtlConfig;
 use model::image::MemoryImage;

@@ -1,8 +1,8 @@
-//! The export-check pipeline (`hdl::eda`) on small real blocks: rust-hdl simulation vs
+//! The EDA driver on small real blocks: rust-hdl simulation vs
 //! Yosys / Verilator lint / Icarus / Verilator simulation of the exported Verilog.
 //! Needs yosys, iverilog and verilator: missing tools are installed with
 //! `scripts/install-tools.sh` (root + Debian packages), or the test fails naming it.
-use hdl::eda::{self, EdaError, Testbench};
+use eda::{EdaError, Testbench};
 use rust_hdl::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -23,7 +23,7 @@ fn workdir(name: &str) -> PathBuf {
 }
 
 /// Signed 16 x 12 -> 32 multiply using only `Bits` (fast in simulation, see
-/// NOTES-rust-hdl.md): unsigned product minus the two's-complement corrections.
+/// hdl/NOTES-rust-hdl.md): unsigned product minus the two's-complement corrections.
 #[derive(LogicBlock, Default)]
 pub struct MulS16x12 {
     pub a: Signal<In, Bits<16>>,

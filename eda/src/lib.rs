@@ -1,21 +1,13 @@
-//! Export-check pipeline for rust-hdl Verilog: Yosys (synthesis, latch / undriven / implicit
-//! net checks, cell counts), Verilator (lint, simulation), Icarus (compile, simulation), and
-//! a generic testbench that replays per-cycle stimulus and prints the outputs.
+//! Yosys, Verilator and Icarus Verilog, run as processes on rust-hdl's Verilog: synthesis
+//! checks and cell counts, lint with only rust-hdl's own noise waived, and a [`Testbench`]
+//! that replays per-cycle stimulus and prints the outputs. Used by `hdl::export_and_check`,
+//! the Verilog equivalence tests, the three-way comparison and the bench; a crate of its
+//! own because it needs nothing from the RTL.
 //!
-//! Every function returns failures as [`EdaError`] values carrying the tool's output; none
-//! panics. A missing tool gives [`EdaError::Missing`], whose message names
-//! `scripts/install-tools.sh`. Tested against the Debian 12 packages: Yosys 0.23,
-//! Icarus Verilog 11.0, Verilator 5.006.
-//!
-//! ```text
-//! let v = rust_hdl::prelude::generate_verilog(&uut);     // module `top`
-//! std::fs::write(&path, v)?;
-//! let report = eda::run_yosys(&path, "top")?;            // Err on latch / undriven / implicit
-//! eda::run_verilator_lint(&path, "top")?.into_result()?; // Err on any non-waived warning
-//! let tb = eda::Testbench::new("top", "clock").input("enable", 1).output("sum", 16);
-//! let run = eda::run_icarus_sim(&[&path], &tb, &vectors, &workdir)?;
-//! assert_eq!(run.outputs, expected_from_rust_hdl_simulation);
-//! ```
+//! Failures are [`EdaError`] values carrying the tool's output, never panics; a missing tool
+//! names `scripts/install-tools.sh`. Tested with Debian 12's Yosys 0.23, Icarus Verilog 11.0
+//! and Verilator 5.006.
+use bitvec::prelude::*;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -371,7 +363,7 @@ pub fn run_iverilog_compile(files: &[&Path], top: &str, out: &Path) -> Result<Ve
 /// Per cycle `c`: inputs are set from vector `c` while the clock is low, then `#5` rising
 /// edge, `#5` falling edge, then `OUT c <outputs in hex>` is printed — the same order as
 /// "set inputs; simulate; clock high; simulate; clock low; simulate; read outputs" in
-/// rust-hdl (the first `simulate` matters: see NOTES-rust-hdl.md, direct stepping).
+/// rust-hdl (the first `simulate` matters: see hdl/NOTES-rust-hdl.md, direct stepping).
 #[derive(Clone, Debug)]
 pub struct Testbench {
     pub dut: String,
@@ -528,7 +520,8 @@ impl Testbench {
     pub fn stimulus_hex(&self, vectors: &[Vec<u128>]) -> Result<String> {
         let w = self.stim_width();
         let mut s = String::new();
-        let mut bits: Vec<bool> = Vec::with_capacity(w);
+        // The line is one bit vector of the total input width (129 bits for the module).
+        let mut bits: BitVec<u8, Msb0> = BitVec::with_capacity(w);
         for (c, vec) in vectors.iter().enumerate() {
             if vec.len() != self.inputs.len() {
                 return Err(EdaError::Stimulus(format!(
@@ -549,7 +542,7 @@ impl Testbench {
                         "cycle {c}: {name} = {val:#x} does not fit {width} bits"
                     )));
                 }
-                bits.extend((0..*width).rev().map(|b| (val >> b) & 1 == 1));
+                bits.extend_from_bitslice(&val.to_be_bytes().view_bits::<Msb0>()[128 - width..]);
             }
             if bits.is_empty() {
                 bits.push(false);
@@ -559,7 +552,10 @@ impl Testbench {
                 .rchunks(4)
                 .rev()
                 .map(|ch| {
-                    let d = ch.iter().fold(0u32, |acc, b| (acc << 1) | *b as u32);
+                    let d = ch
+                        .iter()
+                        .by_vals()
+                        .fold(0u32, |acc, b| (acc << 1) | b as u32);
                     char::from_digit(d, 16).unwrap_or('0')
                 })
                 .collect();
