@@ -19,10 +19,12 @@ pub mod reconfigurable_module;
 pub mod verilog_dedup;
 pub mod zbuffer;
 
+use model::sim::ModuleConfig;
+
 /// Sizes of the parts of the machine that are parameters (docs/architecture.md §2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct RtlConfig {
-    /// Z-buffer width and height in pixels, 1 ..= 4096 each.
+    /// Z-buffer width and height in pixels, each 1 ..= `ModuleConfig::MAX_Z_SIDE`.
     pub zbuf_width: usize,
     pub zbuf_height: usize,
     /// Frame-buffer entries per bank: a power of two, 8 ..= 2048.
@@ -43,7 +45,8 @@ impl Default for RtlConfig {
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum ConfigError {
     #[error(
-        "Z-buffer {0}x{1}: width and height must be 1..=4096 (the Z ports carry 12-bit x and y)"
+        "Z-buffer {0}x{1}: width and height must be 1..={max} (the Z ports carry 12-bit x and y)",
+        max = ModuleConfig::MAX_Z_SIDE
     )]
     ZBuffer(usize, usize),
     #[error("frame-buffer depth {0}: must be a power of two in 8..=2048")]
@@ -52,7 +55,7 @@ pub enum ConfigError {
 
 impl RtlConfig {
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let ok = |v: usize| (1..=4096).contains(&v);
+        let ok = |v: usize| (1..=ModuleConfig::MAX_Z_SIDE as usize).contains(&v);
         if !ok(self.zbuf_width) || !ok(self.zbuf_height) {
             return Err(ConfigError::ZBuffer(self.zbuf_width, self.zbuf_height));
         }

@@ -32,7 +32,7 @@
 //! 4 x 16 + 2 x 24 = 112 bits of RAM per 40-bit entry (2.8x), 12 read and 12 write ports,
 //! plus per-port XOR, compare and forwarding logic. The alternatives cost more: a live-value
 //! table needs its own 2W2R memory of W*H entries, and a register-based buffer needs W*H*40
-//! flip-flops with 4096-way read multiplexers.
+//! flip-flops with (W*H)-way read multiplexers.
 //!
 //! ## Clipping, tests and read-back
 //! A request whose x or y, as signed 16-bit, is outside 0..W, 0..H is latched but never
@@ -157,10 +157,11 @@ pub struct ZBuffer {
 }
 
 impl ZBuffer {
-    /// A `width` x `height` Z-buffer (both 1 ..= 4096, checked by
+    /// A `width` x `height` Z-buffer (both 1 ..= `ModuleConfig::MAX_Z_SIDE`, checked by
     /// [`crate::RtlConfig::validate`]).
     pub fn new(width: usize, height: usize) -> Self {
-        let (w, h) = (width.clamp(1, 4096), height.clamp(1, 4096));
+        let max = model::sim::ModuleConfig::MAX_Z_SIDE as usize;
+        let (w, h) = (width.clamp(1, max), height.clamp(1, max));
         let rows = (w * h).div_ceil(2);
         let ram16 = || (0..4).map(|_| SyncRam::new(rows)).collect::<Vec<_>>();
         let ram24 = || (0..2).map(|_| SyncRam::new(rows)).collect::<Vec<_>>();

@@ -597,7 +597,7 @@ pub const CHUNK_BATCHES: usize = 2048;
 pub const POLL_CYCLES: u64 = 1 << 14;
 
 /// The largest viewport: the Z-buffer (model and RTL) is at most this wide and high.
-pub const MAX_VIEWPORT: u32 = 4096;
+pub const MAX_VIEWPORT: u32 = model::sim::ModuleConfig::MAX_Z_SIDE;
 
 /// What an engine is given to run the kernel: the machine configuration (Z-buffer size,
 /// frame-buffer depth, memory words), the kernel image (program and contexts; the scene

@@ -87,3 +87,19 @@ pub fn run(args: Args) -> Result<(), CliError> {
         write_output(None, msg.as_bytes())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    /// The help states the limit as a number; it must be the model's one constant.
+    #[test]
+    fn zbuffer_help_states_the_model_limit() {
+        let cmd = <super::Args as clap::Args>::augment_args(clap::Command::new("export-verilog"));
+        let arg = cmd.get_arguments().find(|a| a.get_id() == "zbuffer");
+        let help = arg.and_then(|a| a.get_help()).map(|h| h.to_string());
+        let limit = format!("1..={}", model::sim::ModuleConfig::MAX_Z_SIDE);
+        assert!(
+            help.is_some_and(|h| h.contains(&limit)),
+            "--zbuffer help must say {limit}"
+        );
+    }
+}
