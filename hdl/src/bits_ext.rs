@@ -1,16 +1,8 @@
-//! Fast part-selects for `#[hdl_gen]` code.
-//!
-//! rust-hdl 0.46 implements `>>`, `<<` and hence `get_bits` on short vectors through
-//! `BigUint`, which allocates: a design that slices every cycle spends most of its
-//! simulation time there. rust-hdl's generator also accepts `x.get_value_F()` (meant for
-//! packed structs) and turns it into the Verilog part-select `x[(get_my_offset_F) +:
-//! (get_my_width_F)]`, evaluating those two methods on the receiver when it writes Verilog.
-//! So a trait providing the three methods gives a slice that is a native shift-and-mask in
-//! simulation and a plain part-select in Verilog.
-//!
-//! Restriction (the generator evaluates the receiver outside the unrolled loops): the
-//! receiver must not mention a `for` loop variable. Inside loops use a port or local that
-//! already holds the slice.
+//! Fast part-selects for `#[hdl_gen]` code: rust-hdl 0.46 shifts short vectors through
+//! `BigUint` (an allocation per `get_bits`), so these traits use the generator's
+//! struct-field hooks (`get_value_F` with `get_my_offset_F` / `get_my_width_F`) to be a
+//! native shift-and-mask in simulation and a part-select in Verilog (hdl/README.md,
+//! "Simulation speed"). The receiver must not mention a `for` loop variable.
 
 use rust_hdl::prelude::*;
 

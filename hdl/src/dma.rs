@@ -1,23 +1,10 @@
-//! `Dma`: the DMA controller (docs/architecture.md §4.6). One transfer at a time, started by
-//! a `start_*` strobe in the issue cycle `t` (ignored while busy: TinyRISC stalls DMA ops
-//! until the DMA is idle). With `k` counting busy cycles from 0 (cycle `t+1+k`):
-//!
-//! | op    | cycle t+1+k                                                        | busy          |
-//! |-------|--------------------------------------------------------------------|---------------|
-//! | ldctx | read `mem[rs+k]`, write `CM[block][(set+k)%8][ctx+(set+k)/8]`       | t+1 .. t+n    |
-//! | ldfb  | read `mem[rs+k/2]`, write its low (k even) / high half to entry `rfb+k` | t+1 .. t+2w |
-//! | stfb  | entry `k` on the FB read data; at odd k = 2m+1 write `mem[rs+m] = {entry 2m+1, entry 2m}` | t+1 .. t+1+2w |
-//!
-//! `stfb` needs entry `k` as data in cycle `t+1+k`, and the FB is a synchronous RAM, so the
-//! DMA presents entry `k`'s address one cycle earlier: entry 0 in the issue cycle, straight
-//! from the command, then one per cycle. The last busy cycle of `stfb` (the "read latency"
-//! cycle of §4.6) does nothing.
-//!
-//! The memory port is registered-state only: `mem_addr`, `mem_we`, `mem_wdata` and `mem_re`
-//! (the port reads `mem_rdata` this cycle) depend on the DMA's registers, never on the
-//! command inputs, so the harness can serve `mem_rdata` before settling the cycle.
-//! `remaining` counts busy cycles left including the current one; `kind` and `fb_set`
-//! return to 0 when the transfer ends, so an idle DMA's state is all zero.
+//! `Dma`: the DMA controller (docs/architecture.md §4.6, which gives each op's per-cycle
+//! table). One transfer at a time, started by a `start_*` strobe and ignored while busy.
+//! `stfb` presents entry k's FB address one cycle before it needs the data (the FB is a
+//! synchronous RAM: entry 0 in the issue cycle, from the command; hdl/README.md, spec
+//! reading 1). The memory port depends only on the DMA's registers, never on the command
+//! inputs, so the harness can serve `mem_rdata` before settling the cycle; an idle DMA's
+//! state is all zero.
 
 use crate::bits_ext::Hi16;
 use rust_hdl::prelude::*;

@@ -1,22 +1,9 @@
-//! `FrameBuffer`: 2 sets x 2 banks x depth x 16 bits (docs/architecture.md §4.5).
-//!
-//! Each bank is 8-way interleaved: entry `e` lives in sub-bank `e % 8` at row `e / 8`, and
-//! every sub-bank is a synchronous RAM with one read and one write port. Eight consecutive
-//! entries `a .. a+7` (mod depth) therefore sit in eight different sub-banks, at row
-//! `a / 8` for sub-banks `s >= a % 8` and at the next row for `s < a % 8`, so one access
-//! reads or writes them all at any alignment. The sub-bank outputs come out rotated by
-//! `a % 8`, which is registered with the read and undone on the output side.
-//!
-//! Ports (one cycle each):
-//! - broadcast read of one set, both banks: `bus_a[k]` / `bus_b[k]` = entry `a + k` of bank
-//!   0 / 1, valid the cycle after `bc_read` (sbcb/dbcb: read at t, on the bus at t+1);
-//! - `wfb` write of 8 entries `a + p` of one bank, `wr_data[p]`, at the end of the cycle;
-//! - DMA: one entry, read (data the next cycle on `dma_rdata`) or write.
-//!
-//! The FB set interlock keeps the DMA and the array off the same set in the same cycle. If
-//! a command stream breaks it anyway, the array's access wins that set's ports.
-//!
-//! The depth is a power of two (8 ..= 2048) so that "mod depth" is a mask.
+//! `FrameBuffer`: 2 sets x 2 banks x depth x 16 bits (docs/architecture.md §4.5). Each bank
+//! is 8-way interleaved (entry `e` in sub-bank `e % 8`, row `e / 8`), so the 8 consecutive
+//! entries of a broadcast read or a `wfb` write sit in 8 different one-port RAMs at any
+//! alignment; the outputs come out rotated by `a % 8`, undone after the read. The depth is
+//! a power of two (8 ..= 2048) so that "mod depth" is a mask; if a command stream breaks
+//! the FB set interlock, the array's access wins that set's ports.
 
 use crate::bits_ext::FbRow;
 use crate::ram::SyncRam;

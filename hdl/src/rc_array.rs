@@ -1,22 +1,10 @@
 //! `RcArray`: the 8 x 8 array of [`RcCell`]s and its interconnect (docs/architecture.md
-//! §4.2, §4.3, §4.7).
-//!
-//! Cell `i = 8 * row + col`. The array
-//! - routes every cell's `OUT[15:0]` to the cells that can read it: nearest neighbours on a
-//!   torus (N, S, E, W), the cells of its quadrant row / column (QR0..3, QC0..3) and the
-//!   express lanes to the neighbouring quadrant (XR = column xor 4, XC = row xor 4);
-//! - hands each cell its next context: line `l` of a broadcast is a row (`bc_dir = 0`, the
-//!   cell's position is its column) or a column (`bc_dir = 1`, position = row); a cell on an
-//!   enabled line gets `bc_ctx[l]` and, for FB broadcasts, the bus entries chosen by the
-//!   distribution (offset 0, the line `l` or the position `p` into the 8 entries on the bus);
-//!   every other cell gets 0 (KEEPP, buses 0, direction 0);
-//! - arbitrates ZSTOR requests onto the Z-buffer's two ports by position parity: the
-//!   requesting cell with the lowest index wins a port, the others are dropped;
-//! - provides the read paths of `rcrisc` (one cell's OUT), `wfb` (the OUTs of one line, by
-//!   position) and `rcawk` (the number of awake cells).
-//!
-//! Index arithmetic below is evaluated per unrolled loop iteration by rust-hdl's Verilog
-//! generator: `(i - i % 8) / 8` is the row of cell `i` and `i % 8` its column.
+//! §4.2, §4.3, §4.7): the neighbour, quadrant and express-lane routes of every cell's
+//! `OUT[15:0]`, context delivery by line (row or column) with the FB distribution, ZSTOR
+//! arbitration onto the two Z ports (position parity, lowest index wins), and the read
+//! paths of `rcrisc`, `wfb` and `rcawk`. Cell `i = 8 * row + col`; index arithmetic is
+//! evaluated per unrolled loop iteration by rust-hdl's generator, so the row of cell `i` is
+//! written `(i - i % 8) / 8`.
 
 use crate::rc_cell::{CellSnapshot, RcCell};
 use rust_hdl::prelude::*;

@@ -1,27 +1,10 @@
 //! `RcCell`: one reconfigurable cell of the 8 x 8 array (docs/architecture.md §4.3,
-//! docs/isa.md §1).
-//!
-//! Every cycle the cell latches the context word, the two frame-buffer bus values and the
-//! broadcast direction that the array hands it (all 0 when it is not targeted); the context latched at
-//! the end of cycle t executes in cycle t+1. Execution reads the state at the start of the
-//! cycle (registers, `OUT`, flags, the latched buses and the neighbours' `OUT[15:0]`) and
-//! updates it at the end:
-//!
-//! ```text
-//!  ctx ──> ContextDecoder ──> mux A ─┐            ┌─> r[rd]      (wr)
-//!                             mux B ─┼─> ALU ─> shifter ─> OUT, Z, N (wo)
-//!                     16 x 12 mult ─┘            └─> ZSTOR request (to the array)
-//! ```
-//!
-//! Sleep: an asleep cell ignores everything except `PTARG L` with `L == tag`. The reset
-//! state is awake, so the flip-flop holds `asleep` (reset value 0) rather than `awake`.
-//!
-//! Arithmetic is done on 32-bit two's-complement `Bits` (rust-hdl's `Signed` is slow).
-//! Every intermediate result lives in a local of its exact width so that Verilog's
-//! context-sized expressions compute exactly what the Rust simulation computes, and every
-//! output port is written exactly once per evaluation: a port assigned a default and then
-//! overridden glitches in Verilog, and two blocks glitching at each other make an
-//! event-driven simulator (Icarus) loop forever in one time step.
+//! docs/isa.md §1): the context latched at the end of cycle t executes in t+1 on the state
+//! at the start of t+1; an asleep cell ignores everything but `PTARG L` with `L == tag`.
+//! Arithmetic is on 32-bit `Bits` (rust-hdl's `Signed` is slow), every intermediate in a
+//! local of its exact width so Verilog computes what the Rust simulation computes, and every
+//! output port is written once per evaluation (hdl/README.md, "Verilog export").
+//! The flip-flop holds `asleep` (reset value 0), since the reset state is awake.
 
 use crate::bits_ext::{Sl1, Sl2, Sl4, Sl8, Sr1, Sr2, Sr4, Sr8};
 use crate::decode::{ASrc, BSrc, CondCode, ContextDecoder, RcOpCode};

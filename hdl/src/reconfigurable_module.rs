@@ -1,5 +1,9 @@
 //! `ReconfigurableModule`: everything of MorphoSys except TinyRISC, behind the command bus
-//! and status of docs/architecture.md §4.1.
+//! and status of docs/architecture.md §4.1: the command decoder, the broadcast pipeline
+//! (§4.2: an `sbcb`/`dbcb`'s CM words and targeting are held in `fbp_*` registers for the
+//! cycle the FB data takes; `wfb` is held one cycle, then writes the line's OUTs), and the
+//! status. Status comes from registers except `rd_data` for `rcrisc`/`rcawk`, combinational
+//! in the issue cycle; `mem_re` (not in §4.1) says the DMA consumes `mem_rdata` this cycle.
 //!
 //! ```text
 //!  cmd_* ──> CommandDecoder ──┬──> ContextMemory (read) ──> 8 words ──┬──────────> RcArray
@@ -10,20 +14,6 @@
 //!                             ├──> rcrisc / rcawk ──> rd_data (same cycle) <────────────┤
 //!                             └──> ZBuffer (clear, read-back) <── 2 arbitrated requests ┘
 //! ```
-//!
-//! Broadcast pipeline (§4.2): a `cbcast` issued in cycle t reads the CM in t and the cells
-//! latch its words at the end of t. An `sbcb`/`dbcb` reads the CM and the FB in t; the CM
-//! words and the broadcast's targeting are held in `fbp_*` registers while the FB data
-//! comes out, and the cells latch both at the end of t+1. A `wfb`/`wfbi` issued in t writes
-//! the line's OUTs (state at the start of t+1) at the end of t+1.
-//!
-//! Status (§4.1), all from registers except `rd_data` for `rcrisc`/`rcawk`, which is
-//! combinational in the issue cycle:
-//! - `array_busy`: a context is executing this cycle (`exec`), an FB broadcast is between
-//!   its read and its delivery (`fbp_valid`), or a Z request is latched (`ZBuffer::pending`);
-//! - `rd_data`: the read-back entry in the cycle after `zrdz`/`zrdc`, else the `rcrisc` /
-//!   `rcawk` value in their issue cycle, else 0.
-//! - `mem_re` (not in §4.1): the DMA consumes `mem_rdata` this cycle.
 
 use crate::context_memory::ContextMemory;
 use crate::decode::{CommandDecoder, DistSel, MopCode};

@@ -1,43 +1,8 @@
 //! `ZBuffer`: W x H entries of 16-bit depth and 24-bit colour with two read-compare-write
-//! ports, a 2-entries-per-cycle clear and a read-back port (docs/architecture.md §4.7).
-//!
-//! ## Timing
-//! - Cycle e (formation): the array's arbitrated requests arrive; the Z-buffer computes the
-//!   clip test and `addr = y * W + x`, starts the RAM reads and latches the requests.
-//! - Cycle e+1 (commit): the stored depth is compared and the winning requests are written
-//!   at the end of the cycle. Port 0 is tested first; port 1 is tested against port 0's
-//!   result when both address the same pixel. A pixel written at the end of e (by the
-//!   previous cycle's commit) was not yet in the RAM when the reads of e were issued, so the
-//!   last commit is kept in forwarding registers and overrides the RAM data on an address
-//!   match: requests of consecutive cycles behave as if processed one after another.
-//!
-//! ## Two writes and two reads per cycle from 1R1W RAMs
-//! rust-hdl's RAM has one read and one write port, so the memory is built as an XOR-based
-//! multi-port memory (LaForest & Steffan, FPGA 2012) plus an even/odd split:
-//! - Write port w (w = 0, 1) owns a depth bank `D_w` and a colour bank `C_w`; the stored
-//!   value of entry `a` is `D_0[a] ^ D_1[a]` (colour `C_0[a] ^ C_1[a]`). Port w writes value
-//!   v as `D_w[a] = v ^ D_other[a]`, so each bank has exactly one writer and the XOR of the
-//!   two is always the last value written. The `D_other[a]` it needs is the one its own
-//!   compare already read (same address), forwarded like the compare data.
-//! - Both ports must read both depth banks at their own address, so each `D_w` is
-//!   duplicated, copy r serving read port r (both copies get the same writes). Colour is
-//!   not compared: port 0 reads `C_1` and port 1 reads `C_0`, one copy each.
-//! - Clear writes entries 2i and 2i+1 in the same cycle, so every bank is split into an
-//!   even and an odd RAM (entry `a` at row `a / 2` of RAM `a % 2`); the clear writes row i
-//!   of all RAMs (`D = 0`, `C_0 = colour`, `C_1 = 0`), one write per RAM.
-//! - Read-back (`zrdz`/`zrdc`, array drained) borrows port 0's depth copies and both colour
-//!   RAMs.
-//!
-//! That is 12 RAMs of `ceil(W*H/2)` rows: 8 x 16 bits (depth) + 4 x 24 bits (colour), i.e.
-//! 4 x 16 + 2 x 24 = 112 bits of RAM per 40-bit entry (2.8x), 12 read and 12 write ports,
-//! plus per-port XOR, compare and forwarding logic. The alternatives cost more: a live-value
-//! table needs its own 2W2R memory of W*H entries, and a register-based buffer needs W*H*40
-//! flip-flops with (W*H)-way read multiplexers.
-//!
-//! ## Clipping, tests and read-back
-//! A request whose x or y, as signed 16-bit, is outside 0..W, 0..H is latched but never
-//! written. `z > stored` (unsigned) writes, so a tie keeps the first-drawn fragment.
-//! Read-back returns 0 for an address >= W*H.
+//! ports, a 2-entries-per-cycle clear and a read-back port (docs/architecture.md §4.7: timing,
+//! clipping, the depth test). rust-hdl's RAMs have one read and one write port, so the memory
+//! is an XOR-banked multi-port memory split into even and odd RAMs, with the last commit kept
+//! in forwarding registers; hdl/README.md "Z-buffer" gives the design and its cost.
 
 use crate::bits_ext::ZRow;
 use crate::ram::SyncRam;

@@ -1,18 +1,7 @@
-//! Built-in scenes, addressable as `builtin:NAME` wherever a scene file is
-//! accepted. They need no files, so tests, benchmarks and the hardware
-//! testbench can all agree on exact geometry.
-//!
-//! | spec | contents |
-//! |---|---|
-//! | `builtin:icosphere:N` | unit icosphere, level N (0..=8): 20·4ᴺ faces, 10·4ᴺ+2 vertices; level 2 (320 faces, 162 vertices) is the source's "ball"; `builtin:icosphere` = level 2 |
-//! | `builtin:icostream:N` | the first N triangles (1..=2³²) of the icosphere of the lowest level L with 20·4ᴸ ≥ N, generated one at a time (depth first, the order of `icosphere:L`) and never stored: huge scenes in bounded memory; vertices not shared (3 per triangle) |
-//! | `builtin:cube` | cube [-1,1]³, 24 vertices (4 per side, flat normals), 12 triangles, one colour per side |
-//! | `builtin:triangle` | one triangle in z=0, red/green/blue corners |
-//! | `builtin:overlap` | two overlapping triangles: green at z=+0.5 (drawn first, closer in the front view) and red at z=−0.5 |
-//! | `builtin:fan` | a 12-triangle fan around the origin forming a regular 12-gon in z=0 |
-//!
-//! All faces wind counter-clockwise seen from outside (from +z for the flat
-//! scenes), so geometric normals point outward.
+//! Built-in scenes, addressable as `builtin:NAME` wherever a scene file is accepted
+//! (`icosphere:N`, `icostream:N`, `cube`, `triangle`, `overlap`, `fan`: docs/scene.md,
+//! "Scene specs"). They need no files, so tests, benchmarks and the hardware testbench agree
+//! on exact geometry. All faces wind counter-clockwise seen from outside.
 
 use crate::error::{ErrorKind, Result, SceneError};
 use crate::math::{self, Vec3};

@@ -1,36 +1,8 @@
-//! Cameras: world space → screen space.
-//!
-//! **World space** is right-handed: +x right, +y up, +z towards the viewer
-//! of the front view. **Screen space** is in pixels with the origin at the
-//! top-left corner of the image, +x right and +y *down*; pixel (i, j) is the
-//! unit square [i, i+1)×[j, j+1) and its centre is (i+0.5, j+0.5).
-//! **Depth** is normalised to [0, 1] with LARGER = CLOSER: 1 at the near
-//! limit, 0 at the far limit (the Z-buffer's clear value).
-//!
-//! Views (the viewer's position; `right × up = toward`):
-//!
-//! | view | viewer at | screen right | screen up | depth grows with |
-//! |---|---|---|---|---|
-//! | `Front` (front elevation) | +z | +x | +y | +z |
-//! | `Side` (side elevation) | +x | −z | +y | +x |
-//! | `Plan` (plan, from above) | +y | +x | −z | +y |
-//!
-//! Projections:
-//! - **Orthographic**: screen (a, b) = (p·right, p·up), depth from c = p·toward.
-//! - **Oblique**: receding lines (along −toward) are drawn at `angle` to the
-//!   screen's x axis, shortened by `L1`: a' = a − L1·c·cos(angle),
-//!   b' = b − L1·c·sin(angle). `L1 = 1/tan α` for projectors at angle α to the
-//!   picture plane: cavalier (tan α = 1) has L1 = 1, cabinet (tan α = 2)
-//!   L1 = ½; L1 = 0 is orthographic. Depth is still from c.
-//! - **Perspective**: pinhole at `eye`; with ze the distance in front of the
-//!   eye, x = cx + f·a/ze, y = cy − f·b/ze and depth
-//!   = (1/ze − 1/far)/(1/near − 1/far), which is affine in screen space so
-//!   linear interpolation across a triangle is exact.
-//!
-//! Parallel projections are fitted by projecting the 8 corners of the scene's
-//! bounding box: the projected box fills the image less a margin on each
-//! side, pixels square, depth limits 5 % beyond the box. Perspective is fitted
-//! so the bounding sphere fills the smaller image side (less the margin).
+//! Cameras: world space → screen space (docs/scene.md, "Coordinate conventions" and "Camera
+//! models"). World right-handed, y up; screen in pixels, origin top-left, y down, pixel
+//! centres at +0.5; depth in [0, 1] with larger = closer (0 is the Z-buffer's clear value).
+//! Orthographic, oblique (cavalier, cabinet) and perspective projections of the front, side
+//! and plan views, fitted to the scene's bounds.
 
 use crate::error::{ErrorKind, Result, SceneError};
 use crate::math::{self, Vec3};

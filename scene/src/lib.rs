@@ -1,22 +1,7 @@
-//! Host-side scene library for morpho: everything between a mesh file and a
-//! reference image.
-//!
-//! - [`ply`]: streaming Stanford PLY reader (ASCII and binary, bounded
-//!   memory, robust to forged headers) and writers.
-//! - [`tri`]: the source's own `.tri` triangle-list format.
-//! - [`builtin`]: `builtin:icosphere:N`, `builtin:cube`, … scenes.
-//! - [`scene`]: spec dispatch ([`load_scene`], [`open_scene`]), file info
-//!   ([`scene_info`]), conversion ([`convert`]) and one-call rendering
-//!   ([`render_scene`]).
-//! - [`camera`]: orthographic, oblique and perspective cameras.
-//! - [`lighting`]: the Phong reflection model; flat, Gouraud, Phong shading.
-//! - [`raster`]: the exact fill rule the hardware kernel must match.
-//! - [`render`]: the f64 scanline reference renderer with Z-buffer and PNG output.
-//!
-//! Conventions (detailed in `docs/scene.md`): world right-handed, y up;
-//! screen pixels, origin top-left, y down, pixel centres at +0.5; depth in
-//! [0, 1], larger = closer. All input errors are [`SceneError`] values —
-//! nothing panics on malformed input.
+//! Host-side scene library for morpho: everything between a mesh file and a reference image
+//! (PLY and `.tri` readers and writers, built-in scenes, cameras, lighting, the exact fill
+//! rule and the f64 reference renderer), kept apart from the kernel. Conventions, formats
+//! and limits are in docs/scene.md; every input error is a [`SceneError`] value.
 //!
 //! ```
 //! use scene::{render_scene, scene_info, Projection, RenderSettings, Shading, View};

@@ -1,25 +1,8 @@
-//! The Phong reflection model of the source (SOURCE.md §4), evaluated in f64.
-//!
-//! For a surface point P with unit normal m, unit vector v to the viewer and
-//! reflectance C (the vertex colour):
-//!
-//! ```text
-//! I = Em + Ia·Ra + Σk At_k · Sp_k · ( Ika·Ra + Ikd·Rd·max(0, s·m) + Ike·Re·spec )
-//! Ra = ka·C   Rd = kd·C   Re = ks·(specular_color or C)
-//! s    = unit vector from P to the light (directional: the given direction)
-//! H    = (s + v)/|s + v|            (Blinn half vector)
-//! spec = max(0, m·H)^f  if s·m > 0, else 0   (f = shininess, 1..=200)
-//! At   = 1/(kc + kl·D + kq·D²) for point and spot lights (D = |L − P|), 1 for directional
-//! Sp   = max(0, cos β)^ε if β ≤ cutoff, else 0, for spot lights (β = angle between
-//!        the spot axis and L→P), 1 otherwise
-//! ```
-//!
-//! Products of colours are per channel. Negative terms are clamped to 0 as
-//! shown; the sum is returned unclamped and clamped to [0, 1] per channel
-//! when it becomes a pixel (or, for Gouraud shading, a vertex colour).
-//! Specular is zero for a light behind the surface (as in OpenGL), and zero
-//! when s + v = 0. A zero normal is replaced by +z; with `two_sided`, a
-//! normal facing away from the viewer is flipped.
+//! The Phong reflection model of the source (SOURCE.md §4), evaluated in f64: emission,
+//! ambient, and per light diffuse and Blinn specular with attenuation and spot cone; the
+//! formula and its edge cases (negative terms, lights behind the surface, zero normals,
+//! two-sided lighting) are in docs/scene.md, "Lighting". The sum is returned unclamped;
+//! it is clamped per channel when it becomes a pixel or a Gouraud vertex colour.
 
 use crate::camera::Camera;
 use crate::math::{self, Vec3};

@@ -1,20 +1,8 @@
-//! Streaming Stanford PLY reader and writer.
-//!
-//! Written by hand rather than with `ply-rs` because the renderer's inputs
-//! can be multi-million-triangle scans and hostile files: this reader keeps a
-//! fixed 64 KiB buffer, never allocates from a count in the header (vectors
-//! grow only as rows actually arrive, so `element vertex 4000000000` on a
-//! short file costs nothing and fails with a truncation error), streams faces
-//! in batches instead of materialising them, and reports every problem as a
-//! [`SceneError`] with line/column (ASCII) or byte offset (binary).
-//!
-//! Supported: `format ascii|binary_little_endian|binary_big_endian 1.0`; all
-//! eight scalar types under both spellings (`char`/`int8`, `uchar`/`uint8`,
-//! `short`/`int16`, `ushort`/`uint16`, `int`/`int32`, `uint`/`uint32`,
-//! `float`/`float32`, `double`/`float64`); list properties with any integer
-//! count type and any item type; `comment` and `obj_info` lines. Elements and
-//! properties the renderer does not use are read and discarded. The
-//! `vertex` element must precede the `face` element.
+//! Streaming Stanford PLY reader and writer (docs/scene.md, "PLY"): written by hand rather
+//! than with `ply-rs` because inputs can be multi-million-triangle scans and hostile files.
+//! It keeps one 64 KiB buffer, never sizes anything from a header count, streams faces in
+//! batches, and reports every problem as a [`SceneError`] with line/column (ASCII) or byte
+//! offset (binary).
 
 use crate::error::{ErrorKind, Location, Result, SceneError};
 use crate::input::{Input, Mark, Pos};

@@ -1,34 +1,9 @@
-//! Exact triangle coverage: the fill rule shared by the reference renderer
-//! and the fixed-point kernel.
-//!
-//! **Snapping.** Screen-space vertex coordinates (pixels, y down) are
-//! rounded to a grid of 1/2^S pixel (S = `bits`, 1..=16, default 4):
-//! `X = round(x·2^S)` with ties away from zero, as `f64::round`. All
-//! coverage decisions use these integers only, so they are exact.
-//!
-//! **Rule.** Pixel (i, j) is covered iff its centre ((i+½), (j+½)) — in grid
-//! units (i·2^S + 2^(S−1), j·2^S + 2^(S−1)) — lies strictly inside the
-//! snapped triangle, or on a *top* edge (horizontal, with the triangle below
-//! it) or a *left* edge (a non-horizontal edge with the triangle to its
-//! right). Zero-area triangles cover nothing. Two triangles sharing an edge
-//! therefore never both cover a pixel on it, and a mesh without gaps covers
-//! each pixel inside it exactly once. [`covers`] states this with edge
-//! functions; [`scan`] implements it by scanlines.
-//!
-//! **Scanlines.** Vertices sorted by Y (v0 top, v2 bottom). Row j is drawn
-//! iff Y0 ≤ Yc < Y2 (Yc its centre): the lower half (in y-down terms the
-//! upper part of the image) Y0 ≤ Yc < Y1 between edges v0v1 and v0v2, then
-//! the upper half Y1 ≤ Yc < Y2 between v1v2 and v0v2. On a row, with xl and
-//! xr the exact (rational) x of the left and right edge at Yc, the span is
-//! i = ceil((xl − ½)) … ceil((xr − ½)) − 1, i.e. centres in [xl, xr):
-//! left edges inclusive, right exclusive, spans left to right. The rational
-//! ceilings are computed exactly in 128-bit integers, which is what a
-//! fixed-point kernel must reproduce (e.g. with an integer DDA that carries
-//! the remainder).
-//!
-//! **Clipping.** Rows and spans are intersected with the image
-//! [0, W)×[0, H) after the exact bounds are computed, so clipping never
-//! changes which on-screen pixels a triangle covers.
+//! Exact triangle coverage: the fill rule shared by the reference renderer and the
+//! fixed-point kernel (docs/scene.md, "Rasterisation"). Vertices snap to a 1/2^S pixel
+//! grid; a pixel is covered iff its centre is strictly inside the snapped triangle or on a
+//! top or left edge, so a gapless mesh covers every pixel once. [`covers`] states the rule
+//! with edge functions, [`scan`] implements it by scanlines with exact 128-bit ceilings
+//! (what the kernel's integer DDA reproduces); clipping never changes coverage.
 
 use serde::Serialize;
 

@@ -1,26 +1,8 @@
-//! The f64 reference renderer.
-//!
-//! Per triangle: (perspective only) clip against the near plane; project
-//! the vertices; light them (Gouraud) or the centroid (flat); snap to the
-//! sub-pixel grid; cull back faces if asked; scan the covered pixels with
-//! the exact rule of [`crate::raster`]; per pixel interpolate depth,
-//! depth-test, and only if visible compute the colour and store it.
-//!
-//! - **Interpolation** of depth and the shading attributes is linear in
-//!   screen space (no perspective correction — the kernel's scheme), from the
-//!   snapped vertex positions, evaluated at pixel centres: the value at the
-//!   span start from the plane equation, then `+ ∂/∂x` per pixel. Depth is
-//!   exact under perspective because it is affine in 1/ze.
-//! - **Z-buffer**: f64 per pixel, cleared to 0 (the farthest value); a
-//!   fragment is stored iff `depth > stored` (strictly: on ties the first
-//!   triangle drawn wins) and `depth ≤ 1` (nearer than the near limit is
-//!   discarded). Depth ≤ 0 can therefore never be stored.
-//! - **Colour**: f64, clamped to [0, 1], stored as 8 bits by
-//!   `floor(c·255 + 0.5)`.
-//! - **Clipping**: perspective geometry is clipped to ze ≥ near in 3D
-//!   (Sutherland–Hodgman, one triangle becomes up to two, attributes
-//!   interpolated linearly in world space); everything else is clipped per
-//!   pixel at the image border (see [`crate::raster`]) and by the depth window.
+//! The f64 reference renderer (docs/scene.md, "Rasterisation"): per triangle, near-plane
+//! clip (perspective only), project, light, snap, cull, scan with the exact rule of
+//! [`crate::raster`], then per pixel interpolate depth linearly in screen space (the
+//! kernel's scheme), depth-test (`depth > stored`, so ties keep the first triangle) and
+//! shade only visible fragments. Colours are stored as `floor(c·255 + 0.5)`.
 
 use crate::camera::Camera;
 use crate::error::{ErrorKind, Result, SceneError};

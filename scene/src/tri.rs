@@ -1,16 +1,7 @@
-//! The source's own triangle-list format (`.tri`).
-//!
-//! ```text
-//! Coordenadas xmin xmax ymin ymax width height
-//! numTriangulos N
-//! Triangulo x0 y0 z0 nx0 ny0 nz0 Rr0 Rg0 Rb0  x1 … Rb1  x2 … Rb2
-//! ```
-//!
-//! `Coordenadas` is optional on reading (always written). Each `Triangulo`
-//! line holds exactly 27 numbers: per vertex a position, a normal and an RGB
-//! reflectance (ambient = diffuse = specular). Blank lines are allowed
-//! between lines; a record may not span lines. Reading streams in batches;
-//! errors carry `file:line:column`.
+//! The source's own triangle-list format (`.tri`, docs/scene.md): an optional
+//! `Coordenadas xmin xmax ymin ymax width height`, `numTriangulos N`, then one `Triangulo`
+//! line of 27 numbers per triangle (per vertex position, normal, RGB reflectance). Reading
+//! streams in batches; errors carry `file:line:column`.
 
 use crate::error::{ErrorKind, Location, Result, SceneError};
 use crate::input::{Input, Mark};

@@ -1,21 +1,9 @@
-//! VCD reading and comparison (`morpho wave-diff`).
-//!
-//! [`read_vcd`] parses a VCD with the `vcd` crate into one value-change list per declared
-//! variable: times normalised to femtoseconds, values normalised so that equal values
-//! compare equal (vectors left-extended to the declared width as the VCD standard says,
-//! `0`/`1` vectors up to 128 bits held as integers, anything with `x`/`z` as text). Several
-//! variables may share one id code (a port and the wire it connects to); each keeps its
-//! own name. Scope components lose a leading `\` (Icarus writes escaped identifiers such as
-//! `\cells$0`), so the three simulators' names line up.
-//!
-//! [`diff`] maps A's scope prefixes onto B's (`--map tb.dut=uut`), selects signals by glob,
-//! and compares every selected signal at every time where either file changes it (the value
-//! at time T is the last change at or before T; several changes at one time count as the
-//! last one). It reports, per signal, the first difference, plus signals present in only
-//! one file, width mismatches and differing time spans.
-//!
-//! Errors are values: a malformed file gives a [`ReadError`] with the line, column and byte
-//! offset of the last byte read and what was expected there.
+//! VCD reading and comparison (`morpho wave-diff`, docs/verification.md). [`read_vcd`] parses
+//! a VCD into one value-change list per variable, times in femtoseconds and values in a
+//! normal form so that equal values compare equal; [`diff`] maps scope prefixes, selects
+//! signals by glob and reports each selected signal's first difference. Icarus' escaped
+//! names lose their `\`, so the three simulators' names line up. Errors are values: a
+//! malformed file gives a [`ReadError`] with line, column and byte offset.
 
 use serde::Serialize;
 use std::collections::{BTreeMap, HashMap};

@@ -1,21 +1,8 @@
-//! TinyRISC assembler (docs/isa.md §2). The syntax is what [`Instr`]'s `Display` prints,
-//! plus labels, expressions, directives and a few pseudo-instructions:
-//!
-//! - one statement per line: `[label:]… [mnemonic operands | directive args]`;
-//! - comments: `//` or `;` to the end of the line (`#` is *not* a comment);
-//! - registers `$0..$15` or `r0..r15`; mnemonics are case-insensitive, symbols are not;
-//! - numbers: decimal, `0x` hex, `0b` binary, `0o` octal, `_` separators; expressions with
-//!   `+ - * / % << >> & | ^ ~` and parentheses over numbers and symbols;
-//! - directives: `.org ADDR`, `.word v, …`, `.space N`, `.entry EXPR`, `.equ NAME, value`;
-//!   `.org`, `.space` and `.equ` may only use symbols defined above them;
-//! - branches take a target: an expression that involves a label (an *address*) assembles
-//!   to `target - (pc + 1)`; a plain number is the raw offset (what the disassembler prints);
-//! - `j`/`jal` take an absolute word address 0..0xffff; `jal target` links `$15`;
-//! - pseudo-instructions: `li`/`la $r, imm32` (always `lui` + `ori`, two words), `move $d, $s`
-//!   (`or $d, $s, $0`), `not $d, $s` (`nor`), `neg $d, $s` (`sub $d, $0, $s`), `b target`,
-//!   `beqz`/`bnez $r, target`, `bgt`/`ble $a, $b, target` (operands swapped);
-//! - MorphoSys ops take the source's positional numbers (`cbcast 0,0,0,2`); the row/column
-//!   operand also accepts `row`/`col`.
+//! TinyRISC assembler (docs/isa.md §2; syntax in §4): what [`Instr`]'s `Display` prints,
+//! plus labels, expressions, the directives `.org .word .space .entry .equ` and a few
+//! pseudo-instructions (`li`, `move`, `b`, `beqz`…). A branch target that involves a label
+//! assembles to `target - (pc + 1)`; a plain number is the raw offset, which is what the
+//! disassembler prints.
 
 use super::error::{AsmError, Err0, Sink};
 use super::lex::{self, err_at, parse_int, Cursor, Tk, Token};

@@ -1,15 +1,6 @@
-//! The RC context word: the 32-bit control word a reconfigurable cell executes.
-//!
-//! ```text
-//!  31    27 26    22 21  18  17  16  15  13  12  11                              0
-//! +--------+--------+------+---+---+------+---+---------------------------------+
-//! |   op   |  muxA  |  rd  |wr |wo | cond | I |  I=1: imm12 (constant B)         |
-//! |        |        |      |   |   |      |   |  I=0: muxB[11:7] sh[6:2] 00      |
-//! +--------+--------+------+---+---+------+---+---------------------------------+
-//! ```
-//! `sh` is the output shifter: bit 6 = direction (1 = left), bits 5..2 = amount.
-//! Words are canonical: bits an op does not use are zero, so every valid word has
-//! exactly one text form and `decode(encode(c)) == c`.
+//! The RC context word: the 32-bit control word a reconfigurable cell executes (layout in
+//! docs/isa.md §1). Words are canonical: bits an op does not use are zero, so every valid
+//! word has exactly one text form and `decode(encode(c)) == c`.
 
 use super::field::Field;
 use std::fmt;
