@@ -33,7 +33,7 @@ use crate::cellsetup::Ctx;
 use crate::emu::Cell;
 use crate::setup::slot;
 use model::asm::context::parse_context;
-use model::sim::array::Dec;
+use model::sim::rc_cell::Dec;
 use std::sync::OnceLock;
 
 /// Contexts per image: an image loads over the pixel loop's row contexts 0..31.

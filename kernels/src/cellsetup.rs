@@ -27,7 +27,7 @@
 use crate::emu::Cell;
 use crate::setup::slot;
 use model::asm::context::parse_context;
-use model::sim::array::Dec;
+use model::sim::rc_cell::Dec;
 use std::sync::OnceLock;
 
 /// Where a setup context lives in the row block.

@@ -1,12 +1,12 @@
 //! A bit-exact software replica of what one cell computes for one piece: the same op
 //! sequence as the generated contexts ([`crate::gen`]), executed through the model's own
-//! ALU function. It is the fast oracle of the tests (coverage and colours of every piece
+//! cell semantics ([`model::sim::rc_cell`]). It is the fast oracle of the tests (coverage and colours of every piece
 //! without simulating the array) and documents the kernel's arithmetic in plain code.
 
 use crate::format::F;
 use crate::setup::{Piece, CHANNELS};
-use model::isa::RcOp;
-use model::sim::array::{alu, shift, Dec, B_IMM};
+use model::isa::{RcOp, Shift};
+use model::sim::rc_cell::{Buses, Dec, WriteBack};
 
 /// One cell's registers, OUT and flags, and its overflow counter.
 #[derive(Clone, Debug, Default)]
@@ -47,43 +47,43 @@ impl Cell {
         }
     }
 
-    /// Execute one op: `R = alu(a, b)`, the output shifter (`sh` > 0 left, < 0 right),
-    /// then the writes of docs/isa.md §1.
+    /// Execute one op on operand values: `R = alu(a, b)`, the output shifter (`sh` > 0
+    /// left, < 0 right), then the writes of docs/isa.md §1.
     pub fn exec(&mut self, op: RcOp, d: Dst, a: Op, b: Op, sh: i8) {
-        let r = alu(op as u8, self.val(a), self.val(b), self.out);
-        let s = if sh > 0 {
-            shift(r, true, sh as u8)
-        } else if sh < 0 {
-            shift(r, false, (-sh) as u8)
-        } else {
-            r
-        };
         let (wr, wo, rd) = match d {
             Dst::Wr(k) => (true, true, k),
             Dst::Nout(k) => (true, false, k),
             Dst::OutOnly => (false, true, 0),
         };
-        self.write_back(s, wr, wo, rd);
+        let shift = match sh {
+            0 => Shift::None,
+            1.. => Shift::Left(sh as u8),
+            _ => Shift::Right(sh.unsigned_abs()),
+        };
+        let ctx = Dec {
+            op: Some(op),
+            rd,
+            wr,
+            wo,
+            shift,
+            ..Dec::KEEPP
+        };
+        self.apply(ctx.evaluate(self.val(a), self.val(b), self.out));
     }
 
-    /// The writes of docs/isa.md §1: `wr` stores `S[15:0]` (counting a 16-bit overflow),
-    /// `wo` loads OUT and the flags.
-    fn write_back(&mut self, s: u32, wr: bool, wo: bool, rd: u8) {
-        if wr {
-            self.r[rd as usize & 15] = s as u16;
-            if s as i32 != s as u16 as i16 as i32 {
-                self.overflows += 1;
-            }
+    /// The writes of one context (docs/isa.md §1), counting 16-bit overflows.
+    fn apply(&mut self, w: WriteBack) {
+        if let Some((rd, v)) = w.reg {
+            self.r[rd as usize & 15] = v;
         }
-        if wo {
+        self.overflows += w.overflow16 as u64;
+        if let Some(s) = w.out {
             self.out = s;
-            self.flags(s);
         }
-    }
-
-    fn flags(&mut self, s: u32) {
-        self.z = s == 0;
-        self.n = (s as i32) < 0;
+        if let Some((z, n)) = w.flags {
+            self.z = z;
+            self.n = n;
+        }
     }
 
     /// Execute a decoded context (predicated on the flags) with `fb` on the FB buses: what a
@@ -93,35 +93,19 @@ impl Cell {
         if !d.holds(self.z, self.n) {
             return;
         }
-        let a = match d.a {
-            k @ 0..=15 => self.r[k as usize],
-            30 => fb,
-            31 => self.out as u16,
-            _ => 0,
+        let buses = Buses {
+            fba: fb,
+            fbb: fb,
+            ..Buses::default()
         };
-        let b = match d.b {
-            B_IMM => d.imm,
-            k @ 0..=15 => self.r[k as usize],
-            20 | 21 => fb,
-            22 => self.out as u16,
-            _ => 0,
-        };
-        let r = alu(d.op, a, b, self.out);
-        if d.op == RcOp::Cmpab as u8 {
-            self.flags(r);
-            return;
-        }
-        if d.op == RcOp::Keepp as u8 {
-            return;
-        }
-        let s = if d.sh == 0 { r } else { shift(r, d.shl, d.sh) };
-        self.write_back(s, d.wr, d.wo, d.rd);
+        let a = d.operand_a(&self.r, self.out, &buses);
+        let b = d.operand_b(&self.r, self.out, &buses);
+        self.apply(d.evaluate(a, b, self.out));
     }
 
     /// CMPAB: flags only.
     pub fn cmp(&mut self, a: Op, b: Op) {
-        let r = alu(RcOp::Cmpab as u8, self.val(a), self.val(b), self.out);
-        self.flags(r);
+        self.exec(RcOp::Cmpab, Dst::OutOnly, a, b, 0);
     }
 
     pub fn lt(&self) -> bool {

@@ -293,7 +293,7 @@ impl Cond {
             .find(|c| c.name().eq_ignore_ascii_case(s))
     }
     /// Evaluate on the flags.
-    pub fn holds(self, z: bool, n: bool) -> bool {
+    pub const fn holds(self, z: bool, n: bool) -> bool {
         match self {
             Cond::Al => true,
             Cond::Eq => z,

@@ -10,23 +10,29 @@
 //! 2. the module runs the cycle with the command (or an idle beat);
 //! 3. the TinyRISC takes `rd_data` and commits a `sw`.
 
-pub mod array;
 pub mod bench;
+pub mod context_memory;
+pub mod dma;
+pub mod frame_buffer;
 pub mod memory;
 pub mod module;
-pub mod risc;
+pub mod rc_array;
+pub mod rc_cell;
 pub mod state;
 pub mod testkit;
+pub mod tiny_risc;
 pub mod wave;
+pub mod zbuffer;
 
 pub use bench::{bench_mac, BenchResult};
+pub use context_memory::ContextMemory;
+pub use dma::DmaCounters;
+pub use frame_buffer::FrameBuffer;
 pub use memory::{MemPort, Memory};
-pub use module::{
-    ContextMemory, DmaCounters, FrameBuffer, Module, ModuleConfig, ModuleError, ModuleStats,
-    ZBuffer, ZCounters,
-};
-pub use risc::{RiscCounters, RiscError, StallCounters, TinyRisc};
+pub use module::{Module, ModuleConfig, ModuleError, ModuleStats};
 pub use state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest, ZWrite};
+pub use tiny_risc::{RiscCounters, RiscError, StallCounters, TinyRisc};
+pub use zbuffer::{ZBuffer, ZCounters};
 
 use crate::image::MemoryImage;
 use crate::isa::{ContextError, InstrError};

@@ -1,17 +1,24 @@
-//! The reconfigurable module: RC array, context memory, frame buffer, DMA and Z-buffer
-//! (everything inside `ReconfigurableModule` of architecture.md §1). It is driven one cycle
-//! at a time by a command-bus beat and an external-memory port, and answers with the
-//! [`Status`] of §4.1 — the same interface the RTL has, so a lockstep checker can feed one
-//! command stream to both.
+//! `Module`: the reconfigurable module (`ReconfigurableModule` of docs/architecture.md §1),
+//! the composition of the RC array, context memory, frame buffer, DMA and Z-buffer. It is
+//! driven one cycle at a time by a command-bus beat and an external-memory port, and answers
+//! with the [`Status`] of §4.1 — the same interface the RTL has, so a lockstep checker can
+//! feed one command stream to both. Its cycle shortcuts (quiet cycles, idle stretches) are
+//! in `module/fast.rs`.
 
-use super::array::{
-    set_line, Array, BadContext, CellCounters, CtxLines, Dec, Latch, ZArb, CELLS, LINE_CELLS,
-};
+mod fast;
+
+use super::context_memory::ContextMemory;
+use super::dma::{Dma, DmaCounters, MemoryFault};
+use super::frame_buffer::FrameBuffer;
 use super::memory::MemPort;
-use super::state::{CellState, Command, DmaKind, DmaState, Hold, Status, ZCycle, ZRequest, ZWrite};
+use super::rc_array::{
+    set_line, BadContext, CellCounters, Latch, RcArray, ZArb, CELLS, LINE_CELLS,
+};
+use super::rc_cell::Dec;
+use super::state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest};
+use super::zbuffer::{ZBuffer, ZCounters};
 use crate::isa::risc::{
-    BC_ADDR, BC_BANK, BC_CTX, BC_DIST, BC_FBSET, BC_LINE, BC_RC, BC_SCOPE, CTX_BLOCK, CTX_COUNT,
-    CTX_FIRST, CTX_SET, DMA_BANK, DMA_FBSET, DMA_WORDS, MOP, RC_COL, RC_ROW,
+    BC_ADDR, BC_BANK, BC_CTX, BC_DIST, BC_FBSET, BC_LINE, BC_RC, BC_SCOPE, MOP, RC_COL, RC_ROW,
 };
 use crate::isa::{Context, ContextError, Mop};
 
@@ -89,36 +96,6 @@ pub enum ModuleError {
     InvalidCommand { cycle: u64, word: u32 },
 }
 
-/// DMA words moved, by kind.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub struct DmaCounters {
-    pub transfers: u64,
-    pub busy_cycles: u64,
-    /// Context words written to the CM.
-    pub ldctx_words: u64,
-    /// 32-bit memory words moved into the FB (two entries each).
-    pub ldfb_words: u64,
-    /// 32-bit memory words written from the FB.
-    pub stfb_words: u64,
-}
-
-/// Z-buffer counters, per port (architecture.md §4.7).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-pub struct ZCounters {
-    /// Requests formed (every requesting cell, before arbitration).
-    pub requests: [u64; 2],
-    /// Requests dropped because a lower-index cell won the port.
-    pub conflicts: [u64; 2],
-    /// Requests outside the screen.
-    pub clipped: [u64; 2],
-    /// Requests that failed the depth test.
-    pub rejects: [u64; 2],
-    /// Pixels written.
-    pub writes: [u64; 2],
-    /// `zclr` operations.
-    pub clears: u64,
-}
-
 /// Module statistics (not architectural state).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct ModuleStats {
@@ -139,235 +116,6 @@ pub struct ModuleStats {
 /// No module op (no command, or not a broadcast) for [`Module::broadcast_reads`].
 const NO_MOP: u32 = u32::MAX;
 
-/// Context memory: 2 blocks × 8 sets × depth words, with the pre-decoded form of every word
-/// (architecture.md §4.4). Index `(block·8 + set)·depth + ctx`.
-#[derive(Clone, Debug)]
-pub struct ContextMemory {
-    depth: usize,
-    raw: Vec<u32>,
-    /// The same words context-major, pre-decoded: entry `block·depth + ctx` holds what an
-    /// all-lines broadcast of `ctx` sends (set `l` to line `l`), copied in one go.
-    by_ctx: Vec<CtxLines>,
-    /// Words decoded lately, direct-mapped by a hash of the word: a kernel reloads the
-    /// same few dozen contexts over and over (and an `ldctx` writes each to 8 sets), so
-    /// most writes find their decoding here. Not state: a pure function's cache.
-    decoded: Box<[(u32, Dec); DEC_CACHE]>,
-}
-
-/// Entries of [`ContextMemory`]'s decode cache (a power of two).
-const DEC_CACHE: usize = 256;
-
-impl ContextMemory {
-    fn new(depth: usize) -> Self {
-        ContextMemory {
-            depth,
-            raw: vec![0; 16 * depth],
-            by_ctx: vec![CtxLines::RESET; 2 * depth],
-            // Word 0 (KEEPP) is its own decoding, so the empty cache is already right.
-            decoded: Box::new([(0, Dec::from_word_or_invalid(0)); DEC_CACHE]),
-        }
-    }
-    /// [`Dec::from_word_or_invalid`], through the cache.
-    #[inline]
-    fn decode(&mut self, w: u32) -> Dec {
-        let h = (w.wrapping_mul(0x9E37_79B1) >> 24) as usize & (DEC_CACHE - 1);
-        let e = &mut self.decoded[h];
-        if e.0 != w {
-            *e = (w, Dec::from_word_or_invalid(w));
-        }
-        e.1
-    }
-    pub fn depth(&self) -> usize {
-        self.depth
-    }
-    #[inline]
-    pub fn index(&self, block: usize, set: usize, ctx: usize) -> usize {
-        (block * 8 + set) * self.depth + ctx % self.depth
-    }
-    pub fn word(&self, block: usize, set: usize, ctx: usize) -> u32 {
-        self.raw[self.index(block & 1, set & 7, ctx)]
-    }
-    /// All words, index `(block·8 + set)·depth + ctx`.
-    pub fn words(&self) -> &[u32] {
-        &self.raw
-    }
-    /// Context `ctx` (modulo the depth) of every set of a block, decoded, with its derived
-    /// fields brought up to date (see [`ContextMemory::write`]).
-    #[inline]
-    pub fn lines(&mut self, block: usize, ctx: usize) -> &CtxLines {
-        // The depth is 16 or 64 (a mask, not a division), whatever else a test may pick.
-        let ctx = if self.depth.is_power_of_two() {
-            ctx & (self.depth - 1)
-        } else {
-            ctx % self.depth
-        };
-        let e = &mut self.by_ctx[(block & 1) * self.depth + ctx];
-        if e.stale {
-            e.refresh();
-        }
-        e
-    }
-    /// Write one word, decoding it once (invalid words are kept and reported when executed).
-    /// The context's broadcast plan is worked out when it is next broadcast, not here: an
-    /// `ldctx` writes each context 8 times (once per set), one word per cycle.
-    pub fn write(&mut self, block: usize, set: usize, ctx: usize, w: u32) {
-        let i = self.index(block & 1, set & 7, ctx);
-        self.raw[i] = w;
-        let d = self.decode(w);
-        let e = &mut self.by_ctx[(block & 1) * self.depth + ctx % self.depth];
-        e.raw[set & 7] = w;
-        e.dec[set & 7] = d;
-        e.stale = true;
-    }
-    fn reset(&mut self) {
-        self.raw.fill(0);
-        self.by_ctx.fill(CtxLines::RESET);
-    }
-}
-
-/// Frame buffer: 2 sets × 2 banks × depth × 16 bit (architecture.md §4.5).
-/// Index `(set·2 + bank)·depth + entry`.
-#[derive(Clone, Debug)]
-pub struct FrameBuffer {
-    depth: usize,
-    data: Vec<u16>,
-}
-
-impl FrameBuffer {
-    fn new(depth: usize) -> Self {
-        FrameBuffer {
-            depth,
-            data: vec![0; 4 * depth],
-        }
-    }
-    pub fn depth(&self) -> usize {
-        self.depth
-    }
-    /// Entry `addr mod depth` of a bank, as an index into [`FrameBuffer::bank`].
-    #[inline]
-    fn entry(&self, addr: u64) -> usize {
-        // The depth is a power of two in every real configuration (a mask, not a division),
-        // whatever else a test may pick.
-        if self.depth.is_power_of_two() {
-            addr as usize & (self.depth - 1)
-        } else {
-            (addr % self.depth as u64) as usize
-        }
-    }
-    #[inline]
-    fn index(&self, set: usize, bank: usize, addr: u64) -> usize {
-        ((set & 1) * 2 + (bank & 1)) * self.depth + self.entry(addr)
-    }
-    /// Entry `addr mod depth` of a bank.
-    #[inline]
-    pub fn get(&self, set: usize, bank: usize, addr: u64) -> u16 {
-        self.data[self.index(set, bank, addr)]
-    }
-    #[inline]
-    pub fn set(&mut self, set: usize, bank: usize, addr: u64, v: u16) {
-        let i = self.index(set, bank, addr);
-        self.data[i] = v;
-    }
-    /// All entries, index `(set·2 + bank)·depth + entry`.
-    pub fn entries(&self) -> &[u16] {
-        &self.data
-    }
-    pub fn bank(&self, set: usize, bank: usize) -> &[u16] {
-        let s = ((set & 1) * 2 + (bank & 1)) * self.depth;
-        &self.data[s..s + self.depth]
-    }
-}
-
-/// Z-buffer: W × H depth (16 bit) and colour (24 bit), architecture.md §4.7.
-#[derive(Clone, Debug)]
-pub struct ZBuffer {
-    width: u32,
-    height: u32,
-    depth: Vec<u16>,
-    colour: Vec<u32>,
-}
-
-impl ZBuffer {
-    fn new(width: u32, height: u32) -> Self {
-        let n = width as usize * height as usize;
-        ZBuffer {
-            width,
-            height,
-            depth: vec![0; n],
-            colour: vec![0; n],
-        }
-    }
-    pub fn width(&self) -> u32 {
-        self.width
-    }
-    pub fn height(&self) -> u32 {
-        self.height
-    }
-    pub fn len(&self) -> usize {
-        self.depth.len()
-    }
-    pub fn is_empty(&self) -> bool {
-        self.depth.is_empty()
-    }
-    /// Depths, linear address `y·W + x`.
-    pub fn depths(&self) -> &[u16] {
-        &self.depth
-    }
-    /// Colours `0xRRGGBB`, linear address `y·W + x`.
-    pub fn colours(&self) -> &[u32] {
-        &self.colour
-    }
-
-    /// Commit one request on `port` (clip, depth test, write).
-    fn commit(&mut self, r: &ZRequest, port: usize, c: &mut ZCounters) -> Option<ZWrite> {
-        // Clip: x, y as signed 16-bit must lie in 0..W, 0..H.
-        let (x, y) = (r.x as i16, r.y as i16);
-        if x < 0 || y < 0 || x as u32 >= self.width || y as u32 >= self.height {
-            c.clipped[port] += 1;
-            return None;
-        }
-        let a = (y as u64 * self.width as u64 + x as u64) as usize;
-        let addr = a as u32;
-        // Larger depth = closer; a tie keeps the stored (first-drawn) pixel.
-        if r.z > self.depth[a] {
-            self.depth[a] = r.z;
-            self.colour[a] = r.colour & 0xff_ffff;
-            c.writes[port] += 1;
-            Some(ZWrite {
-                addr,
-                depth: r.z,
-                colour: r.colour & 0xff_ffff,
-            })
-        } else {
-            c.rejects[port] += 1;
-            None
-        }
-    }
-}
-
-/// The DMA controller's internal registers (architecture.md §4.6).
-#[derive(Clone, Copy, Debug, Default)]
-struct Dma {
-    st: DmaState,
-    /// Cycle index within the transfer (the `k` of §4.6).
-    k: u32,
-    base: u32,
-    block: u8,
-    set: u8,
-    ctx: u8,
-    bank: u8,
-    rfb: u32,
-    /// stfb: the even entry read in the previous cycle.
-    low: u16,
-}
-
-#[derive(Clone, Copy, Debug)]
-struct ZClear {
-    next: u64,
-    total: u64,
-    colour: u32,
-}
-
 #[derive(Clone, Copy, Debug)]
 struct WfbOp {
     line: usize,
@@ -381,7 +129,7 @@ struct WfbOp {
 #[derive(Clone, Debug)]
 pub struct Module {
     cfg: ModuleConfig,
-    array: Array,
+    array: RcArray,
     cm: ContextMemory,
     fb: FrameBuffer,
     z: ZBuffer,
@@ -393,7 +141,6 @@ pub struct Module {
     stage_valid: bool,
     /// Z requests latched for commit at the end of this cycle.
     zreq: [Option<ZRequest>; 2],
-    zclr: Option<ZClear>,
     /// zrdz/zrdc value read in the issue cycle, on `rd_data` in the second.
     zrd: Option<u32>,
     /// wfb/wfbi issued last cycle, committed at the end of this one.
@@ -409,7 +156,7 @@ impl Module {
     pub fn new(cfg: &ModuleConfig) -> Self {
         Module {
             cfg: *cfg,
-            array: Array::new(),
+            array: RcArray::new(),
             cm: ContextMemory::new(cfg.cm_depth.max(1)),
             fb: FrameBuffer::new(cfg.fb_depth.max(1)),
             z: ZBuffer::new(cfg.z_width.max(1), cfg.z_height.max(1)),
@@ -418,7 +165,6 @@ impl Module {
             stage: Box::default(),
             stage_valid: false,
             zreq: [None; 2],
-            zclr: None,
             zrd: None,
             wfb: None,
             last_status: Status::default(),
@@ -431,18 +177,16 @@ impl Module {
     /// Reset (architecture.md §5): everything 0 except `awake = 1`.
     pub fn reset(&mut self) {
         let reference = self.array.reference();
-        self.array = Array::new();
+        self.array = RcArray::new();
         self.array.set_reference(reference);
         self.cm.reset();
-        self.fb.data.fill(0);
-        self.z.depth.fill(0);
-        self.z.colour.fill(0);
+        self.fb.reset();
+        self.z.reset();
         self.dma = Dma::default();
         *self.now = Latch::default();
         *self.stage = Latch::default();
         self.stage_valid = false;
         self.zreq = [None; 2];
-        self.zclr = None;
         self.zrd = None;
         self.wfb = None;
         self.last_status = Status::default();
@@ -473,7 +217,7 @@ impl Module {
                 || self.array.loaded
                 || self.zreq[0].is_some()
                 || self.zreq[1].is_some(),
-            zclr_busy: self.zclr.is_some(),
+            zclr_busy: self.z.clearing(),
             rd_data: self.zrd.unwrap_or(0),
             ..Status::default()
         }
@@ -528,13 +272,7 @@ impl Module {
             }
             Some(Mop::Rcawk) => st.rd_data = self.array.awake_count(),
             Some(Mop::Zrdz) | Some(Mop::Zrdc) => {
-                let a = cmd.rt as usize;
-                let v = if mop == Some(Mop::Zrdz) {
-                    self.z.depth.get(a).map(|&d| d as u32)
-                } else {
-                    self.z.colour.get(a).copied()
-                };
-                self.zrd = Some(v.unwrap_or(0));
+                self.zrd = Some(self.z.read(cmd.rt as usize, mop == Some(Mop::Zrdc)));
             }
             _ => {}
         }
@@ -553,18 +291,14 @@ impl Module {
 
         // --- Z-buffer: commit last cycle's requests, port 0 first (§4.7); then the clear.
         let zc = self.commit_z();
-        if mop == Some(Mop::Zclr) && self.zclr.is_none() {
-            let n = self.z.depth.len() as u64;
-            self.zclr = Some(ZClear {
-                next: 0,
-                total: n.div_ceil(2).max(1),
-                colour: cmd.rs & 0xff_ffff,
-            });
-            self.stats.z.clears += 1;
-        } else if mop == Some(Mop::Zclr) {
-            self.stats.ignored_commands += 1;
+        if mop == Some(Mop::Zclr) {
+            if self.z.start_clear(cmd.rs) {
+                self.stats.z.clears += 1;
+            } else {
+                self.stats.ignored_commands += 1;
+            }
         }
-        self.zclr_step(1);
+        self.z.clear_step(1);
 
         // --- DMA: this cycle's transfer step, then a new transfer (busy from next cycle).
         if self.dma.st.busy {
@@ -575,7 +309,7 @@ impl Module {
                 if st.dma_busy {
                     self.stats.ignored_commands += 1;
                 } else {
-                    self.dma_start(m, cmd);
+                    self.dma.start(m, cmd, &mut self.stats.dma);
                 }
             }
             Some(Mop::Wfbi) | Some(Mop::Wfb) => {
@@ -618,93 +352,6 @@ impl Module {
         self.cycle += 1;
         self.stats.cycles += 1;
         Ok(st)
-    }
-
-    /// `k` cycles of a Z clear in progress (two entries a cycle, §4.7); `k` must not
-    /// exceed the cycles it has left.
-    #[inline(always)]
-    fn zclr_step(&mut self, k: u64) {
-        if let Some(zc) = self.zclr.as_mut() {
-            let n = self.z.depth.len();
-            let (a, b) = (
-                (2 * zc.next).min(n as u64) as usize,
-                (2 * (zc.next + k)).min(n as u64) as usize,
-            );
-            self.z.depth[a..b].fill(0);
-            self.z.colour[a..b].fill(zc.colour);
-            zc.next += k;
-            if zc.next >= zc.total {
-                self.zclr = None;
-            }
-        }
-    }
-
-    /// Nothing in flight but perhaps the DMA and a Z clear: no context in the cells or the
-    /// broadcast pipeline, no Z request, read-back or FB write pending (and the fast paths
-    /// on). A cycle with no command then only moves the DMA and the clear on.
-    pub fn idle(&self) -> bool {
-        !self.array.loaded
-            && !self.stage_valid
-            && self.zreq[0].is_none()
-            && self.zreq[1].is_none()
-            && self.wfb.is_none()
-            && self.zrd.is_none()
-            && !self.array.reference()
-    }
-
-    /// Up to `max` cycles with no command from an [`Module::idle`] state, for as long as
-    /// `hold` holds on the start-of-cycle status: exactly what that many [`Module::cycle`]s
-    /// with an invalid command do, without the per-cycle work that has nothing to do (a
-    /// clear with no DMA goes in one step). Returns the cycles run and, if a cycle failed
-    /// (a DMA access out of memory), its error: that cycle then counts as in
-    /// [`Module::cycle`] (begun, not finished).
-    pub fn run_idle<M: MemPort + ?Sized>(
-        &mut self,
-        max: u64,
-        hold: Hold,
-        mem: &mut M,
-    ) -> (u64, Result<(), ModuleError>) {
-        debug_assert!(self.idle());
-        let mut n = 0u64;
-        let res = loop {
-            if n == max {
-                break Ok(());
-            }
-            let mut st = self.status();
-            if !hold.holds(&st) {
-                break Ok(());
-            }
-            if !self.dma.st.busy {
-                if let Some(zc) = &self.zclr {
-                    // Only the clear moves: all its cycles (or up to `max`) at once.
-                    let k = (zc.total - zc.next).min(max - n);
-                    self.zclr_step(k);
-                    self.last_status = st;
-                    n += k;
-                    self.cycle += k;
-                    continue;
-                }
-            }
-            self.zclr_step(1);
-            if self.dma.st.busy {
-                if let Err(e) = self.dma_step(&mut st, mem) {
-                    break Err(e);
-                }
-            }
-            self.last_status = st;
-            n += 1;
-            self.cycle += 1;
-        };
-        // Every cycle begun: the cells ran KEEPP or slept (the failed one too).
-        let begun = n + res.is_err() as u64;
-        let aw = self.array.awake_count() as u64;
-        self.stats.cells.idle += begun * aw;
-        self.stats.cells.sleeping += begun * (CELLS as u64 - aw);
-        if n > 0 {
-            self.last_z = ZCycle::default();
-        }
-        self.stats.cycles += n;
-        (n, res)
     }
 
     /// The cells execute their context registers (§4.3); the Z requests they form.
@@ -751,62 +398,6 @@ impl Module {
             self.stats.z.conflicts[port] += n.saturating_sub(1);
             self.zreq[port] = zarb.win[port].map(|(_, r)| r);
         }
-    }
-
-    // ----- Fast path: the quiet cycle -----
-    //
-    // Most cycles of a compute kernel have nothing in flight but the broadcasts and perhaps a
-    // DMA transfer: no Z-buffer request, clear or read-back, no wfb, and the command is a
-    // broadcast or nothing. Then most of `cycle` above does nothing; `cycle_quiet` does the
-    // rest with the same effect (checked against the general path by tests/sim_fastpath.rs,
-    // which turns the fast paths off with `set_reference_path`).
-
-    /// Whether cycle `cmd` is a quiet one (see above).
-    #[inline(always)]
-    fn is_quiet(&self, cmd: &Command) -> bool {
-        let broadcast_or_none = !cmd.valid
-            || (cmd.instr >> 31 == 1 && {
-                let m = MOP.get(cmd.instr);
-                m == Mop::Cbcast as u32 || m == Mop::Sbcb as u32 || m == Mop::Dbcb as u32
-            });
-        broadcast_or_none
-            && self.zclr.is_none()
-            && self.zrd.is_none()
-            && self.wfb.is_none()
-            && self.zreq[0].is_none()
-            && self.zreq[1].is_none()
-    }
-
-    /// [`Module::cycle`] for a quiet cycle.
-    #[inline(always)]
-    fn cycle_quiet<M: MemPort + ?Sized>(
-        &mut self,
-        cmd: &Command,
-        mem: &mut M,
-    ) -> Result<Status, ModuleError> {
-        let mut st = self.status();
-        let w = cmd.instr;
-        let mop = if cmd.valid { MOP.get(w) } else { NO_MOP };
-        let (now_valid, direct) = self.broadcast_reads(mop, w);
-        let mut zarb = ZArb::default();
-        self.execute_array(&mut zarb)?;
-        if self.dma.st.busy {
-            self.dma_step(&mut st, mem)?;
-        }
-        if direct {
-            let dir = BC_RC.get(w) as usize;
-            self.array
-                .latch_lines(dir == 1, self.cm.lines(dir, BC_CTX.get(w) as usize));
-        } else {
-            self.array.latch(now_valid.then_some(&*self.now));
-        }
-        self.latch_zreq(&zarb);
-        // No request was pending, so the Z-buffer did nothing.
-        self.last_z = ZCycle::default();
-        self.last_status = st;
-        self.cycle += 1;
-        self.stats.cycles += 1;
-        Ok(st)
     }
 
     /// The broadcast reads at the start of a cycle (§4.2): a staged FB broadcast moves to the
@@ -917,114 +508,17 @@ impl Module {
         }
     }
 
-    fn dma_start(&mut self, m: Mop, cmd: &Command) {
-        let w = cmd.instr;
-        let (kind, total) = match m {
-            Mop::Ldctx => (DmaKind::Ldctx, CTX_COUNT.get(w)),
-            Mop::Ldfb => (DmaKind::Ldfb, 2 * DMA_WORDS.get(w)),
-            _ => (DmaKind::Stfb, 2 * DMA_WORDS.get(w) + 1),
-        };
-        // A count of 0 makes no transfer.
-        if (kind != DmaKind::Stfb && total == 0) || (kind == DmaKind::Stfb && total == 1) {
-            return;
-        }
-        let is_fb = kind != DmaKind::Ldctx;
-        self.dma = Dma {
-            st: DmaState {
-                busy: true,
-                kind,
-                fb_set: if is_fb { DMA_FBSET.get(w) as u8 } else { 0 },
-                remaining: total,
-            },
-            k: 0,
-            base: cmd.rs,
-            block: CTX_BLOCK.get(w) as u8,
-            set: CTX_SET.get(w) as u8,
-            ctx: CTX_FIRST.get(w) as u8,
-            bank: DMA_BANK.get(w) as u8,
-            rfb: cmd.rt,
-            low: 0,
-        };
-        self.stats.dma.transfers += 1;
-    }
-
-    /// One DMA cycle `t+1+k` (architecture.md §4.6).
+    /// One DMA cycle (architecture.md §4.6).
+    #[inline(always)]
     fn dma_step<M: MemPort + ?Sized>(
         &mut self,
         st: &mut Status,
         mem: &mut M,
     ) -> Result<(), ModuleError> {
-        let cycle = self.cycle;
-        let d = &mut self.dma;
-        let k = d.k;
-        let read = |mem: &mut M, addr: u32, st: &mut Status| {
-            st.mem_addr = addr;
-            mem.read(addr).ok_or(ModuleError::Memory {
-                cycle,
-                addr,
-                write: false,
-            })
-        };
-        match d.st.kind {
-            DmaKind::Ldctx => {
-                let v = read(mem, d.base.wrapping_add(k), st)?;
-                let sk = d.set as usize + k as usize;
-                self.cm
-                    .write(d.block as usize, sk % 8, d.ctx as usize + sk / 8, v);
-                self.stats.dma.ldctx_words += 1;
-            }
-            DmaKind::Ldfb => {
-                let v = read(mem, d.base.wrapping_add(k / 2), st)?;
-                let e = if k.is_multiple_of(2) {
-                    v as u16
-                } else {
-                    (v >> 16) as u16
-                };
-                self.fb.set(
-                    d.st.fb_set as usize,
-                    d.bank as usize,
-                    d.rfb as u64 + k as u64,
-                    e,
-                );
-                self.stats.dma.ldfb_words += (k % 2) as u64;
-            }
-            DmaKind::Stfb => {
-                // Entries are read in cycles t+1 .. t+2w; word m is written at the end of
-                // t+2+2m; the last busy cycle t+1+2w only retires (read-latency cycle).
-                if d.st.remaining > 1 {
-                    let e = self.fb.get(
-                        d.st.fb_set as usize,
-                        d.bank as usize,
-                        d.rfb as u64 + k as u64,
-                    );
-                    if k.is_multiple_of(2) {
-                        d.low = e;
-                    } else {
-                        let addr = d.base.wrapping_add(k / 2);
-                        let v = (e as u32) << 16 | d.low as u32;
-                        st.mem_addr = addr;
-                        st.mem_we = true;
-                        st.mem_wdata = v;
-                        if !mem.write(addr, v) {
-                            return Err(ModuleError::Memory {
-                                cycle,
-                                addr,
-                                write: true,
-                            });
-                        }
-                        self.stats.dma.stfb_words += 1;
-                    }
-                }
-            }
-        }
-        self.stats.dma.busy_cycles += 1;
-        d.k += 1;
-        d.st.remaining -= 1;
-        if d.st.remaining == 0 {
-            // Idle: all DMA state reads 0 (kind = 0, fb_set = 0).
-            *d = Dma::default();
-        }
-        Ok(())
+        let (cycle, c) = (self.cycle, &mut self.stats.dma);
+        self.dma
+            .step(st, mem, &mut self.cm, &mut self.fb, c)
+            .map_err(|MemoryFault { addr, write }| ModuleError::Memory { cycle, addr, write })
     }
 
     // ----- Observability (architecture.md §5) -----
@@ -1039,7 +533,7 @@ impl Module {
         std::array::from_fn(|i| self.array.cell(i))
     }
 
-    pub fn array(&self) -> &Array {
+    pub fn array(&self) -> &RcArray {
         &self.array
     }
     pub fn cm(&self) -> &ContextMemory {
@@ -1052,7 +546,7 @@ impl Module {
         &self.z
     }
     pub fn dma(&self) -> DmaState {
-        self.dma.st
+        self.dma.state()
     }
     /// Z requests latched for commit in the current cycle.
     pub fn z_pending(&self) -> [Option<ZRequest>; 2] {
@@ -1095,9 +589,6 @@ impl Module {
     }
     /// Write a Z-buffer entry (linear address; ignored when out of range).
     pub fn poke_z(&mut self, addr: usize, depth: u16, colour: u32) {
-        if addr < self.z.depth.len() {
-            self.z.depth[addr] = depth;
-            self.z.colour[addr] = colour & 0xff_ffff;
-        }
+        self.z.poke(addr, depth, colour);
     }
 }

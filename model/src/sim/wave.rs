@@ -4,8 +4,8 @@
 //! `zbuf.w*`) what happens during cycle `t`. Only changes are written; the file is streamed.
 
 use super::module::Module;
-use super::risc::TinyRisc;
 use super::state::{Command, Status, ZCycle, ZRequest};
+use super::tiny_risc::TinyRisc;
 use std::io::{self, Write};
 use vcd::{IdCode, TimescaleUnit, Writer};
 
