@@ -245,37 +245,13 @@ impl Module {
         cmd: &Command,
         mem: &mut M,
     ) -> Result<Status, ModuleError> {
-        let cycle = self.cycle;
         let mut st = self.status();
         self.zrd = None;
-        let mop = if cmd.valid {
-            match Mop::from_code(MOP.get(cmd.instr)) {
-                Some(m) if cmd.instr >> 31 == 1 => Some(m),
-                _ => {
-                    return Err(ModuleError::InvalidCommand {
-                        cycle,
-                        word: cmd.instr,
-                    })
-                }
-            }
-        } else {
-            None
-        };
-        let w = cmd.instr;
+        let mop = self.decode_command(cmd)?;
 
         // --- Reads of the start-of-cycle state by this cycle's command (§4.1, §4.2, §4.7).
-        let (now_valid, direct) = self.broadcast_reads(mop.map_or(NO_MOP, |m| m as u32), w);
-        match mop {
-            Some(Mop::Rcrisc) => {
-                let i = 8 * RC_ROW.get(w) as usize + RC_COL.get(w) as usize;
-                st.rd_data = self.array.out[i];
-            }
-            Some(Mop::Rcawk) => st.rd_data = self.array.awake_count(),
-            Some(Mop::Zrdz) | Some(Mop::Zrdc) => {
-                self.zrd = Some(self.z.read(cmd.rt as usize, mop == Some(Mop::Zrdc)));
-            }
-            _ => {}
-        }
+        let (now_valid, direct) = self.broadcast_reads(mop.map_or(NO_MOP, |m| m as u32), cmd.instr);
+        self.read_back(mop, cmd, &mut st);
         // wfb/wfbi second cycle: the line's OUT[15:0] at the start of this cycle.
         let wfb = self.wfb.take().map(|op| {
             let mut v = [0u16; 8];
@@ -304,6 +280,64 @@ impl Module {
         if self.dma.st.busy {
             self.dma_step(&mut st, mem)?;
         }
+        self.start_dma_or_wfb(mop, cmd, &st);
+
+        // --- FB write of a wfb/wfbi in its second cycle (§4.5).
+        if let Some((op, v)) = wfb {
+            for (p, x) in v.iter().enumerate() {
+                self.fb.set(op.set, op.bank, op.addr + p as u64, *x);
+            }
+            self.stats.fb_line_writes += 1;
+        }
+
+        // --- End of cycle: context registers, Z requests.
+        self.latch_contexts(now_valid, direct, cmd.instr);
+        self.latch_zreq(&zarb);
+        self.last_z = zc;
+        self.last_status = st;
+        self.cycle += 1;
+        self.stats.cycles += 1;
+        Ok(st)
+    }
+
+    /// The module op of a command, `None` for no command; an error for a word that is not
+    /// a MorphoSys instruction.
+    #[inline(always)]
+    fn decode_command(&self, cmd: &Command) -> Result<Option<Mop>, ModuleError> {
+        if !cmd.valid {
+            return Ok(None);
+        }
+        match Mop::from_code(MOP.get(cmd.instr)) {
+            Some(m) if cmd.instr >> 31 == 1 => Ok(Some(m)),
+            _ => Err(ModuleError::InvalidCommand {
+                cycle: self.cycle,
+                word: cmd.instr,
+            }),
+        }
+    }
+
+    /// The read paths of rcrisc and rcawk (on `rd_data` now) and zrdz/zrdc (next cycle).
+    #[inline(always)]
+    fn read_back(&mut self, mop: Option<Mop>, cmd: &Command, st: &mut Status) {
+        let w = cmd.instr;
+        match mop {
+            Some(Mop::Rcrisc) => {
+                let i = 8 * RC_ROW.get(w) as usize + RC_COL.get(w) as usize;
+                st.rd_data = self.array.out[i];
+            }
+            Some(Mop::Rcawk) => st.rd_data = self.array.awake_count(),
+            Some(Mop::Zrdz) | Some(Mop::Zrdc) => {
+                self.zrd = Some(self.z.read(cmd.rt as usize, mop == Some(Mop::Zrdc)));
+            }
+            _ => {}
+        }
+    }
+
+    /// A DMA op starts a transfer (busy from next cycle; ignored while busy, `st` being the
+    /// start-of-cycle status); a wfb/wfbi is committed next cycle.
+    #[inline(always)]
+    fn start_dma_or_wfb(&mut self, mop: Option<Mop>, cmd: &Command, st: &Status) {
+        let w = cmd.instr;
         match mop {
             Some(m @ (Mop::Ldctx | Mop::Ldfb | Mop::Stfb)) => {
                 if st.dma_busy {
@@ -329,16 +363,12 @@ impl Module {
             }
             _ => {}
         }
+    }
 
-        // --- FB write of a wfb/wfbi in its second cycle (§4.5).
-        if let Some((op, v)) = wfb {
-            for (p, x) in v.iter().enumerate() {
-                self.fb.set(op.set, op.bank, op.addr + p as u64, *x);
-            }
-            self.stats.fb_line_writes += 1;
-        }
-
-        // --- End of cycle: context registers, Z requests.
+    /// End of cycle: the broadcast's contexts reach the context registers (straight from the
+    /// CM for a `direct` cbcast of command word `w`, see [`Module::broadcast_reads`]).
+    #[inline(always)]
+    fn latch_contexts(&mut self, now_valid: bool, direct: bool, w: u32) {
         if direct {
             let dir = BC_RC.get(w) as usize;
             self.array
@@ -346,12 +376,6 @@ impl Module {
         } else {
             self.array.latch(now_valid.then_some(&*self.now));
         }
-        self.latch_zreq(&zarb);
-        self.last_z = zc;
-        self.last_status = st;
-        self.cycle += 1;
-        self.stats.cycles += 1;
-        Ok(st)
     }
 
     /// The cells execute their context registers (§4.3); the Z requests they form.

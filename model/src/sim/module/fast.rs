@@ -12,7 +12,7 @@
 //!   which stops runs at random cycles inside the stretches.
 
 use super::{Module, ModuleError, NO_MOP};
-use crate::isa::risc::{BC_CTX, BC_RC, MOP};
+use crate::isa::risc::MOP;
 use crate::isa::Mop;
 use crate::sim::memory::MemPort;
 use crate::sim::rc_array::{ZArb, CELLS};
@@ -117,13 +117,7 @@ impl Module {
         if self.dma.st.busy {
             self.dma_step(&mut st, mem)?;
         }
-        if direct {
-            let dir = BC_RC.get(w) as usize;
-            self.array
-                .latch_lines(dir == 1, self.cm.lines(dir, BC_CTX.get(w) as usize));
-        } else {
-            self.array.latch(now_valid.then_some(&*self.now));
-        }
+        self.latch_contexts(now_valid, direct, w);
         self.latch_zreq(&zarb);
         // No request was pending, so the Z-buffer did nothing.
         self.last_z = ZCycle::default();
