@@ -15,14 +15,15 @@
 //! in the last cycle run.
 //!
 //! VCD: [`RtlModule::trace_to`] writes the shared architectural names of
-//! docs/architecture.md §6 (scope `morpho`, 1 ns, 10 ns per cycle) from the RTL state, so
-//! the model's and the RTL's traces diff directly; [`RtlModule::dump_to`] writes rust-hdl's
+//! docs/architecture.md §6 with the model's writer ([`model::sim::wave::Wave`]) fed from
+//! these snapshots, so the model's and the RTL's traces diff directly; [`RtlModule::dump_to`] writes rust-hdl's
 //! full dump of every signal (two samples per cycle: clock low at 10t ns, high at 10t+5 ns,
 //! the timing of `eda::Testbench`, so the Verilog simulators' dumps diff against it).
 
 use crate::reconfigurable_module::ReconfigurableModule;
 use crate::{export, ConfigError, RtlConfig};
 use model::sim::state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest, ZWrite};
+use model::sim::wave::{Snapshot, Wave};
 use rust_hdl::core::vcd_probe::VCDProbe;
 use rust_hdl::prelude::*;
 use std::fs::File;
@@ -53,7 +54,7 @@ pub struct RtlModule {
     uut: Box<ReconfigurableModule>,
     cycle: u64,
     last_z: ZCycle,
-    trace: Option<Trace>,
+    trace: Option<Wave>,
     dump: Option<VCDProbe<BufWriter<File>>>,
     /// Fault to arm at the start of a cycle: (cycle, cell index, context XOR mask).
     #[cfg(feature = "fault-injection")]
@@ -161,19 +162,18 @@ impl RtlModule {
             return Err(RtlError::MemoryPort { cycle: self.cycle });
         }
         let status = Status {
-            dma_busy: u.dma_busy.val(),
-            dma_set: u.dma_set.val() as u8,
-            dma_is_fb: u.dma_is_fb.val(),
-            array_busy: u.array_busy.val(),
-            zclr_busy: u.zclr_busy.val(),
-            rd_data: u.rd_data.val().to_u32(),
             mem_addr: addr,
             mem_we: we,
             mem_wdata: wdata,
+            ..self.status()
         };
         self.last_z = self.zbuf_activity();
-        if let Some(t) = &mut self.trace {
-            t.sample(self.cycle, &self.uut, Some((cmd, &status, &self.last_z)))?;
+        if let Some(mut t) = self.trace.take() {
+            // The state registers are still those of the start of the cycle.
+            let r = t.sample_start(self.cycle, None, &*self);
+            let r = r.and_then(|_| t.sample_cycle(cmd, false, &status, &self.last_z));
+            self.trace = Some(t);
+            r?;
         }
         if let Some(d) = self.dump.take() {
             let mut d = write_vcd_change(d, &*self.uut);
@@ -249,13 +249,32 @@ impl RtlModule {
         }
     }
 
+    /// The module's outputs as they stand: at the start of the next cycle (after
+    /// [`RtlModule::cycle`]) the registered ones are what the stall rules read
+    /// (`state::REGISTERED_OUTPUTS`), as the model's `Module::status`.
+    pub fn status(&self) -> Status {
+        let u = &*self.uut;
+        Status {
+            dma_busy: u.dma_busy.val(),
+            dma_set: u.dma_set.val() as u8,
+            dma_is_fb: u.dma_is_fb.val(),
+            array_busy: u.array_busy.val(),
+            zclr_busy: u.zclr_busy.val(),
+            rd_data: u.rd_data.val().to_u32(),
+            mem_addr: u.mem_addr.val().to_u32(),
+            mem_we: u.mem_we.val(),
+            mem_wdata: u.mem_wdata.val().to_u32(),
+        }
+    }
+
     /// What the Z-buffer did in the last cycle run: the requests it had latched and the
     /// writes it committed at the end of that cycle.
     pub fn zcycle(&self) -> ZCycle {
         self.last_z
     }
 
-    fn zbuf_activity(&self) -> ZCycle {
+    /// The Z requests latched for commit in the current cycle.
+    pub fn z_pending(&self) -> [Option<ZRequest>; 2] {
         let z = &self.uut.zbuf;
         let req = |v: bool, x: u16, y: u16, zz: u16, c: u32| {
             v.then_some(ZRequest {
@@ -265,20 +284,27 @@ impl RtlModule {
                 colour: c,
             })
         };
-        let r0 = req(
-            z.req0_valid.q.val(),
-            z.req0_x.q.val().to_u16(),
-            z.req0_y.q.val().to_u16(),
-            z.req0_z.q.val().to_u16(),
-            z.req0_colour.q.val().to_u32(),
-        );
-        let r1 = req(
-            z.req1_valid.q.val(),
-            z.req1_x.q.val().to_u16(),
-            z.req1_y.q.val().to_u16(),
-            z.req1_z.q.val().to_u16(),
-            z.req1_colour.q.val().to_u32(),
-        );
+        [
+            req(
+                z.req0_valid.q.val(),
+                z.req0_x.q.val().to_u16(),
+                z.req0_y.q.val().to_u16(),
+                z.req0_z.q.val().to_u16(),
+                z.req0_colour.q.val().to_u32(),
+            ),
+            req(
+                z.req1_valid.q.val(),
+                z.req1_x.q.val().to_u16(),
+                z.req1_y.q.val().to_u16(),
+                z.req1_z.q.val().to_u16(),
+                z.req1_colour.q.val().to_u32(),
+            ),
+        ]
+    }
+
+    fn zbuf_activity(&self) -> ZCycle {
+        let z = &self.uut.zbuf;
+        let [r0, r1] = self.z_pending();
         let w = |en: bool, addr: u32, r: Option<ZRequest>| match (en, r) {
             (true, Some(r)) => Some(ZWrite {
                 addr,
@@ -336,7 +362,8 @@ impl RtlModule {
 
     /// Streams the architectural VCD (§6 names) to `path`, from the current cycle on.
     pub fn trace_to(&mut self, path: &Path) -> Result<(), RtlError> {
-        self.trace = Some(Trace::create(path)?);
+        let out = Box::new(BufWriter::new(File::create(path)?));
+        self.trace = Some(Wave::without_risc(out)?);
         Ok(())
     }
 
@@ -352,8 +379,7 @@ impl RtlModule {
     /// Writes the final state sample (time 10·N) and flushes the waves.
     pub fn finish(&mut self) -> Result<(), RtlError> {
         if let Some(mut t) = self.trace.take() {
-            t.sample(self.cycle, &self.uut, None)?;
-            t.w.flush()?;
+            t.finish_start(self.cycle, None, &*self)?;
         }
         if let Some(d) = self.dump.take() {
             // The falling edge that ends the last cycle (the next cycle would drive it):
@@ -372,268 +398,17 @@ impl Drop for RtlModule {
     }
 }
 
-// ------------------------------------------------------------------------------------------
-// Architectural VCD (docs/architecture.md §6)
-// ------------------------------------------------------------------------------------------
-
-/// One variable: its id, width and the last value written (`None` before the first).
-struct Var {
-    id: vcd::IdCode,
-    width: u32,
-    last: Option<u64>,
-}
-
-struct Trace {
-    w: vcd::Writer<BufWriter<File>>,
-    cycle: Var,
-    cmd: Vec<Var>,
-    status: Vec<Var>,
-    cells: Vec<Vec<Var>>,
-    dma: Vec<Var>,
-    zreq: Vec<Var>,
-    zw: Vec<Var>,
-}
-
-const CELL_VARS: [(&str, u32); 25] = [
-    ("r0", 16),
-    ("r1", 16),
-    ("r2", 16),
-    ("r3", 16),
-    ("r4", 16),
-    ("r5", 16),
-    ("r6", 16),
-    ("r7", 16),
-    ("r8", 16),
-    ("r9", 16),
-    ("r10", 16),
-    ("r11", 16),
-    ("r12", 16),
-    ("r13", 16),
-    ("r14", 16),
-    ("r15", 16),
-    ("out", 32),
-    ("z", 1),
-    ("n", 1),
-    ("awake", 1),
-    ("tag", 4),
-    ("ctx", 32),
-    ("fba", 16),
-    ("fbb", 16),
-    ("dir", 1),
-];
-const CMD_VARS: [(&str, u32); 4] = [("valid", 1), ("instr", 32), ("rs", 32), ("rt", 32)];
-const STATUS_VARS: [(&str, u32); 6] = [
-    ("dma_busy", 1),
-    ("dma_set", 1),
-    ("dma_is_fb", 1),
-    ("array_busy", 1),
-    ("zclr_busy", 1),
-    ("rd_data", 32),
-];
-const DMA_VARS: [(&str, u32); 4] = [("busy", 1), ("kind", 2), ("fb_set", 1), ("remaining", 32)];
-/// Latched requests (state) and committed writes (per cycle), in the order of §6.
-const ZREQ_VARS: [(&str, u32); 10] = [
-    ("req0_valid", 1),
-    ("req1_valid", 1),
-    ("req0_x", 16),
-    ("req0_y", 16),
-    ("req0_z", 16),
-    ("req0_colour", 24),
-    ("req1_x", 16),
-    ("req1_y", 16),
-    ("req1_z", 16),
-    ("req1_colour", 24),
-];
-const ZW_VARS: [(&str, u32); 8] = [
-    ("w0_en", 1),
-    ("w1_en", 1),
-    ("w0_addr", 32),
-    ("w1_addr", 32),
-    ("w0_depth", 16),
-    ("w1_depth", 16),
-    ("w0_colour", 24),
-    ("w1_colour", 24),
-];
-
-impl Trace {
-    fn create(path: &Path) -> std::io::Result<Trace> {
-        let mut w = vcd::Writer::new(BufWriter::new(File::create(path)?));
-        w.timescale(1, vcd::TimescaleUnit::NS)?;
-        w.add_module("morpho")?;
-        let vars = |w: &mut vcd::Writer<_>, list: &[(&str, u32)]| -> std::io::Result<Vec<Var>> {
-            list.iter()
-                .map(|(name, width)| {
-                    Ok(Var {
-                        id: w.add_wire(*width, name)?,
-                        width: *width,
-                        last: None,
-                    })
-                })
-                .collect()
-        };
-        let cycle = vars(&mut w, &[("cycle", 32)])?.remove(0);
-        w.add_module("cmd")?;
-        let cmd = vars(&mut w, &CMD_VARS)?;
-        w.upscope()?;
-        w.add_module("array")?;
-        let mut cells = vec![];
-        for i in 0..64 {
-            w.add_module(&format!("rc_{}_{}", i / 8, i % 8))?;
-            cells.push(vars(&mut w, &CELL_VARS)?);
-            w.upscope()?;
-        }
-        w.upscope()?;
-        w.add_module("dma")?;
-        let dma = vars(&mut w, &DMA_VARS)?;
-        w.upscope()?;
-        w.add_module("zbuf")?;
-        let zreq = vars(&mut w, &ZREQ_VARS)?;
-        let zw = vars(&mut w, &ZW_VARS)?;
-        w.upscope()?;
-        w.add_module("status")?;
-        let status = vars(&mut w, &STATUS_VARS)?;
-        w.upscope()?;
-        w.upscope()?;
-        w.enddefinitions()?;
-        Ok(Trace {
-            w,
-            cycle,
-            cmd,
-            status,
-            cells,
-            dma,
-            zreq,
-            zw,
-        })
+impl Snapshot for RtlModule {
+    fn cell(&self, i: usize) -> CellState {
+        RtlModule::cell(self, i)
     }
-
-    fn put(w: &mut vcd::Writer<BufWriter<File>>, v: &mut Var, value: u64) -> std::io::Result<()> {
-        if v.last == Some(value) {
-            return Ok(());
-        }
-        v.last = Some(value);
-        if v.width == 1 {
-            w.change_scalar(v.id, value & 1 == 1)
-        } else {
-            let bits = (0..v.width).rev().map(|b| {
-                if (value >> b) & 1 == 1 {
-                    vcd::Value::V1
-                } else {
-                    vcd::Value::V0
-                }
-            });
-            w.change_vector(v.id, bits)
-        }
+    fn dma(&self) -> DmaState {
+        RtlModule::dma(self)
     }
-
-    fn put_all(
-        w: &mut vcd::Writer<BufWriter<File>>,
-        vars: &mut [Var],
-        values: &[u64],
-    ) -> std::io::Result<()> {
-        for (v, x) in vars.iter_mut().zip(values) {
-            Self::put(w, v, *x)?;
-        }
-        Ok(())
+    fn z_pending(&self) -> [Option<ZRequest>; 2] {
+        RtlModule::z_pending(self)
     }
-
-    /// The sample at 10·`cycle`: state at the start of the cycle and, when the cycle was run
-    /// (`per_cycle`), what happened during it (command, status, Z-buffer writes).
-    fn sample(
-        &mut self,
-        cycle: u64,
-        u: &ReconfigurableModule,
-        per_cycle: Option<(&Command, &Status, &ZCycle)>,
-    ) -> std::io::Result<()> {
-        self.w.timestamp(10 * cycle)?;
-        Self::put(&mut self.w, &mut self.cycle, cycle)?;
-        for (i, vars) in self.cells.iter_mut().enumerate() {
-            let c = &u.array.cells[i];
-            let mut v: Vec<u64> = c.regs.iter().map(|r| r.q.val().to_u64()).collect();
-            v.extend([
-                c.out_reg.q.val().to_u64(),
-                c.flag_z.q.val() as u64,
-                c.flag_n.q.val() as u64,
-                !c.asleep.q.val() as u64,
-                c.tag.q.val().to_u64(),
-                c.ctx.q.val().to_u64(),
-                c.fba.q.val().to_u64(),
-                c.fbb.q.val().to_u64(),
-                c.dir.q.val() as u64,
-            ]);
-            Self::put_all(&mut self.w, vars, &v)?;
-        }
-        let d = &u.dma;
-        let rem = d.remaining.q.val().to_u64();
-        Self::put_all(
-            &mut self.w,
-            &mut self.dma,
-            &[
-                (rem != 0) as u64,
-                d.kind.q.val().to_u64(),
-                d.set.q.val() as u64,
-                rem,
-            ],
-        )?;
-        let z = &u.zbuf;
-        let gate = |valid: bool, x: u64| if valid { x } else { 0 };
-        let (v0, v1) = (z.req0_valid.q.val(), z.req1_valid.q.val());
-        Self::put_all(
-            &mut self.w,
-            &mut self.zreq,
-            &[
-                v0 as u64,
-                v1 as u64,
-                gate(v0, z.req0_x.q.val().to_u64()),
-                gate(v0, z.req0_y.q.val().to_u64()),
-                gate(v0, z.req0_z.q.val().to_u64()),
-                gate(v0, z.req0_colour.q.val().to_u64()),
-                gate(v1, z.req1_x.q.val().to_u64()),
-                gate(v1, z.req1_y.q.val().to_u64()),
-                gate(v1, z.req1_z.q.val().to_u64()),
-                gate(v1, z.req1_colour.q.val().to_u64()),
-            ],
-        )?;
-        if let Some((cmd, st, zc)) = per_cycle {
-            Self::put_all(
-                &mut self.w,
-                &mut self.cmd,
-                &[
-                    cmd.valid as u64,
-                    cmd.instr as u64,
-                    cmd.rs as u64,
-                    cmd.rt as u64,
-                ],
-            )?;
-            Self::put_all(
-                &mut self.w,
-                &mut self.status,
-                &[
-                    st.dma_busy as u64,
-                    st.dma_set as u64,
-                    st.dma_is_fb as u64,
-                    st.array_busy as u64,
-                    st.zclr_busy as u64,
-                    st.rd_data as u64,
-                ],
-            )?;
-            let wr = |i: usize| zc.writes[i].unwrap_or_default();
-            let (w0, w1) = (wr(0), wr(1));
-            Self::put_all(
-                &mut self.w,
-                &mut self.zw,
-                &[
-                    zc.writes[0].is_some() as u64,
-                    zc.writes[1].is_some() as u64,
-                    w0.addr as u64,
-                    w1.addr as u64,
-                    w0.depth as u64,
-                    w1.depth as u64,
-                    w0.colour as u64,
-                    w1.colour as u64,
-                ],
-            )?;
-        }
-        Ok(())
+    fn status(&self) -> Status {
+        RtlModule::status(self)
     }
 }

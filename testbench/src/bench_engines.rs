@@ -15,7 +15,7 @@ use hdl::harness::RtlModule;
 use kernels::setup::SetupOptions;
 use kernels::Strategy;
 use model::image::{MemoryImage, Segment};
-use model::sim::{Config, Module, Status};
+use model::sim::{state, Config, Module};
 use scene::render::{RenderOptions as SceneOptions, RenderStats, Renderer};
 use scene::{Camera, Lighting, Projection, RenderSettings, Shading, TriangleSource};
 use serde::Serialize;
@@ -260,39 +260,24 @@ pub fn record_stimulus(frame: &Frame, cycles: u64) -> Result<Stimulus, String> {
     })
 }
 
-/// The status fields every engine must show as the model does in a cycle.
-fn status_key(s: &Status) -> [u32; 6] {
-    [
-        s.dma_busy as u32,
-        s.dma_set as u32,
-        s.dma_is_fb as u32,
-        s.array_busy as u32,
-        s.zclr_busy as u32,
-        s.rd_data,
-    ]
-}
-const STATUS_NAMES: [&str; 6] = [
-    "dma_busy",
-    "dma_set",
-    "dma_is_fb",
-    "array_busy",
-    "zclr_busy",
-    "rd_data",
-];
-
+/// Checks an engine's outputs in cycle `c` against the model's: `got(k)` is the value of
+/// the `k`-th of [`state::STATUS_OUTPUTS`] (the status fields every engine must show as the
+/// model does), `read` the address the DMA read.
 fn check_cycle(
     engine: &str,
     c: usize,
-    got: [u32; 6],
+    got: impl Fn(usize) -> u64,
     read: Option<u32>,
     stim: &Stimulus,
 ) -> Result<(), String> {
-    let want = status_key(&stim.beats[c].status);
-    for k in 0..6 {
-        if got[k] != want[k] {
+    let want = &stim.beats[c].status;
+    for (k, s) in state::STATUS_OUTPUTS.iter().enumerate() {
+        if got(k) != s.value(want) {
             return Err(format!(
                 "{engine} disagrees with the model at cycle {c}: {} = {:#x}, model {:#x}",
-                STATUS_NAMES[k], got[k], want[k]
+                s.name,
+                got(k),
+                s.value(want)
             ));
         }
     }
@@ -387,7 +372,8 @@ pub fn time_rtl(
                 }
             })
             .map_err(|e| format!("RTL, cycle {c}: {e}"))?;
-        check_cycle("RTL", c, status_key(&st), read, stim)?;
+        let got = |k: usize| state::STATUS_OUTPUTS[k].value(&st);
+        check_cycle("RTL", c, got, read, stim)?;
         if c % 256 == 255 {
             progress.inc(256);
             if crate::progress::interrupted() {
@@ -401,8 +387,8 @@ pub fn time_rtl(
 
 // ---------------------------------------------------------------- Verilog engines -------
 
-/// Outputs the testbench prints every cycle: the model's status fields, then the memory
-/// port (`threeway::OUTPUTS` but `mem_wdata`).
+/// Outputs the testbench prints every cycle: the model's status fields
+/// (`state::STATUS_OUTPUTS`), then the memory port (`threeway::OUTPUTS` but `mem_wdata`).
 const TB_OUTPUTS: &[(&str, usize)] = threeway::OUTPUTS.split_last().unwrap().1;
 
 /// Replays `stim.hex`, the cycle count given at run time (one build serves every frame and
@@ -426,7 +412,7 @@ fn check_verilog_output(
     for (c, v) in outputs.iter().enumerate() {
         let v: Vec<u32> = v.iter().map(|&x| x as u32).collect();
         let read = (v[re] != 0 && v[we] == 0).then_some(v[addr]);
-        check_cycle(engine, c, [v[0], v[1], v[2], v[3], v[4], v[5]], read, stim)?;
+        check_cycle(engine, c, |k| v[k] as u64, read, stim)?;
     }
     Ok(())
 }

@@ -17,7 +17,7 @@ use crate::drive::{self, Driven, Driver, Fault, Port};
 use hdl::harness::{RtlError, RtlModule};
 use model::image::MemoryImage;
 use model::isa::{Instr, Mop};
-use model::sim::state::{CellState, Command, Status};
+use model::sim::state::{self, Command, Signal, Status};
 use model::sim::wave::Wave;
 use model::sim::{Config, Memory, Module, ModuleError, RiscError, RunReport, TinyRisc};
 use std::collections::VecDeque;
@@ -384,107 +384,35 @@ impl Lockstep {
         }))
     }
 
-    /// Compare after a cycle: (block, cell, signal, model value, RTL value) of the first
-    /// difference, in a fixed order (status, cells, DMA, Z, memories).
-    #[allow(clippy::type_complexity)]
-    fn compare(
-        &self,
-        ms: &Status,
-        rs: &Status,
-        cm: bool,
-        fb: bool,
-        zfull: bool,
-    ) -> Option<(Block, Option<(u8, u8)>, String, u64, u64)> {
+    /// Compare after a cycle: the first difference, in a fixed order (status, cells, DMA,
+    /// Z, memories). Each state is compared whole; its table names the signal.
+    fn compare(&self, ms: &Status, rs: &Status, cm: bool, fb: bool, zfull: bool) -> Option<Diff> {
         let d = |b: Block, s: &str, m: u64, r: u64| Some((b, None, s.to_string(), m, r));
-        let status = |s: &Status| {
-            [
-                ("dma_busy", s.dma_busy as u64),
-                ("dma_set", s.dma_set as u64),
-                ("dma_is_fb", s.dma_is_fb as u64),
-                ("array_busy", s.array_busy as u64),
-                ("zclr_busy", s.zclr_busy as u64),
-                ("rd_data", s.rd_data as u64),
-                ("mem_addr", s.mem_addr as u64),
-                ("mem_we", s.mem_we as u64),
-                ("mem_wdata", s.mem_wdata as u64),
-            ]
-        };
-        if let Some((n, m, r)) = first_diff(status(ms), status(rs)) {
-            return d(Block::Status, n, m, r);
+        if ms != rs {
+            return Some(table_diff(Block::Status, None, state::STATUS, ms, rs));
         }
         // The registered outputs at the start of the next cycle (the stall rules read them).
-        let (mn, u) = (self.model.status(), self.rtl.design());
-        let next = [
-            ("dma_busy", mn.dma_busy as u64, u.dma_busy.val() as u64),
-            ("dma_set", mn.dma_set as u64, u.dma_set.val() as u64),
-            ("dma_is_fb", mn.dma_is_fb as u64, u.dma_is_fb.val() as u64),
-            (
-                "array_busy",
-                mn.array_busy as u64,
-                u.array_busy.val() as u64,
-            ),
-            ("zclr_busy", mn.zclr_busy as u64, u.zclr_busy.val() as u64),
-        ];
-        for (n, m, r) in next {
-            if m != r {
-                return d(Block::Status, n, m, r);
-            }
+        let (mn, rn) = (self.model.status(), self.rtl.status());
+        if let Some((n, m, r)) = state::first_diff(state::REGISTERED_OUTPUTS, &mn, &rn) {
+            return d(Block::Status, n, m, r);
         }
         for i in 0..64 {
             let (m, r) = (self.model.cell(i), self.rtl.cell(i));
             if m != r {
-                let (name, mv, rv) = cell_diff(&m, &r);
-                return Some((
-                    Block::Cell,
-                    Some(((i / 8) as u8, (i % 8) as u8)),
-                    name,
-                    mv,
-                    rv,
-                ));
+                let at = Some(((i / 8) as u8, (i % 8) as u8));
+                return Some(table_diff(Block::Cell, at, state::CELL, &m, &r));
             }
         }
         let (md, rd) = (self.model.dma(), self.rtl.dma());
-        let dma = |s: &model::sim::DmaState| {
-            [
-                ("busy", s.busy as u64),
-                ("kind", s.kind as u64),
-                ("fb_set", s.fb_set as u64),
-                ("remaining", s.remaining as u64),
-            ]
-        };
-        if let Some((n, m, r)) = first_diff(dma(&md), dma(&rd)) {
-            return d(Block::Dma, n, m, r);
+        if md != rd {
+            return Some(table_diff(Block::Dma, None, state::DMA, &md, &rd));
         }
         let (mz, rz) = (self.model.last_zcycle(), self.rtl.zcycle());
-        for p in 0..2 {
-            let f = |q: Option<model::sim::ZRequest>| {
-                let r = q.unwrap_or_default();
-                [
-                    ("valid", q.is_some() as u64),
-                    ("x", r.x as u64),
-                    ("y", r.y as u64),
-                    ("z", r.z as u64),
-                    ("colour", r.colour as u64),
-                ]
-            };
-            if let Some((n, m, r)) = first_diff(f(mz.req[p]), f(rz.req[p])) {
-                return d(Block::Zbuf, &format!("req{p}_{n}"), m, r);
-            }
-            let g = |w: Option<model::sim::ZWrite>| {
-                let x = w.unwrap_or_default();
-                [
-                    ("en", w.is_some() as u64),
-                    ("addr", x.addr as u64),
-                    ("depth", x.depth as u64),
-                    ("colour", x.colour as u64),
-                ]
-            };
-            if let Some((n, m, r)) = first_diff(g(mz.writes[p]), g(rz.writes[p])) {
-                return d(Block::Zbuf, &format!("w{p}_{n}"), m, r);
-            }
+        if mz != rz {
+            return Some(table_diff(Block::Zbuf, None, state::ZCYCLE, &mz, &rz));
         }
         let z = self.model.zbuf();
-        let zentry = |a: usize| -> Option<(Block, Option<(u8, u8)>, String, u64, u64)> {
+        let zentry = |a: usize| -> Option<Diff> {
             let (rd, rc) = self.rtl.zbuf_entry(a);
             let (md, mc) = (z.depths()[a], z.colours()[a]);
             if md != rd {
@@ -577,41 +505,14 @@ impl Lockstep {
     }
 }
 
-/// The first difference between two cell states: (§6 name, model, RTL).
-fn cell_diff(m: &CellState, r: &CellState) -> (String, u64, u64) {
-    for k in 0..16 {
-        if m.regs[k] != r.regs[k] {
-            return (format!("r{k}"), m.regs[k] as u64, r.regs[k] as u64);
-        }
-    }
-    let f = |c: &CellState| {
-        [
-            ("out", c.out as u64),
-            ("z", c.z as u64),
-            ("n", c.n as u64),
-            ("awake", c.awake as u64),
-            ("tag", c.tag as u64),
-            ("ctx", c.ctx as u64),
-            ("fba", c.fba as u64),
-            ("fbb", c.fbb as u64),
-            ("dir", c.dir as u64),
-        ]
-    };
-    match first_diff(f(m), f(r)) {
-        Some((n, a, b)) => (n.to_string(), a, b),
-        None => ("?".to_string(), 0, 0),
-    }
-}
+/// A difference: (block, cell, signal, model value, RTL value).
+type Diff = (Block, Option<(u8, u8)>, String, u64, u64);
 
-/// The first of the same named fields whose values differ: (name, model, RTL).
-fn first_diff<const N: usize>(
-    m: [(&'static str, u64); N],
-    r: [(&'static str, u64); N],
-) -> Option<(&'static str, u64, u64)> {
-    m.into_iter()
-        .zip(r)
-        .find(|((_, a), (_, b))| a != b)
-        .map(|((n, a), (_, b))| (n, a, b))
+/// The difference between two unequal states, named by the first signal of `table` that
+/// differs (`?` if none does: a field without a row).
+fn table_diff<S>(block: Block, cell: Option<(u8, u8)>, table: &[Signal<S>], m: &S, r: &S) -> Diff {
+    let (name, mv, rv) = state::first_diff(table, m, r).unwrap_or(("?", 0, 0));
+    (block, cell, name.to_string(), mv, rv)
 }
 
 fn risc_error(e: RiscError) -> String {

@@ -18,6 +18,7 @@ use hdl::eda::{self, SimRun, Testbench};
 use hdl::harness::RtlModule;
 use hdl::RtlConfig;
 use model::image::MemoryImage;
+use model::sim::state::{self, STATUS};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -30,19 +31,27 @@ pub const INPUTS: [(&str, usize); 5] = [
     ("mem_rdata", 32),
 ];
 
-/// The module's outputs (printed by the testbench every cycle).
-pub const OUTPUTS: [(&str, usize); 10] = [
-    ("dma_busy", 1),
-    ("dma_set", 1),
-    ("dma_is_fb", 1),
-    ("array_busy", 1),
-    ("zclr_busy", 1),
-    ("rd_data", 32),
-    ("mem_addr", 32),
-    ("mem_re", 1),
-    ("mem_we", 1),
-    ("mem_wdata", 32),
-];
+/// The module's outputs, printed by the testbench every cycle: the status outputs of
+/// [`state::STATUS`] by their port names, with the memory port's read enable `mem_re` after
+/// `mem_addr` (the first of [`state::MEMORY_PORT`]). `mem_re` is an RTL port the model does
+/// not keep: there a read is an access that does not write.
+pub const OUTPUTS: [(&str, usize); STATUS.len() + 1] = output_ports();
+
+const fn output_ports() -> [(&'static str, usize); STATUS.len() + 1] {
+    let mut ports = [("mem_re", 1); STATUS.len() + 1];
+    let (mut i, mut k) = (0, 0);
+    while i < STATUS.len() {
+        ports[k] = (STATUS[i].name, STATUS[i].width as usize);
+        // Leave `mem_re` after the memory port's address.
+        k += if i == STATUS.len() - state::MEMORY_PORT.len() {
+            2
+        } else {
+            1
+        };
+        i += 1;
+    }
+    ports
+}
 
 /// `--map` for an Icarus dump of the testbench against rust-hdl's dump.
 pub const ICARUS_MAP: (&str, &str) = ("tb.dut", "uut");
@@ -263,4 +272,19 @@ fn verilator_args<'a>(extra: &[&'a str]) -> Vec<&'a str> {
     let mut args = vec!["-fno-gate"];
     args.extend_from_slice(extra);
     args
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outputs_are_the_status_ports_with_the_read_enable_after_the_address() {
+        let names: Vec<&str> = OUTPUTS.iter().map(|o| o.0).collect();
+        let at = names.iter().position(|n| *n == "mem_addr").unwrap();
+        assert_eq!(names[at + 1], "mem_re");
+        let mut rest = names.clone();
+        rest.remove(at + 1);
+        assert_eq!(rest, STATUS.iter().map(|s| s.name).collect::<Vec<_>>());
+    }
 }
