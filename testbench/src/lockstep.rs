@@ -11,7 +11,8 @@
 //! `CellState`, the DMA state, the Z-buffer requests and committed writes, and the Z-buffer
 //! entries either engine wrote. CM and FB are compared in full in cycles that can write
 //! them (DMA busy, wfb/wfbi commit, zclr), and everything in full every [`FULL_EVERY`]
-//! cycles and at the end. The first difference is a [`Divergence`].
+//! cycles and at the end. Each state is compared whole; the first difference, a
+//! [`Divergence`], is named by the state's table in `model::sim::state`.
 
 use crate::drive::{self, Driven, Driver, Fault, Port};
 use hdl::harness::{RtlError, RtlModule};
