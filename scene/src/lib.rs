@@ -58,6 +58,6 @@ pub use ply::{PlyFormat, PlyReader, ScalarType};
 pub use render::{Framebuffer, RenderOptions, RenderStats, Renderer};
 pub use scene::{
     convert, load_scene, open_scene, parse_spec, render_scene, scene_info, ConvertOptions,
-    ConvertReport, RenderOutput, RenderSettings, SceneInfo, SceneSpec, SceneStream,
+    ConvertReport, PreparedScene, RenderOutput, RenderSettings, SceneInfo, SceneSpec, SceneStream,
 };
 pub use tri::{TriReader, TriWriter};

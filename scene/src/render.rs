@@ -282,6 +282,9 @@ fn fill<const N: usize>(
     stats.pixels_written += written;
 }
 
+/// Triangles the front end ([`Renderer::prepare_source`]) reads per batch.
+pub const FRONT_BATCH: usize = 4096;
+
 /// Streams triangles into a [`Framebuffer`].
 pub struct Renderer<'a> {
     camera: &'a Camera,
@@ -425,6 +428,32 @@ impl<'a> Renderer<'a> {
                 continue;
             }
             out.push(ScreenTriangle { v, fixed, flat });
+        }
+    }
+
+    /// The front end over a whole source: reads it in batches of [`FRONT_BATCH`] and hands
+    /// `each` every batch of world triangles with the screen triangles they became
+    /// ([`Renderer::prepare`], in order), counting `triangles_in`, the rejections and
+    /// `triangles_rasterized` (the screen triangles) in `stats`.
+    pub fn prepare_source<E: From<SceneError>>(
+        &self,
+        source: &mut dyn TriangleSource,
+        stats: &mut RenderStats,
+        mut each: impl FnMut(&[Triangle], &[ScreenTriangle]) -> std::result::Result<(), E>,
+    ) -> std::result::Result<(), E> {
+        let (mut tris, mut screen) = (Vec::new(), Vec::new());
+        loop {
+            tris.clear();
+            if source.next_batch(FRONT_BATCH, &mut tris)? == 0 {
+                return Ok(());
+            }
+            screen.clear();
+            for t in &tris {
+                stats.triangles_in += 1;
+                self.prepare(t, &mut screen, stats);
+            }
+            stats.triangles_rasterized += screen.len() as u64;
+            each(&tris, &screen)?;
         }
     }
 

@@ -898,22 +898,47 @@ pub struct RenderOutput {
     pub camera: Camera,
 }
 
-/// Opens, fits a camera ([`Camera::for_scene`]), lights and renders a scene
-/// with the reference renderer, streaming it in `options.batch` batches.
+/// A scene opened with its camera and lighting: the front end every renderer starts from
+/// (the reference here, the kernel in `kernels::render`, `morpho bench`).
+pub struct PreparedScene {
+    pub stream: SceneStream,
+    pub camera: Camera,
+    pub lighting: Lighting,
+}
+
+impl RenderSettings {
+    /// Opens `spec`, fits its camera ([`Camera::for_scene`]) and chooses its lighting
+    /// (`lighting`, else [`Lighting::default_for`] the camera, with `shading`'s mode).
+    pub fn open(&self, spec: &str) -> Result<PreparedScene> {
+        let stream = open_scene(spec)?;
+        let camera = Camera::for_scene(
+            &self.projection,
+            &stream.bounds,
+            stream.viewport.as_ref(),
+            self.size,
+            self.margin,
+        )?;
+        let mut lighting = self
+            .lighting
+            .clone()
+            .unwrap_or_else(|| Lighting::default_for(&camera));
+        lighting.shading = self.shading;
+        Ok(PreparedScene {
+            stream,
+            camera,
+            lighting,
+        })
+    }
+}
+
+/// Opens, fits a camera, lights and renders a scene with the reference renderer,
+/// streaming it in `options.batch` batches.
 pub fn render_scene(spec: &str, settings: &RenderSettings) -> Result<RenderOutput> {
-    let mut stream = open_scene(spec)?;
-    let camera = Camera::for_scene(
-        &settings.projection,
-        &stream.bounds,
-        stream.viewport.as_ref(),
-        settings.size,
-        settings.margin,
-    )?;
-    let mut lighting = settings
-        .lighting
-        .clone()
-        .unwrap_or_else(|| Lighting::default_for(&camera));
-    lighting.shading = settings.shading;
+    let PreparedScene {
+        mut stream,
+        camera,
+        lighting,
+    } = settings.open(spec)?;
     let (framebuffer, stats) = render::render(&mut stream, &camera, &lighting, settings.options)?;
     Ok(RenderOutput {
         framebuffer,
