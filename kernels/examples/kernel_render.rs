@@ -15,20 +15,18 @@ fn main() {
         Some(k) => kernels::gen::Refill::Async(k.parse().unwrap()),
         None => kernels::gen::Refill::Sync,
     };
-    let opts = kernels::RenderOptions {
-        size,
-        strategy,
-        refill,
-        profile: std::env::var("PROFILE").is_ok(),
-        unroll: std::env::var("UNROLL")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(1),
-        sort: std::env::var("NOSORT")
-            .map(|v| v.is_empty())
-            .unwrap_or(true),
-        ..Default::default()
-    };
+    let mut opts = kernels::RenderOptions::default();
+    opts.front.size = size;
+    opts.batch.strategy = strategy;
+    opts.kernel.refill = refill;
+    opts.run.profile = std::env::var("PROFILE").is_ok();
+    opts.kernel.unroll = std::env::var("UNROLL")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(1);
+    opts.batch.sort = std::env::var("NOSORT")
+        .map(|v| v.is_empty())
+        .unwrap_or(true);
     let t = std::time::Instant::now();
     match kernels::render(spec, &opts) {
         Ok(out) => {

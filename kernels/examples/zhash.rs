@@ -12,15 +12,10 @@ fn main() {
         ("builtin:icosphere:3", (200, 150)),
     ] {
         for s in [Strategy::S1, Strategy::S2] {
-            let out = render(
-                spec,
-                &RenderOptions {
-                    size: Some(size),
-                    strategy: s,
-                    ..Default::default()
-                },
-            )
-            .expect("render");
+            let mut opts = RenderOptions::default();
+            opts.front.size = Some(size);
+            opts.batch.strategy = s;
+            let out = render(spec, &opts).expect("render");
             let mut h = std::collections::hash_map::DefaultHasher::new();
             out.framebuffer.color.hash(&mut h);
             out.depth.hash(&mut h);

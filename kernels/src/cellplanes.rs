@@ -31,7 +31,7 @@
 
 use crate::cellsetup::Ctx;
 use crate::emu::Cell;
-use crate::setup::slot;
+use crate::piece::slot;
 use model::asm::context::parse_context;
 use model::sim::array::Dec;
 use std::sync::OnceLock;

@@ -1,14 +1,14 @@
 //! The per-piece edge setup the cells run at every batch start (docs/kernels.md §3.1): from
 //! the triangle's three vertices in input order and the piece's first row, each cell sorts them by y and computes
 //! both edge walkers of its piece, `D`, `q = ⌊ΔX/D⌋`, `rr = ΔX mod D`, `k` and `b0`
-//! (the record fields of [`crate::setup::Piece`]), and writes them into the FB entries the
+//! (the record fields of [`crate::piece::Piece`]), and writes them into the FB entries the
 //! row step reads. The host sends the vertices instead of these ten values.
 //!
 //! One description ([`program`]) gives both the contexts and the order they run in: the
 //! generator ([`crate::gen`]) emits it as contexts and TinyRISC broadcasts, and [`run`]
 //! executes the same context texts through the model's ALU ([`crate::emu::Cell`]) for the
 //! host, which sends a batch in this *cell mode* only if every piece's replica gives the
-//! host's own values with no 16-bit overflow ([`crate::setup::Piece::cell_ok`]).
+//! host's own values with no 16-bit overflow ([`crate::piece::Piece::cell_ok`]).
 //!
 //! The arithmetic, per edge from endpoint P (any endpoint: `XP·D + (Yc − YP)·ΔX` is the
 //! same for both), with Yc1 the first row's centre:
@@ -25,7 +25,7 @@
 //! need no orientation test.
 
 use crate::emu::Cell;
-use crate::setup::slot;
+use crate::piece::slot;
 use model::asm::context::parse_context;
 use model::sim::array::Dec;
 use std::sync::OnceLock;

@@ -4,7 +4,7 @@
 //! without simulating the array) and documents the kernel's arithmetic in plain code.
 
 use crate::format::F;
-use crate::setup::{Piece, CHANNELS};
+use crate::piece::{Piece, CHANNELS};
 use model::isa::RcOp;
 use model::sim::array::{alu, shift, Dec, B_IMM};
 

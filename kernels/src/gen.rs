@@ -7,7 +7,7 @@
 //! the exact text that was assembled.
 
 use crate::format;
-use crate::setup::{slot, CHANNELS};
+use crate::piece::{slot, CHANNELS};
 use model::asm::{build_kernel, AsmError, KernelOptions, Source};
 use model::image::MemoryImage;
 use std::fmt::Write as _;

@@ -12,7 +12,7 @@
 //! several cells (S2) or pairs (S1).
 
 use crate::gen::{BATCH_WORDS, HEADER_WORDS};
-use crate::setup::{slot, Half, Piece};
+use crate::piece::{slot, Half, Piece};
 
 /// The two strategies of the source (SOURCE.md §5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -161,7 +161,7 @@ impl Packer {
 }
 
 /// Bit of a batch's word 0 set when a piece of the batch needs its x window
-/// ([`crate::setup::Piece::needs_window`]); bit 0 is the [`SetupMode`].
+/// ([`crate::piece::Piece::needs_window`]); bit 0 is the [`SetupMode`].
 pub const WINDOW_FLAG: u32 = 2;
 
 /// Bit of a batch's word 0 set when a piece of the batch has a span of at least

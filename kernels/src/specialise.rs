@@ -11,7 +11,7 @@
 //! screen-parallel triangles (constant depth).
 
 use crate::gen::KernelParams;
-use crate::setup::{Half, Piece, CHANNELS};
+use crate::piece::{Half, Piece, CHANNELS};
 use serde::Serialize;
 
 /// What the scene's pieces need.
@@ -86,14 +86,14 @@ pub struct Specialisation {
 
 /// The image (and so Z-buffer) size the kernel uses for `spec`: the scene's viewport, or
 /// the fitted camera's at `size` — as `render` chooses it (front orthographic view).
-pub fn scene_size(spec: &str, size: Option<(u32, u32)>) -> Result<(u32, u32), crate::KernelError> {
-    let stream = scene::open_scene(spec)?;
-    let camera = scene::Camera::for_scene(
-        &scene::Projection::orthographic(scene::View::Front),
-        &stream.bounds,
-        stream.viewport.as_ref(),
+pub fn scene_size(
+    spec: &str,
+    size: Option<(u32, u32)>,
+) -> Result<(u32, u32), crate::error::KernelError> {
+    let settings = scene::RenderSettings {
         size,
-        0.05,
-    )?;
+        ..scene::RenderSettings::default()
+    };
+    let camera = settings.open(spec)?.camera;
     Ok((camera.width(), camera.height()))
 }

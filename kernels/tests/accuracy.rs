@@ -1,16 +1,14 @@
 //! `kernels::accuracy` (docs/kernels.md §11): the grid, its error measures, the Pareto
 //! front and the plot; S and F as parameters, unsafe values rejected. ~4 s (test profile).
 
-use kernels::accuracy::{mark_pareto, run, Grid};
+use kernels::studies::accuracy::{mark_pareto, run, Grid};
 use kernels::{render, KernelError, RenderOptions, SetupOptions, Strategy};
 use scene::Shading;
 
 #[test]
 fn grid_rows_errors_and_front() {
-    let base = RenderOptions {
-        size: Some((96, 96)),
-        ..Default::default()
-    };
+    let mut base = RenderOptions::default();
+    base.front.size = Some((96, 96));
     let grid = Grid {
         strategies: vec![Strategy::S2],
         subpixel_drops: vec![0, 2],
@@ -87,10 +85,8 @@ fn grid_rows_errors_and_front() {
 
 #[test]
 fn pareto_front_is_the_non_dominated_set() {
-    let base = RenderOptions {
-        size: Some((64, 64)),
-        ..Default::default()
-    };
+    let mut base = RenderOptions::default();
+    base.front.size = Some((64, 64));
     let grid = Grid {
         strategies: vec![Strategy::S2],
         subpixel_drops: vec![0],
@@ -124,18 +120,18 @@ fn pareto_front_is_the_non_dominated_set() {
 #[test]
 fn subpixel_and_fraction_bits_are_parameters_with_safe_ranges() {
     let go = |s: Option<u32>, f: u32, size: u32| {
-        render(
-            "builtin:icosphere:1",
-            &RenderOptions {
-                size: Some((size, size)),
-                subpixel_bits: s,
+        render("builtin:icosphere:1", &{
+            let mut o = RenderOptions {
                 setup: SetupOptions {
                     frac_bits: f,
                     ..Default::default()
                 },
                 ..Default::default()
-            },
-        )
+            };
+            o.front.size = Some((size, size));
+            o.front.subpixel_bits = s;
+            o
+        })
     };
     for (s, f) in [(1, 10), (2, 1), (3, 5), (4, 10), (4, 1)] {
         let out = go(Some(s), f, 64).unwrap_or_else(|e| panic!("S {s} F {f}: {e}"));

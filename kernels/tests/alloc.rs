@@ -11,13 +11,13 @@ use counting_alloc::peak_during;
 
 /// Peak heap growth (bytes) while rendering `n` streamed triangles; the batch count.
 fn peak_render(n: u64, chunk_batches: usize) -> (usize, u64) {
-    let opts = RenderOptions {
+    let mut opts = RenderOptions {
         engine: Engine::Model,
-        size: Some((512, 512)),
-        compare: false,
-        chunk_batches,
         ..RenderOptions::default()
     };
+    opts.front.size = Some((512, 512));
+    opts.report.compare = false;
+    opts.batch.chunk_batches = chunk_batches;
     let mut out = None;
     let peak = peak_during(|| out = Some(render(&format!("builtin:icostream:{n}"), &opts)));
     let out = out.expect("ran").expect("render");

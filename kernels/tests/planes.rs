@@ -4,8 +4,8 @@
 //! kept in the piece records), with no 16-bit overflow; the image keeps the reference's
 //! coverage and stays within one LSB of the host-planes image.
 
+use kernels::machine::machine_for_triangles;
 use kernels::pack::{Strategy, PLANES_FLAG};
-use kernels::render::machine_for_triangles;
 use kernels::setup::SetupOptions;
 use model::sim::Outcome;
 use scene::raster::{self, FixedTriangle};

@@ -5,11 +5,9 @@
 use kernels::{render, Engine, RenderOptions, Strategy};
 
 fn run(spec: &str, size: (u32, u32), strategy: Strategy) -> kernels::RenderOutput {
-    let opts = RenderOptions {
-        size: Some(size),
-        strategy,
-        ..RenderOptions::default()
-    };
+    let mut opts = RenderOptions::default();
+    opts.front.size = Some(size);
+    opts.batch.strategy = strategy;
     render(spec, &opts).unwrap_or_else(|e| panic!("{spec}: {e}"))
 }
 
@@ -138,19 +136,17 @@ fn machine_matches_the_software_replica() {
 
 #[test]
 fn reference_engine_and_errors() {
-    let opts = RenderOptions {
-        size: Some((32, 32)),
+    let mut opts = RenderOptions {
         engine: Engine::Reference,
         ..RenderOptions::default()
     };
+    opts.front.size = Some((32, 32));
     let out = render("builtin:triangle", &opts).unwrap();
     assert!(out.report.kernel.is_none());
     let bad = render("builtin:nope", &RenderOptions::default());
     assert!(matches!(bad, Err(kernels::KernelError::Scene(_))));
-    let phong = RenderOptions {
-        shading: scene::Shading::Phong,
-        ..RenderOptions::default()
-    };
+    let mut phong = RenderOptions::default();
+    phong.front.shading = scene::Shading::Phong;
     assert!(matches!(
         render("builtin:triangle", &phong),
         Err(kernels::KernelError::Unsupported(_))
@@ -164,12 +160,10 @@ fn asynchronous_refill_renders_the_same() {
     use kernels::gen::Refill;
     let base = run("builtin:icosphere:2", (64, 64), Strategy::S2);
     for (s, k) in [(Strategy::S2, 1), (Strategy::S1, 2), (Strategy::S2, 3)] {
-        let opts = RenderOptions {
-            size: Some((64, 64)),
-            strategy: s,
-            refill: Refill::Async(k),
-            ..RenderOptions::default()
-        };
+        let mut opts = RenderOptions::default();
+        opts.front.size = Some((64, 64));
+        opts.batch.strategy = s;
+        opts.kernel.refill = Refill::Async(k);
         let out = render("builtin:icosphere:2", &opts).unwrap();
         let e = out.report.error.as_ref().unwrap();
         assert_eq!(e.coverage_mismatches, 0);

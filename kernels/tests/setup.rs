@@ -178,7 +178,7 @@ fn tiles_partition_a_large_triangle() {
     let mut bands = std::collections::BTreeMap::<(bool, i16), Vec<i16>>::new();
     for (h, p) in &pieces {
         bands
-            .entry((*h == kernels::setup::Half::First, p.y_pre))
+            .entry((*h == kernels::piece::Half::First, p.y_pre))
             .or_default()
             .push(p.xhi - p.xlo);
     }

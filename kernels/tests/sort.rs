@@ -5,9 +5,9 @@
 //! exactly the host setup's values.
 
 use kernels::cellsetup::{LONG, SHORT};
+use kernels::machine::{machine_for_triangles, render_triangles};
 use kernels::pack::SetupMode;
 use kernels::pack::Strategy;
-use kernels::render::{machine_for_triangles, render_triangles};
 use kernels::setup::SetupOptions;
 use scene::raster::{self, FixedTriangle};
 use scene::render::{ScreenTriangle, ScreenVertex};

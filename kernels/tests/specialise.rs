@@ -15,18 +15,8 @@ struct Run {
 }
 
 fn run(spec: &str, shading: Shading, strategy: Strategy, full: bool) -> Run {
-    let out = render(
-        spec,
-        &RenderOptions {
-            size: Some((96, 96)),
-            shading,
-            strategy,
-            full_kernel: full,
-            compare: false,
-            ..Default::default()
-        },
-    )
-    .unwrap_or_else(|e| panic!("{spec}: {e}"));
+    let out = render(spec, &options(Some((96, 96)), shading, strategy, full))
+        .unwrap_or_else(|e| panic!("{spec}: {e}"));
     let k = out.report.kernel.expect("kernel stats");
     let sp = out.report.specialisation.expect("specialisation");
     if full {
@@ -74,6 +64,22 @@ fn check(spec: &str, shading: Shading, want: [bool; 4]) {
     }
 }
 
+/// Default options at `size`, `shading`, `strategy`, the full kernel or not, no reference.
+fn options(
+    size: Option<(u32, u32)>,
+    shading: Shading,
+    strategy: Strategy,
+    full: bool,
+) -> RenderOptions {
+    let mut o = RenderOptions::default();
+    o.front.size = size;
+    o.front.shading = shading;
+    o.batch.strategy = strategy;
+    o.kernel.full_kernel = full;
+    o.report.compare = false;
+    o
+}
+
 #[test]
 fn flat_shading_drops_colour_interpolation() {
     // One colour per triangle; depth still varies across the sphere.
@@ -107,15 +113,11 @@ fn specialised_kernel_with_coarse_fraction_bits() {
         render(
             "builtin:icosphere:1",
             &RenderOptions {
-                size: Some((64, 64)),
-                shading: Shading::Flat,
-                full_kernel: full,
-                compare: false,
                 setup: kernels::SetupOptions {
                     frac_bits: 4,
                     ..Default::default()
                 },
-                ..Default::default()
+                ..options(Some((64, 64)), Shading::Flat, Strategy::S2, full)
             },
         )
         .expect("renders")
@@ -142,16 +144,11 @@ fn chunked_scene_runs_the_general_kernel() {
     // The kernel is built at the first chunk, before the later pieces are known: a scene
     // of several chunks gets the general (re-entrant) kernel, with the same image.
     let go = |chunk_batches: usize| {
-        render(
-            "builtin:icosphere:2",
-            &RenderOptions {
-                size: Some((64, 64)),
-                shading: Shading::Flat,
-                compare: false,
-                chunk_batches,
-                ..Default::default()
-            },
-        )
+        render("builtin:icosphere:2", &{
+            let mut o = options(Some((64, 64)), Shading::Flat, Strategy::S2, false);
+            o.batch.chunk_batches = chunk_batches;
+            o
+        })
         .expect("renders")
     };
     let (one, many) = (go(kernels::render::CHUNK_BATCHES), go(2));

@@ -3,7 +3,7 @@
 //! non-finite input rejected at load, the depth-tie winner, the host's setup only where the
 //! cells cannot do it. ~3 s (test profile).
 
-use kernels::stiff::{cases, render_case, run_case, run_case_with, Case, Expect};
+use kernels::studies::stiff::{cases, render_case, run_case, run_case_with, Case, Expect};
 use kernels::Strategy;
 
 fn get(name: &str) -> Case {

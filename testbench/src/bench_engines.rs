@@ -17,7 +17,7 @@ use kernels::Strategy;
 use model::image::{MemoryImage, Segment};
 use model::sim::{Config, Module, Status};
 use scene::render::{RenderOptions as SceneOptions, RenderStats, Renderer};
-use scene::{Camera, Lighting, Projection, RenderSettings, Shading, TriangleSource};
+use scene::RenderSettings;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -92,40 +92,31 @@ pub struct Frame {
     pub cfg: Config,
 }
 
-/// Project, light and set up the frame's scene as `kernels::render` does (front view,
-/// Gouraud, strategy 2), in the source's triangle order (no shape sort).
+/// The frame's scene through the render front end and the machine builder of
+/// `kernels::render` (front view, Gouraud, strategy 2), in the source's triangle order (no
+/// shape sort).
 pub fn build_frame(kind: FrameKind) -> Result<Frame, String> {
     let (w, h) = FRAME_SIZE;
     let spec = kind.scene();
     let err = |e: &dyn std::fmt::Display| format!("{spec}: {e}");
-    let mut stream = scene::open_scene(spec).map_err(|e| err(&e))?;
-    let camera = Camera::for_scene(
-        &Projection::orthographic(scene::View::Front),
-        &stream.bounds,
-        stream.viewport.as_ref(),
-        Some((w, h)),
-        0.05,
-    )
-    .map_err(|e| err(&e))?;
-    let mut lighting = Lighting::default_for(&camera);
-    lighting.shading = Shading::Gouraud;
+    let settings = RenderSettings {
+        size: Some((w, h)),
+        ..RenderSettings::default()
+    };
+    let mut front = settings.open(spec).map_err(|e| err(&e))?;
     let sopts = SceneOptions {
         subpixel_bits: kernels::format::subpixel_bits(w, h),
         ..SceneOptions::default()
     };
-    let renderer = Renderer::new(&camera, &lighting, sopts).map_err(|e| err(&e))?;
-    let mut stats = RenderStats::default();
-    let (mut tris, mut screen) = (Vec::new(), Vec::new());
-    loop {
-        tris.clear();
-        if stream.next_batch(4096, &mut tris).map_err(|e| err(&e))? == 0 {
-            break;
-        }
-        for t in &tris {
-            renderer.prepare(t, &mut screen, &mut stats);
-        }
-    }
-    let (m, _, _) = kernels::render::machine_for_triangles(
+    let renderer = Renderer::new(&front.camera, &front.lighting, sopts).map_err(|e| err(&e))?;
+    let mut screen = Vec::new();
+    renderer
+        .prepare_source(&mut front.stream, &mut RenderStats::default(), |_, st| {
+            screen.extend_from_slice(st);
+            Ok::<(), scene::SceneError>(())
+        })
+        .map_err(|e| err(&e))?;
+    let (m, _, _) = kernels::machine::machine_for_triangles(
         &screen,
         w,
         h,

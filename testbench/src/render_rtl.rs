@@ -11,7 +11,7 @@
 
 use crate::drive::{self, Driver, Fault};
 use hdl::harness::{RtlError, RtlModule};
-use kernels::render::{
+use kernels::engine::{
     add_risc_counters, EngineOutput, EngineSetup, KernelEngine, ModelEngine, Poll,
 };
 use kernels::KernelError;

@@ -129,14 +129,14 @@ fn both_engines_agree_on_host_and_cell_mode_batches() {
     // The stiff suite's far-off-screen triangle (a vertex beyond the 16-bit grid: its
     // batch goes in host mode) among 70 one-pixel ones (cell mode): the model and the RTL
     // take both branches of the batch start and still agree.
-    let cases = kernels::stiff::cases();
+    let cases = kernels::studies::stiff::cases();
     let get = |n: &str| cases.iter().find(|c| c.name == n).expect("stiff case");
     let mut case = get("far-off-screen").clone();
     let small = get("one-pixel").tris[0];
     case.tris.extend(std::iter::repeat_n(small, 70));
     let d = scratch("render-mixed-modes");
     let tri = d.join("mixed.tri");
-    std::fs::write(&tri, kernels::stiff::tri_text(&case)).unwrap();
+    std::fs::write(&tri, kernels::studies::stiff::tri_text(&case)).unwrap();
     let r = ok(&["render", s(&tri), "--engine", "both", "--json", "-"]);
     let j = json(&r);
     let (batches, host) = (
@@ -183,13 +183,13 @@ fn cell_planes_agree_on_both_engines() {
     );
     // A batch in host mode (the far-off-screen vertex) among cell-planes ones: all three
     // branches of the batch start, and both engines still agree.
-    let cases = kernels::stiff::cases();
+    let cases = kernels::studies::stiff::cases();
     let get = |n: &str| cases.iter().find(|c| c.name == n).expect("stiff case");
     let mut case = get("far-off-screen").clone();
     let small = get("one-pixel").tris[0];
     case.tris.extend(std::iter::repeat_n(small, 70));
     let tri = d.join("mixed.tri");
-    std::fs::write(&tri, kernels::stiff::tri_text(&case)).unwrap();
+    std::fs::write(&tri, kernels::studies::stiff::tri_text(&case)).unwrap();
     let r = ok(&[
         "render",
         s(&tri),

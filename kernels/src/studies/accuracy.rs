@@ -1,4 +1,4 @@
-//! `kernels::accuracy`: the error of the kernel against the f64 reference, set against its
+//! `kernels::studies::accuracy`: the error of the kernel against the f64 reference, set against its
 //! run time, over a grid of configurations (strategy × sub-pixel bits S × interpolation
 //! fraction bits F × shading), with the Pareto front of error against cycles
 //! (`morpho accuracy`, docs/kernels.md §11).
@@ -12,7 +12,9 @@
 //! kernel cannot do.
 
 use crate::format;
-use crate::render::{compare, render, ImageError, KernelError, RenderOptions};
+use crate::render::{render, RenderOptions};
+use crate::report::{compare, ImageError};
+use crate::KernelError;
 use crate::Strategy;
 use scene::render::{Framebuffer, RenderOptions as SceneOptions, RenderStats};
 use scene::{RenderSettings, Shading};
@@ -125,13 +127,13 @@ fn reference(
     let out = scene::render_scene(
         spec,
         &RenderSettings {
-            projection: base.projection,
+            projection: base.front.projection,
             size: Some(size),
             shading,
-            lighting: base.lighting.clone(),
+            lighting: base.front.lighting.clone(),
             options: SceneOptions {
                 subpixel_bits: bits,
-                background: base.background,
+                background: base.front.background,
                 ..SceneOptions::default()
             },
             ..RenderSettings::default()
@@ -186,12 +188,12 @@ pub fn run(
                     {
                         let mut o = base.clone();
                         o.setup.cell_planes = cells;
-                        o.size = Some((w, h));
-                        o.strategy = strategy;
-                        o.shading = shading;
-                        o.subpixel_bits = Some(s);
+                        o.front.size = Some((w, h));
+                        o.batch.strategy = strategy;
+                        o.front.shading = shading;
+                        o.front.subpixel_bits = Some(s);
                         o.setup.frac_bits = f;
-                        o.compare = false;
+                        o.report.compare = false;
                         o.engine = crate::Engine::Model;
                         let t0 = Instant::now();
                         let out = render(spec, &o)?;
@@ -223,10 +225,8 @@ pub fn run(
         }
         mark_pareto(&mut rows[first..]);
         for &shading in &grid.shadings {
-            let o = RenderOptions {
-                shading,
-                ..base.clone()
-            };
+            let mut o = base.clone();
+            o.front.shading = shading;
             savings.push(specialisation(spec, &o, (w, h))?);
         }
     }
@@ -245,12 +245,12 @@ pub fn specialisation(
     size: (u32, u32),
 ) -> Result<Savings, KernelError> {
     let mut o = base.clone();
-    o.size = Some(size);
-    o.compare = false;
+    o.front.size = Some(size);
+    o.report.compare = false;
     o.engine = crate::Engine::Model;
-    o.full_kernel = false;
+    o.kernel.full_kernel = false;
     let s = render(spec, &o)?;
-    o.full_kernel = true;
+    o.kernel.full_kernel = true;
     let g = render(spec, &o)?;
     let (ks, kg) = (
         s.report.kernel.expect("stats"),
@@ -258,7 +258,7 @@ pub fn specialisation(
     );
     Ok(Savings {
         scene: spec.to_string(),
-        shading: shading_name(base.shading).into(),
+        shading: shading_name(base.front.shading).into(),
         features: s
             .report
             .specialisation

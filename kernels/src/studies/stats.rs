@@ -1,8 +1,11 @@
 //! `morpho stats`: the source's results table (SOURCE.md §6) next to ours, measured on
 //! icospheres whose triangle counts match the source's meshes, and on any meshes given.
 
+use crate::batch::BatchOptions;
 use crate::gen::Refill;
-use crate::render::{render, Engine, KernelError, RenderOptions};
+use crate::machine::{KernelOptions, RunOptions};
+use crate::render::{render, Engine, FrontOptions, RenderOptions, ReportOptions};
+use crate::KernelError;
 use crate::Strategy;
 use serde::Serialize;
 
@@ -231,20 +234,35 @@ pub fn run_stats(
         .chain(o.meshes.iter().cloned());
     for spec in scenes {
         for &strategy in &o.strategies {
+            let d = RenderOptions::default();
             let opts = RenderOptions {
                 engine: Engine::Model,
-                strategy,
-                size: Some(o.size),
-                clocks_mhz: vec![o.clock_mhz],
-                sort: o.sort,
-                refill: o.refill,
-                max_cycles: o.max_cycles,
-                compare: false,
+                front: FrontOptions {
+                    size: Some(o.size),
+                    ..d.front
+                },
                 setup: crate::setup::SetupOptions {
                     cell_planes: o.cell_planes,
                     ..Default::default()
                 },
-                ..RenderOptions::default()
+                batch: BatchOptions {
+                    strategy,
+                    sort: o.sort,
+                    ..d.batch
+                },
+                kernel: KernelOptions {
+                    refill: o.refill,
+                    ..d.kernel
+                },
+                run: RunOptions {
+                    max_cycles: o.max_cycles,
+                    ..d.run
+                },
+                report: ReportOptions {
+                    compare: false,
+                    clocks_mhz: vec![o.clock_mhz],
+                    ..d.report
+                },
             };
             let t = std::time::Instant::now();
             let out = render(&spec, &opts)?;
@@ -457,17 +475,15 @@ pub fn run_fill(
     for (spec, fill_bound) in frames {
         for &strategy in &o.strategies {
             let go = |setup: crate::SetupOptions| {
-                render(
-                    spec,
-                    &RenderOptions {
-                        engine: Engine::Model,
-                        strategy,
-                        size: Some(o.size),
-                        compare: false,
-                        setup,
-                        ..RenderOptions::default()
-                    },
-                )
+                let mut opts = RenderOptions {
+                    engine: Engine::Model,
+                    setup,
+                    ..RenderOptions::default()
+                };
+                opts.batch.strategy = strategy;
+                opts.front.size = Some(o.size);
+                opts.report.compare = false;
+                render(spec, &opts)
             };
             let t = std::time::Instant::now();
             let tiled = go(crate::SetupOptions::default())?;

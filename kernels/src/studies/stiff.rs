@@ -6,7 +6,8 @@
 //! closer) written as a `.tri` file whose `Coordenadas` window equals the screen, so the
 //! front orthographic camera maps them 1:1 onto pixels.
 
-use crate::render::{render, KernelError, RenderOptions, RenderOutput};
+use crate::render::{render, RenderOptions, RenderOutput};
+use crate::KernelError;
 use crate::Strategy;
 use scene::{Lighting, Shading};
 use serde::Serialize;
@@ -408,16 +409,16 @@ pub fn render_case_with(
             Some(l)
         }
     };
-    let opts = RenderOptions {
-        strategy,
-        lighting,
-        shading: Shading::Gouraud,
+    let mut opts = RenderOptions {
         setup: crate::setup::SetupOptions {
             cell_planes,
             ..Default::default()
         },
         ..RenderOptions::default()
     };
+    opts.batch.strategy = strategy;
+    opts.front.lighting = lighting;
+    opts.front.shading = Shading::Gouraud;
     let out = render(&path.to_string_lossy(), &opts);
     let _ = std::fs::remove_file(&path);
     out

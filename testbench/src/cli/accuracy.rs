@@ -2,7 +2,7 @@
 //! time, over strategy × sub-pixel bits × fraction bits × shading (docs/kernels.md §11).
 
 use super::{parse_strategies, write_output, CliError};
-use kernels::accuracy::{run as run_grid, Grid};
+use kernels::studies::accuracy::{run as run_grid, Grid};
 use kernels::{KernelError, RenderOptions};
 use scene::Shading;
 use std::path::PathBuf;
@@ -115,10 +115,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
         shadings,
         planes,
     };
-    let base = RenderOptions {
-        size: Some(args.size),
-        ..RenderOptions::default()
-    };
+    let mut base = RenderOptions::default();
+    base.front.size = Some(args.size);
     let total = args.scenes.len()
         * grid.strategies.len()
         * grid.subpixel_drops.len()

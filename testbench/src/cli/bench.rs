@@ -107,20 +107,20 @@ pub fn run(args: Args) -> Result<(), CliError> {
             write_output(None, text.as_bytes())
         }
         Some(Target::Fill) => {
-            let o = kernels::stats::FillOptions {
+            let o = kernels::studies::stats::FillOptions {
                 size: args.size,
                 ..Default::default()
             };
             kernels::render::check_viewport(o.size.0, o.size.1)
                 .map_err(|e| CliError::Usage(e.to_string()))?;
-            let frames =
-                kernels::stats::FILL_FRAMES.len() + kernels::stats::FILL_CONTEXT_FRAMES.len();
+            let frames = kernels::studies::stats::FILL_FRAMES.len()
+                + kernels::studies::stats::FILL_CONTEXT_FRAMES.len();
             let p = testbench::progress::Progress::new(
                 (frames * o.strategies.len()) as u64,
                 "frames",
                 "fill rate",
             );
-            let rows = kernels::stats::run_fill(&o, |r| {
+            let rows = kernels::studies::stats::run_fill(&o, |r| {
                 p.inc(1);
                 p.set_message(format!(
                     "{} S{}: {:.3} fragments/cycle",
@@ -134,7 +134,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             let text = if args.json {
                 to_json(&rows)?
             } else {
-                kernels::stats::fill_table(&rows, &o)
+                kernels::studies::stats::fill_table(&rows, &o)
             };
             write_output(None, text.as_bytes())
         }

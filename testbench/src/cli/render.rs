@@ -1,7 +1,10 @@
 //! `morpho render`: a scene through the rendering kernel (docs/kernels.md §7).
 
 use super::{write_output, CliError};
+use kernels::batch::BatchOptions;
 use kernels::gen::Refill;
+use kernels::machine::{KernelOptions, RunOptions};
+use kernels::render::{FrontOptions, ReportOptions};
 use kernels::{Engine as KEngine, KernelError, RenderOptions, Strategy};
 use scene::{Projection, Shading};
 use std::path::{Path, PathBuf};
@@ -242,6 +245,25 @@ fn split_vcd(p: &Path) -> (PathBuf, PathBuf) {
     )
 }
 
+/// Tiles, F and cell planes from the arguments.
+fn setup_options(args: &Args) -> kernels::SetupOptions {
+    let base = match args.tile {
+        Some(Tile::Off) => kernels::SetupOptions::untiled(),
+        Some(Tile::Size(w, r)) => kernels::SetupOptions {
+            max_width: w,
+            tile_rows: r,
+            ..Default::default()
+        },
+        None => kernels::SetupOptions::default(),
+    };
+    kernels::SetupOptions {
+        frac_bits: args.frac_bits,
+        tile_work: args.tile_work,
+        cell_planes: args.cell_planes,
+        ..base
+    }
+}
+
 pub fn run(args: Args) -> Result<(), CliError> {
     let projection =
         Projection::parse(&args.projection).map_err(|e| CliError::Usage(e.to_string()))?;
@@ -252,70 +274,9 @@ pub fn run(args: Args) -> Result<(), CliError> {
         ))
     })?;
     if let Some(dir) = &args.dump_kernel {
-        let k = kernels::gen::build(
-            None,
-            &kernels::gen::KernelParams {
-                unroll: args.unroll,
-                unroll_long: args.unroll_long,
-                refill: args.refill,
-                cell_planes: args.cell_planes,
-                ..Default::default()
-            },
-        )
-        .map_err(|e| CliError::Internal(e.to_string()))?;
-        write_output(Some(&dir.join("kernel.s")), k.program.as_bytes())?;
-        write_output(Some(&dir.join("kernel.ctx")), k.contexts.as_bytes())?;
-        write_output(Some(&dir.join("setup.ctx")), k.setup_contexts.as_bytes())?;
-        for (i, text) in k.plane_contexts.iter().enumerate() {
-            write_output(Some(&dir.join(format!("planes{i}.ctx"))), text.as_bytes())?;
-        }
+        dump_kernel(&args, dir)?;
     }
-    let opts = RenderOptions {
-        engine: match args.engine {
-            Engine::Model => KEngine::Model,
-            Engine::Rtl => KEngine::Rtl,
-            Engine::Both => KEngine::Both,
-            Engine::Reference => KEngine::Reference,
-        },
-        strategy: match args.strategy {
-            StrategyArg::One => Strategy::S1,
-            StrategyArg::Two => Strategy::S2,
-        },
-        size: args.size,
-        projection,
-        shading,
-        vcd: args.vcd.clone(),
-        max_cycles: args.max_cycles,
-        unroll: args.unroll,
-        unroll_long: args.unroll_long,
-        refill: args.refill,
-        clocks_mhz: args.clock_mhz.clone(),
-        compare: !args.no_compare,
-        profile: args.profile,
-        sort: !args.no_sort,
-        full_kernel: args.full_kernel,
-        host_setup: args.host_setup,
-        subpixel_bits: args.subpixel_bits,
-        setup: {
-            let base = match args.tile {
-                Some(Tile::Off) => kernels::SetupOptions::untiled(),
-                Some(Tile::Size(w, r)) => kernels::SetupOptions {
-                    max_width: w,
-                    tile_rows: r,
-                    ..Default::default()
-                },
-                None => kernels::SetupOptions::default(),
-            };
-            kernels::SetupOptions {
-                frac_bits: args.frac_bits,
-                tile_work: args.tile_work,
-                cell_planes: args.cell_planes,
-                ..base
-            }
-        },
-        chunk_batches: args.chunk_batches as usize,
-        ..RenderOptions::default()
-    };
+    let opts = render_options(&args, projection, shading);
     kernels::format::check_frac_bits(args.frac_bits).map_err(CliError::Usage)?;
     if args.profile && matches!(args.engine, Engine::Rtl | Engine::Both) {
         return Err(CliError::Usage(
@@ -340,7 +301,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     progress::install_interrupt_handler();
     let bar = Progress::spinner("cycles", "render");
     let engine = args.engine;
-    let mut factory = |setup: &kernels::render::EngineSetup| -> Result<Box<dyn kernels::render::KernelEngine>, KernelError> {
+    let mut factory = |setup: &kernels::engine::EngineSetup| -> Result<Box<dyn kernels::engine::KernelEngine>, KernelError> {
         if matches!(engine, Engine::Rtl | Engine::Both) {
             bar.set_message("building the RTL module");
         }
@@ -351,7 +312,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 vcds.first().cloned(),
                 vcds.get(1).cloned(),
             )?),
-            Engine::Model | Engine::Reference => Box::new(kernels::render::ModelEngine::new(setup)?),
+            Engine::Model | Engine::Reference => Box::new(kernels::engine::ModelEngine::new(setup)?),
         })
     };
     let mut poll = |name: &str, cycles: u64, triangles: u64| {
@@ -374,6 +335,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
         r => r.map_err(kernel_error)?,
     };
+    write_results(&args, &out, &vcds)
+}
+
+/// The PNGs, the JSON or summary, and the closing messages.
+fn write_results(
+    args: &Args,
+    out: &kernels::RenderOutput,
+    vcds: &[PathBuf],
+) -> Result<(), CliError> {
     if let Some(p) = &args.png {
         out.framebuffer
             .write_png(p)
@@ -418,4 +388,72 @@ pub fn run(args: Args) -> Result<(), CliError> {
         }
     }
     Ok(())
+}
+
+/// `--dump-kernel DIR`: the general kernel's program and context texts.
+fn dump_kernel(args: &Args, dir: &Path) -> Result<(), CliError> {
+    let k = kernels::gen::build(
+        None,
+        &kernels::gen::KernelParams {
+            unroll: args.unroll,
+            unroll_long: args.unroll_long,
+            refill: args.refill,
+            cell_planes: args.cell_planes,
+            ..Default::default()
+        },
+    )
+    .map_err(|e| CliError::Internal(e.to_string()))?;
+    write_output(Some(&dir.join("kernel.s")), k.program.as_bytes())?;
+    write_output(Some(&dir.join("kernel.ctx")), k.contexts.as_bytes())?;
+    write_output(Some(&dir.join("setup.ctx")), k.setup_contexts.as_bytes())?;
+    for (i, text) in k.plane_contexts.iter().enumerate() {
+        write_output(Some(&dir.join(format!("planes{i}.ctx"))), text.as_bytes())?;
+    }
+    Ok(())
+}
+
+/// The render options, stage by stage, from the arguments.
+fn render_options(args: &Args, projection: Projection, shading: Shading) -> RenderOptions {
+    RenderOptions {
+        engine: match args.engine {
+            Engine::Model => KEngine::Model,
+            Engine::Rtl => KEngine::Rtl,
+            Engine::Both => KEngine::Both,
+            Engine::Reference => KEngine::Reference,
+        },
+        front: FrontOptions {
+            size: args.size,
+            projection,
+            shading,
+            subpixel_bits: args.subpixel_bits,
+            ..FrontOptions::default()
+        },
+        setup: setup_options(args),
+        batch: BatchOptions {
+            strategy: match args.strategy {
+                StrategyArg::One => Strategy::S1,
+                StrategyArg::Two => Strategy::S2,
+            },
+            sort: !args.no_sort,
+            chunk_batches: args.chunk_batches as usize,
+            host_setup: args.host_setup,
+        },
+        kernel: KernelOptions {
+            unroll: args.unroll,
+            unroll_long: args.unroll_long,
+            refill: args.refill,
+            full_kernel: args.full_kernel,
+            ..KernelOptions::default()
+        },
+        run: RunOptions {
+            vcd: args.vcd.clone(),
+            max_cycles: args.max_cycles,
+            profile: args.profile,
+        },
+        report: ReportOptions {
+            compare: !args.no_compare,
+            clocks_mhz: args.clock_mhz.clone(),
+            ..ReportOptions::default()
+        },
+    }
 }

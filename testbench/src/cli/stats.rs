@@ -2,7 +2,7 @@
 //! of matched triangle counts and on any meshes given.
 
 use super::{parse_strategies, write_output, CliError};
-use kernels::stats::{run_stats, table, StatsOptions};
+use kernels::studies::stats::{run_stats, table, StatsOptions};
 
 /// Compare the kernel with the source's table: fps and triangles/s at --clock-mhz, plus
 /// fragments/cycle and cycles/triangle, for strategies 1 and 2.

@@ -24,7 +24,7 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let rows = kernels::stiff::run_all_with(args.cell_planes).map_err(|e| match e {
+    let rows = kernels::studies::stiff::run_all_with(args.cell_planes).map_err(|e| match e {
         KernelError::Asm(m) => CliError::Internal(m),
         KernelError::Sim(e) => CliError::Internal(format!("simulation: {e}")),
         other => CliError::input(other.to_string()),
@@ -34,7 +34,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             serde_json::to_string_pretty(&rows).map_err(|e| CliError::Internal(e.to_string()))?;
         write_output(Some(p), (j + "\n").as_bytes())?;
     }
-    write_output(None, kernels::stiff::table(&rows).as_bytes())?;
+    write_output(None, kernels::studies::stiff::table(&rows).as_bytes())?;
     let failed: Vec<String> = rows
         .iter()
         .filter(|r| !r.pass)

@@ -1,0 +1,6 @@
+//! Studies of the kernel, built on [`crate::render`]: the source's results table
+//! ([`stats`], `morpho stats`), the stiff and extreme cases ([`stiff`], `morpho stiff`) and
+//! the error against run time over a configuration grid ([`accuracy`], `morpho accuracy`).
+pub mod accuracy;
+pub mod stats;
+pub mod stiff;
