@@ -9,25 +9,6 @@
 //! in and the context images they come in; the generator ([`crate::gen`]) emits it, and
 //! [`run`] executes the same context texts through the model's ALU for the host, which
 //! keeps in each piece record exactly what the cells will write.
-//!
-//! The arithmetic (A2 > 0: the host orders the vertices so, by swapping v1 and v2, which changes no
-//! pixel, docs/kernels.md §3.3). With e1 = v1 − v0, e2 = v2 − v0 (grid units), the
-//! reference pixel's centre P and u, w = P − v0:
-//!
-//! - `A2 = e1 × e2`, normalised: `D = ⌊A2/2^sA⌋ < 2^15`, computed as
-//!   `(A2·2^(15−sA)) >> 15`. Every product is exact in the 32-bit OUT: the multiplier's B
-//!   operand is 12 bits, so each B factor is split at bit 11 (two MACs and a `<<11`).
-//! - Barycentric weights of P, 2^15 fixed point: `λ1 = ⌊((u,w) × e2·2^(15−sA) + ⌊D/2⌋)/D⌋`,
-//!   `λ2` the same with `e1 × (u,w)`; 16 DIVST steps each.
-//! - Per channel, from the vertex value c0 and the differences d1, d2 (colours halved when
-//!   a difference would not fit 16 bits): the base `T = c0·2^15 + λ1·d1 + λ2·d2` plus a
-//!   fixed rounding offset, shifted to `hi` (and `hi·2^F + lo` for colours).
-//! - The mantissas `m = round(N·2^v/D)` for `N = d1·e2y − d2·e1y` (x) and
-//!   `d2·e1x − d1·e2x` (y), with v = S + F − e − sA (+1 for halved colours): OUT =
-//!   `N·2^v + D·2^15 + ⌊D/2⌋`, and 16 DIVST steps give `2^15 + m`.
-//!
-//! Variable shifts of OUT are a chain of four predicated constant shifts by 8, 4, 2, 1,
-//! whose amount is a nibble of the hint word, tested bit by bit.
 
 use crate::cellsetup::Ctx;
 use crate::emu::Cell;
@@ -459,6 +440,25 @@ fn decode(name: &str, text: &str) -> Dec {
 }
 
 /// The plane setup for sub-pixel bits `s` (1..=4) and fraction bits `f` (1..=10), built once.
+///
+/// The arithmetic (A2 > 0: the host orders the vertices so, by swapping v1 and v2, which changes no
+/// pixel, docs/kernels.md §3.3). With e1 = v1 − v0, e2 = v2 − v0 (grid units), the
+/// reference pixel's centre P and u, w = P − v0:
+///
+/// - `A2 = e1 × e2`, normalised: `D = ⌊A2/2^sA⌋ < 2^15`, computed as
+///   `(A2·2^(15−sA)) >> 15`. Every product is exact in the 32-bit OUT: the multiplier's B
+///   operand is 12 bits, so each B factor is split at bit 11 (two MACs and a `<<11`).
+/// - Barycentric weights of P, 2^15 fixed point: `λ1 = ⌊((u,w) × e2·2^(15−sA) + ⌊D/2⌋)/D⌋`,
+///   `λ2` the same with `e1 × (u,w)`; 16 DIVST steps each.
+/// - Per channel, from the vertex value c0 and the differences d1, d2 (colours halved when
+///   a difference would not fit 16 bits): the base `T = c0·2^15 + λ1·d1 + λ2·d2` plus a
+///   fixed rounding offset, shifted to `hi` (and `hi·2^F + lo` for colours).
+/// - The mantissas `m = round(N·2^v/D)` for `N = d1·e2y − d2·e1y` (x) and
+///   `d2·e1x − d1·e2x` (y), with v = S + F − e − sA (+1 for halved colours): OUT =
+///   `N·2^v + D·2^15 + ⌊D/2⌋`, and 16 DIVST steps give `2^15 + m`.
+///
+/// Variable shifts of OUT are a chain of four predicated constant shifts by 8, 4, 2, 1,
+/// whose amount is a nibble of the hint word, tested bit by bit.
 pub fn program(s: u32, f: u32) -> &'static Program {
     static P: OnceLock<Vec<OnceLock<Program>>> = OnceLock::new();
     let all = P.get_or_init(|| (0..40).map(|_| OnceLock::new()).collect());

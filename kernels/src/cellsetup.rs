@@ -9,20 +9,6 @@
 //! executes the same context texts through the model's ALU ([`crate::emu::Cell`]) for the
 //! host, which sends a batch in this *cell mode* only if every piece's replica gives the
 //! host's own values with no 16-bit overflow ([`crate::piece::Piece::cell_ok`]).
-//!
-//! The arithmetic, per edge from endpoint P (any endpoint: `XP·D + (Yc − YP)·ΔX` is the
-//! same for both), with Yc1 the first row's centre:
-//!
-//! - `q, rr`: DIVST of `D·2^15 + ΔX` by D gives `2^15 + q` and `rr`.
-//! - `b1 = ⌈M/(one·D)⌉`, `E0`, with `M = XP·D + (Yc1 − YP)·ΔX − ½·one·D`: the cells form
-//!   `T = D·2^15 − M` from 16 × 12 products (D and ΔX split at bit 11), shift it right by
-//!   S (a floor: `⌊−M/one⌋ = −b1·D + E0`), and DIVST by D gives `C − b1` and `E0` with
-//!   `C = 2^(15−S)`.
-//! - `k = D − 1 − E0 − rr`, `b0 = b1 − q`.
-//!
-//! The two edges are the long one (v0 → v2) and the half's short one (v0 → v1 or v1 → v2),
-//! not left and right: the row step takes the min and max of the two bounds, so the cells
-//! need no orientation test.
 
 use crate::emu::Cell;
 use crate::piece::slot;
@@ -283,6 +269,20 @@ fn edge(b: &mut Builder, s: u32, half: u32, to: EdgeSlots) {
 }
 
 /// The setup program for sub-pixel bits `s` (1..=4), built once.
+///
+/// The arithmetic, per edge from endpoint P (any endpoint: `XP·D + (Yc − YP)·ΔX` is the
+/// same for both), with Yc1 the first row's centre:
+///
+/// - `q, rr`: DIVST of `D·2^15 + ΔX` by D gives `2^15 + q` and `rr`.
+/// - `b1 = ⌈M/(one·D)⌉`, `E0`, with `M = XP·D + (Yc1 − YP)·ΔX − ½·one·D`: the cells form
+///   `T = D·2^15 − M` from 16 × 12 products (D and ΔX split at bit 11), shift it right by
+///   S (a floor: `⌊−M/one⌋ = −b1·D + E0`), and DIVST by D gives `C − b1` and `E0` with
+///   `C = 2^(15−S)`.
+/// - `k = D − 1 − E0 − rr`, `b0 = b1 − q`.
+///
+/// The two edges are the long one (v0 → v2) and the half's short one (v0 → v1 or v1 → v2),
+/// not left and right: the row step takes the min and max of the two bounds, so the cells
+/// need no orientation test.
 pub fn program(s: u32) -> &'static Program {
     static P: [OnceLock<Program>; 4] = [
         OnceLock::new(),

@@ -7,19 +7,6 @@
 //! two edge walkers. Each half may be cut further into pieces (by rows, or by an x window)
 //! when its extent would overflow a 12-bit multiplier operand; cuts are exact because every
 //! piece uses the same edges and the same integer bound arithmetic as the whole.
-//!
-//! The arithmetic is the reference's ([`scene::raster::scan`]) replicated exactly: same
-//! vertex sort, same middle-vertex side test, same row ranges, and per edge the same
-//! `ceil((XA·D + (Yc−YA)·DX − ½·D) / (one·D))`, carried from row to row by an integer DDA.
-//!
-//! The host runs this for every piece, but in a batch in *cell mode* it sends only the
-//! triangle's vertices ([`Piece::vx`], [`Piece::vy`]):
-//! the cells sort them and compute both edge walkers themselves ([`crate::cellsetup`]),
-//! exactly these values. The host keeps the tiling (row ranges, x windows) and, unless
-//! [`SetupOptions::cell_planes`] lets the cells compute them too ([`crate::cellplanes`],
-//! whose values the record then holds), the attribute planes; a piece whose in-cell
-//! computation would not give its values ([`Piece::cell_ok`]: coordinates beyond 16 bits,
-//! far off screen) sends its batch in host mode, with every value computed here.
 
 use crate::format::{self, fits16, K12, MAX_EXP};
 use scene::raster::FixedTriangle;
@@ -269,6 +256,19 @@ fn halves(t: &FixedTriangle, height: u32) -> Vec<HalfSpec> {
 
 /// Sets up one screen triangle: its pieces, tagged with their half, in row order.
 /// An empty result means the triangle covers no pixel of the screen.
+///
+/// The arithmetic is the reference's ([`scene::raster::scan`]) replicated exactly: same
+/// vertex sort, same middle-vertex side test, same row ranges, and per edge the same
+/// `ceil((XA·D + (Yc−YA)·DX − ½·D) / (one·D))`, carried from row to row by an integer DDA.
+///
+/// The host runs this for every piece, but in a batch in *cell mode* it sends only the
+/// triangle's vertices ([`Piece::vx`], [`Piece::vy`]):
+/// the cells sort them and compute both edge walkers themselves ([`crate::cellsetup`]),
+/// exactly these values. The host keeps the tiling (row ranges, x windows) and, unless
+/// [`SetupOptions::cell_planes`] lets the cells compute them too ([`crate::cellplanes`],
+/// whose values the record then holds), the attribute planes; a piece whose in-cell
+/// computation would not give its values ([`Piece::cell_ok`]: coordinates beyond 16 bits,
+/// far off screen) sends its batch in host mode, with every value computed here.
 pub fn setup_triangle(
     st: &ScreenTriangle,
     width: u32,
@@ -429,7 +429,7 @@ fn fit(
     // Smallest exponent whose mantissas fit 16 bits (smallest = most precise). A mantissa
     // that only ever multiplies 0 (no reach in its direction) is set to 0 and not checked:
     // that is what lets one-pixel-wide slivers with near-infinite gradients through.
-    let mant = |g: f64, e: u32| (g * (1u64 << f) as f64 / (1u64 << e) as f64).round();
+    let mant = |g: f64, e: u32| mantissa(g, f, e);
     let Some(e) = (0..=MAX_EXP).find(|&e| {
         (0..CHANNELS).all(|c| {
             (reach_x == 0 || mant(planes.ddx[c], e).abs() <= 32767.0)
@@ -451,6 +451,35 @@ fn fit(
         ..Piece::default()
     };
     let jp = ja - 1;
+    if !edge_fields(&mut p, h, bits, ja, jb) {
+        return no;
+    }
+    for v in [jp, jb, xref, yref] {
+        if !fits16(v as i64) {
+            return no;
+        }
+    }
+    p.y_pre = jp as i16;
+    p.jend = jb as i16;
+    p.cell_ok = h.v.is_some() && cell_setup_matches(&p, bits);
+    p.xref = xref as i16;
+    p.yref = yref as i16;
+    if !plane_fields(&mut p, planes, f, e, [reach_x, reach_y], lmax) {
+        return no;
+    }
+    if planes.cell && p.cell_ok {
+        cell_planes(&mut p, planes, bits, f, e, [reach_x, reach_y]);
+    }
+    Ok(p)
+}
+
+/// `g·2^(F−e)`, rounded: the mantissa of gradient `g` at exponent `e`.
+fn mantissa(g: f64, f: u32, e: u32) -> f64 {
+    (g * (1u64 << f) as f64 / (1u64 << e) as f64).round()
+}
+
+/// Both edges' fields of the piece for rows [ja, jb), if they fit the cells' formats.
+fn edge_fields(p: &mut Piece, h: &HalfSpec, bits: u32, ja: i128, jb: i128) -> bool {
     let rows = jb - ja;
     for (is_long, edge) in [(true, &h.long), (false, &h.short)] {
         let (b, e0) = edge.state(ja, bits);
@@ -466,7 +495,7 @@ fn fit(
             && rr * rows + k < d << 16
             && rows <= K12 as i128;
         if !ok {
-            return no;
+            return false;
         }
         let v = [d as i16, rr as i16, k as i16, q as i16, b0 as i16];
         if is_long {
@@ -475,29 +504,32 @@ fn fit(
             (p.dr, p.rrr, p.kr, p.qr, p.b0r) = (v[0], v[1], v[2], v[3], v[4]);
         }
     }
-    for v in [jp, jb, xref, yref] {
-        if !fits16(v as i64) {
-            return no;
-        }
-    }
-    p.y_pre = jp as i16;
-    p.jend = jb as i16;
-    p.cell_ok = h.v.is_some() && cell_setup_matches(&p, bits);
-    p.xref = xref as i16;
-    p.yref = yref as i16;
+    true
+}
+
+/// The attribute planes' mantissas and row bases at the piece's reference pixel, if they
+/// fit 16 bits; `reach` is the largest scaled offset along x and y.
+fn plane_fields(
+    p: &mut Piece,
+    planes: &Planes,
+    f: u32,
+    e: u32,
+    reach: [i128; 2],
+    lmax: i128,
+) -> bool {
     let one = (1i64 << f) as f64;
     for c in 0..CHANNELS {
-        p.m[c] = if reach_x == 0 {
+        p.m[c] = if reach[0] == 0 {
             0
         } else {
-            mant(planes.ddx[c], e) as i16
+            mantissa(planes.ddx[c], f, e) as i16
         };
-        p.my[c] = if reach_y == 0 {
+        p.my[c] = if reach[1] == 0 {
             0
         } else {
-            mant(planes.ddy[c], e) as i16
+            mantissa(planes.ddy[c], f, e) as i16
         };
-        let t = planes.at(c, xref as i64, yref as i64);
+        let t = planes.at(c, p.xref as i64, p.yref as i64);
         if c == 0 {
             // Depth: hi only; + 1 cancels the mean of the two floors (row base, pixel).
             // With both mantissas zero no floor loses anything: every pixel gets hi.
@@ -507,7 +539,7 @@ fn fit(
                 (t + 1.0).round()
             };
             if !fits16(hi as i64) {
-                return no;
+                return false;
             }
             p.b0hi[0] = hi as i16;
         } else {
@@ -528,16 +560,13 @@ fn fit(
             let hp = ((t + delta) * one + 0.5).floor() as i64;
             let (hi, lo) = (hp >> f, hp & ((1 << f) - 1));
             if !fits16(hi) {
-                return no;
+                return false;
             }
             p.b0hi[c] = hi as i16;
             p.b0lo[c] = lo as i16;
         }
     }
-    if planes.cell && p.cell_ok {
-        cell_planes(&mut p, planes, bits, f, e, [reach_x, reach_y]);
-    }
-    Ok(p)
+    true
 }
 
 /// How far the cells' planes may stray from the host's over a piece's pixels: depth (in

@@ -5,22 +5,7 @@
 //! sub-pixel grid; cull back faces if asked; scan the covered pixels with
 //! the exact rule of [`crate::raster`]; per pixel interpolate depth,
 //! depth-test, and only if visible compute the colour and store it.
-//!
-//! - **Interpolation** of depth and the shading attributes is linear in
-//!   screen space (no perspective correction — the kernel's scheme), from the
-//!   snapped vertex positions, evaluated at pixel centres: the value at the
-//!   span start from the plane equation, then `+ ∂/∂x` per pixel. Depth is
-//!   exact under perspective because it is affine in 1/ze.
-//! - **Z-buffer**: f64 per pixel, cleared to 0 (the farthest value); a
-//!   fragment is stored iff `depth > stored` (strictly: on ties the first
-//!   triangle drawn wins) and `depth ≤ 1` (nearer than the near limit is
-//!   discarded). Depth ≤ 0 can therefore never be stored.
-//! - **Colour**: f64, clamped to [0, 1], stored as 8 bits by
-//!   `floor(c·255 + 0.5)`.
-//! - **Clipping**: perspective geometry is clipped to ze ≥ near in 3D
-//!   (Sutherland–Hodgman, one triangle becomes up to two, attributes
-//!   interpolated linearly in world space); everything else is clipped per
-//!   pixel at the image border (see [`crate::raster`]) and by the depth window.
+//! Interpolation, Z-buffer, colour and clipping rules: [`Renderer`] and docs/scene.md.
 
 use crate::camera::Camera;
 use crate::error::{ErrorKind, Result, SceneError};
@@ -286,6 +271,22 @@ fn fill<const N: usize>(
 pub const FRONT_BATCH: usize = 4096;
 
 /// Streams triangles into a [`Framebuffer`].
+///
+/// - **Interpolation** of depth and the shading attributes is linear in
+///   screen space (no perspective correction — the kernel's scheme), from the
+///   snapped vertex positions, evaluated at pixel centres: the value at the
+///   span start from the plane equation, then `+ ∂/∂x` per pixel. Depth is
+///   exact under perspective because it is affine in 1/ze.
+/// - **Z-buffer**: f64 per pixel, cleared to 0 (the farthest value); a
+///   fragment is stored iff `depth > stored` (strictly: on ties the first
+///   triangle drawn wins) and `depth ≤ 1` (nearer than the near limit is
+///   discarded). Depth ≤ 0 can therefore never be stored.
+/// - **Colour**: f64, clamped to [0, 1], stored as 8 bits by
+///   `floor(c·255 + 0.5)`.
+/// - **Clipping**: perspective geometry is clipped to ze ≥ near in 3D
+///   (Sutherland–Hodgman, one triangle becomes up to two, attributes
+///   interpolated linearly in world space); everything else is clipped per
+///   pixel at the image border (see [`crate::raster`]) and by the depth window.
 pub struct Renderer<'a> {
     camera: &'a Camera,
     lighting: &'a Lighting,
@@ -337,22 +338,42 @@ impl<'a> Renderer<'a> {
             stats.triangles_rejected += 1;
             return;
         }
-        let cam = self.camera;
         let flat = (self.lighting.shading == Shading::Flat).then(|| self.flat_color(t));
         let verts: [ClipVertex; 3] = std::array::from_fn(|k| ClipVertex {
             pos: t.pos[k],
             normal: t.normal[k],
             color: t.color[k],
         });
+        let Some((poly, n)) = self.clip_near(&verts, stats) else {
+            return;
+        };
+        let Some(sv) = self.project(&poly[..n], stats) else {
+            return;
+        };
+        for k in 1..n.saturating_sub(1) {
+            if let Some(st) = self.snap([sv[0], sv[k], sv[k + 1]], flat, stats) {
+                out.push(st);
+            }
+        }
+    }
+
+    /// Perspective only: the triangle clipped to the near plane, a polygon of 3 or 4
+    /// vertices; `None` when it lies wholly behind.
+    fn clip_near(
+        &self,
+        verts: &[ClipVertex; 3],
+        stats: &mut RenderStats,
+    ) -> Option<([ClipVertex; 4], usize)> {
+        let cam = self.camera;
         let mut poly: [ClipVertex; 4] = [verts[0]; 4];
         let mut n = 3;
-        poly[..3].copy_from_slice(&verts);
+        poly[..3].copy_from_slice(verts);
         if let Some(near) = cam.near_plane() {
             let d: [f64; 3] = std::array::from_fn(|k| cam.view_depth(verts[k].pos) - near);
             let inside = d.iter().filter(|&&v| v >= 0.0).count();
             if inside == 0 {
                 stats.triangles_behind += 1;
-                return;
+                return None;
             }
             if inside < 3 {
                 stats.triangles_near_clipped += 1;
@@ -371,6 +392,12 @@ impl<'a> Renderer<'a> {
                 }
             }
         }
+        Some((poly, n))
+    }
+
+    /// The polygon's vertices projected and (Gouraud) lit; `None` if one does not project.
+    fn project(&self, poly: &[ClipVertex], stats: &mut RenderStats) -> Option<[ScreenVertex; 4]> {
+        let cam = self.camera;
         let mut sv = [ScreenVertex {
             x: 0.0,
             y: 0.0,
@@ -380,11 +407,10 @@ impl<'a> Renderer<'a> {
             normal: [0.0; 3],
             reflectance: [0.0; 3],
         }; 4];
-        for k in 0..n {
-            let c = &poly[k];
+        for (k, c) in poly.iter().enumerate() {
             let Some(p) = cam.project(c.pos) else {
                 stats.triangles_rejected += 1;
-                return;
+                return None;
             };
             let color = if self.lighting.shading == Shading::Gouraud {
                 clamp_color(
@@ -404,31 +430,40 @@ impl<'a> Renderer<'a> {
                 reflectance: c.color,
             };
         }
-        for k in 1..n.saturating_sub(1) {
-            let v = [sv[0], sv[k], sv[k + 1]];
-            let Some(fixed) = FixedTriangle::snap(
-                [[v[0].x, v[0].y], [v[1].x, v[1].y], [v[2].x, v[2].y]],
-                self.opts.subpixel_bits,
-            ) else {
-                stats.triangles_rejected += 1;
-                continue;
-            };
-            let area = fixed.area2();
-            if area == 0 {
-                stats.triangles_degenerate += 1;
-                continue;
-            }
-            if self.opts.cull_backfaces && area > 0 {
-                stats.triangles_culled += 1;
-                continue;
-            }
-            let [x0, y0, x1, y1] = fixed.pixel_bounds();
-            if x1 < 0 || y1 < 0 || x0 >= cam.width() as i64 || y0 >= cam.height() as i64 {
-                stats.triangles_offscreen += 1;
-                continue;
-            }
-            out.push(ScreenTriangle { v, fixed, flat });
+        Some(sv)
+    }
+
+    /// One triangle of the polygon snapped to the grid; `None` (counted) when it is
+    /// rejected, degenerate, culled or off screen.
+    fn snap(
+        &self,
+        v: [ScreenVertex; 3],
+        flat: Option<Vec3>,
+        stats: &mut RenderStats,
+    ) -> Option<ScreenTriangle> {
+        let cam = self.camera;
+        let Some(fixed) = FixedTriangle::snap(
+            [[v[0].x, v[0].y], [v[1].x, v[1].y], [v[2].x, v[2].y]],
+            self.opts.subpixel_bits,
+        ) else {
+            stats.triangles_rejected += 1;
+            return None;
+        };
+        let area = fixed.area2();
+        if area == 0 {
+            stats.triangles_degenerate += 1;
+            return None;
         }
+        if self.opts.cull_backfaces && area > 0 {
+            stats.triangles_culled += 1;
+            return None;
+        }
+        let [x0, y0, x1, y1] = fixed.pixel_bounds();
+        if x1 < 0 || y1 < 0 || x0 >= cam.width() as i64 || y0 >= cam.height() as i64 {
+            stats.triangles_offscreen += 1;
+            return None;
+        }
+        Some(ScreenTriangle { v, fixed, flat })
     }
 
     /// The front end over a whole source: reads it in batches of [`FRONT_BATCH`] and hands
