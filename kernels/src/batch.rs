@@ -122,8 +122,13 @@ fn piece_widths(p: &Piece) -> (i64, i64, i64) {
 /// The sort key of a triangle: per half, its rows and its first and last span widths (a
 /// batch lasts as many row steps as its tallest piece, and each row step as long as its
 /// widest span), quantised so that near-equal shapes share a key.
-type ShapeKey = [i64; 6];
+/// (i32: every value comes from 16-bit piece fields, and the window holds 16 K keys.)
+type ShapeKey = [i32; 6];
 fn shape_key(pieces: &[(Half, Piece)], strategy: Strategy) -> ShapeKey {
+    wide_shape_key(pieces, strategy).map(|v| v as i32)
+}
+
+fn wide_shape_key(pieces: &[(Half, Piece)], strategy: Strategy) -> [i64; 6] {
     let half = |h: Half| {
         pieces
             .iter()

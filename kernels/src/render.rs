@@ -193,13 +193,13 @@ pub fn render_with(
     let mut runner = Runner::new(plan, factory, progress);
     let mut batcher = Batcher::new(opts.batch, opts.setup, size);
     let (mut rstats, mut ref_seconds) = (RenderStats::default(), 0.0);
-    renderer.prepare_source(&mut stream, &mut rstats, |tris, screen| {
+    renderer.prepare_source(&mut stream, &mut rstats, |t, screen| {
         if let Some(r) = reference.as_mut() {
             let t0 = Instant::now();
-            r.draw_batch(tris);
+            r.draw(t);
             ref_seconds += t0.elapsed().as_secs_f64();
         }
-        runner.triangles += tris.len() as u64;
+        runner.triangles += 1;
         for st in screen {
             batcher.add(st, &mut |b| runner.run(b))?;
         }

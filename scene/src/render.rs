@@ -467,28 +467,28 @@ impl<'a> Renderer<'a> {
     }
 
     /// The front end over a whole source: reads it in batches of [`FRONT_BATCH`] and hands
-    /// `each` every batch of world triangles with the screen triangles they became
-    /// ([`Renderer::prepare`], in order), counting `triangles_in`, the rejections and
+    /// `each` every world triangle with the 0–2 screen triangles it became
+    /// ([`Renderer::prepare`]), counting `triangles_in`, the rejections and
     /// `triangles_rasterized` (the screen triangles) in `stats`.
     pub fn prepare_source<E: From<SceneError>>(
         &self,
         source: &mut dyn TriangleSource,
         stats: &mut RenderStats,
-        mut each: impl FnMut(&[Triangle], &[ScreenTriangle]) -> std::result::Result<(), E>,
+        mut each: impl FnMut(&Triangle, &[ScreenTriangle]) -> std::result::Result<(), E>,
     ) -> std::result::Result<(), E> {
-        let (mut tris, mut screen) = (Vec::new(), Vec::new());
+        let (mut tris, mut screen) = (Vec::new(), Vec::with_capacity(2));
         loop {
             tris.clear();
             if source.next_batch(FRONT_BATCH, &mut tris)? == 0 {
                 return Ok(());
             }
-            screen.clear();
             for t in &tris {
                 stats.triangles_in += 1;
+                screen.clear();
                 self.prepare(t, &mut screen, stats);
+                stats.triangles_rasterized += screen.len() as u64;
+                each(t, &screen)?;
             }
-            stats.triangles_rasterized += screen.len() as u64;
-            each(&tris, &screen)?;
         }
     }
 
