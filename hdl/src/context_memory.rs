@@ -30,6 +30,9 @@ pub struct ContextMemory {
     /// Set memories of the row block and of the column block.
     pub row_sets: Vec<AsyncRam<Bits<32>, 6>>,
     pub col_sets: Vec<AsyncRam<Bits<32>, 6>>,
+    /// Simulation only: armed test faults (crate::fault).
+    #[cfg(feature = "fault-injection")]
+    pub(crate) _faults: crate::fault::FaultSet,
 }
 
 impl Default for ContextMemory {
@@ -46,6 +49,8 @@ impl Default for ContextMemory {
             write_data: Default::default(),
             row_sets: (0..8).map(|_| AsyncRam::new(CONTEXTS)).collect(),
             col_sets: (0..8).map(|_| AsyncRam::new(CONTEXTS)).collect(),
+            #[cfg(feature = "fault-injection")]
+            _faults: Default::default(),
         }
     }
 }
@@ -63,8 +68,22 @@ impl ContextMemory {
 }
 
 impl Logic for ContextMemory {
-    #[hdl_gen]
     fn update(&mut self) {
+        self.logic();
+        #[cfg(feature = "fault-injection")]
+        self.apply_faults();
+    }
+    fn connect(&mut self) {
+        ContextMemory::connect(self);
+    }
+    fn hdl(&self) -> Verilog {
+        ContextMemory::hdl(self)
+    }
+}
+
+impl ContextMemory {
+    #[hdl_gen]
+    fn logic(&mut self) {
         for l in 0..8 {
             self.row_sets[l].clock.next = self.clock.val();
             self.row_sets[l].read_address.next = self.read_ctx.val();
@@ -84,6 +103,19 @@ impl Logic for ContextMemory {
                 self.words[l].next = self.col_sets[l].read_data.val();
             } else {
                 self.words[l].next = self.row_sets[l].read_data.val();
+            }
+        }
+    }
+}
+
+#[cfg(feature = "fault-injection")]
+impl ContextMemory {
+    /// The armed [`crate::fault::Fault`]s, after `logic`: what the buggy line would drive.
+    fn apply_faults(&mut self) {
+        if self._faults.has(crate::fault::Fault::CmReadCtxPlusOne) {
+            for l in 0..8 {
+                self.row_sets[l].read_address.next = self.read_ctx.val() + 1;
+                self.col_sets[l].read_address.next = self.read_ctx.val() + 1;
             }
         }
     }

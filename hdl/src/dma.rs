@@ -118,6 +118,9 @@ pub struct Dma {
     o_fb_sel_bank: Signal<Local, Bit>,
     o_fb_addr: Signal<Local, Bits<11>>,
     o_fb_wdata: Signal<Local, Bits<16>>,
+    /// Simulation only: armed test faults (crate::fault).
+    #[cfg(feature = "fault-injection")]
+    pub(crate) _faults: crate::fault::FaultSet,
 }
 
 impl Dma {
@@ -187,6 +190,8 @@ impl Dma {
             o_fb_sel_bank: Default::default(),
             o_fb_addr: Default::default(),
             o_fb_wdata: Default::default(),
+            #[cfg(feature = "fault-injection")]
+            _faults: Default::default(),
         }
     }
 }
@@ -198,8 +203,22 @@ impl Default for Dma {
 }
 
 impl Logic for Dma {
-    #[hdl_gen]
     fn update(&mut self) {
+        self.logic();
+        #[cfg(feature = "fault-injection")]
+        self.apply_faults();
+    }
+    fn connect(&mut self) {
+        Dma::connect(self);
+    }
+    fn hdl(&self) -> Verilog {
+        Dma::hdl(self)
+    }
+}
+
+impl Dma {
+    #[hdl_gen]
+    fn logic(&mut self) {
         dff_setup!(
             self, clock, remaining, kind, set, bank, block, addr, high, cur_set, cur_ctx, entry,
             hold
@@ -327,5 +346,28 @@ impl Logic for Dma {
         self.fb_sel_bank.next = self.o_fb_sel_bank.val();
         self.fb_addr.next = self.o_fb_addr.val();
         self.fb_wdata.next = self.o_fb_wdata.val();
+    }
+}
+
+#[cfg(feature = "fault-injection")]
+impl Dma {
+    /// The armed [`crate::fault::Fault`]s, after `logic`: what the buggy line would drive.
+    fn apply_faults(&mut self) {
+        use crate::fault::Fault;
+        if self._faults.has(Fault::LdfbCountShort)
+            && self.idle.val()
+            && self.start_ldfb.val()
+            && (self.count.val() != 0)
+        {
+            let n = bit_cast::<32, 16>(self.count.val());
+            self.remaining.d.next = n + n - 1;
+        }
+        if self._faults.has(Fault::StfbAddrStep2)
+            && !self.idle.val()
+            && (self.kind.q.val() == self.k_stfb.val())
+            && !self.remaining.q.val().get_bit(0)
+        {
+            self.addr.d.next = self.addr.q.val() + 2;
+        }
     }
 }

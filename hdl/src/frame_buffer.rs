@@ -84,6 +84,9 @@ pub struct FrameBuffer {
     out_a: [Signal<Local, Bits<16>>; 8],
     out_b: [Signal<Local, Bits<16>>; 8],
     out_dma: Signal<Local, Bits<16>>,
+    /// Simulation only: armed test faults (crate::fault).
+    #[cfg(feature = "fault-injection")]
+    pub(crate) _faults: crate::fault::FaultSet,
 }
 
 impl FrameBuffer {
@@ -132,6 +135,8 @@ impl FrameBuffer {
             out_a: Default::default(),
             out_b: Default::default(),
             out_dma: Default::default(),
+            #[cfg(feature = "fault-injection")]
+            _faults: Default::default(),
         }
     }
 
@@ -162,8 +167,22 @@ impl Default for FrameBuffer {
 }
 
 impl Logic for FrameBuffer {
-    #[hdl_gen]
     fn update(&mut self) {
+        self.logic();
+        #[cfg(feature = "fault-injection")]
+        self.apply_faults();
+    }
+    fn connect(&mut self) {
+        FrameBuffer::connect(self);
+    }
+    fn hdl(&self) -> Verilog {
+        FrameBuffer::hdl(self)
+    }
+}
+
+impl FrameBuffer {
+    #[hdl_gen]
+    fn logic(&mut self) {
         dff_setup!(self, clock, bc_valid, bc_set_q, bc_rot, dma_valid, dma_sel);
 
         // Entry addresses mod depth, split into row and offset.
@@ -274,5 +293,47 @@ impl Logic for FrameBuffer {
             }
         }
         self.dma_rdata.next = self.out_dma.val();
+    }
+}
+
+#[cfg(feature = "fault-injection")]
+impl FrameBuffer {
+    /// The armed [`crate::fault::Fault`]s, after `logic`: what the buggy line would drive.
+    fn apply_faults(&mut self) {
+        use crate::fault::Fault;
+        let wfb = |fb: &Self, set: usize, bank: usize, any_set: bool| {
+            fb.wr_en.val()
+                & (any_set | (fb.wr_set.val() == (set == 1)))
+                & (fb.wr_bank.val() == (bank == 1))
+        };
+        if self._faults.has(Fault::FbDmaStridesSwapped) {
+            // RAM index e % 8 + 16 * bank + 8 * set instead of + 8 * bank + 16 * set.
+            let s = self.dma_e.val().index() % 8
+                + 16 * self.dma_bank.val() as usize
+                + 8 * self.dma_set.val() as usize;
+            self.dma_s.next = (s as u64).into();
+            self.dma_sel.d.next = self.dma_s.val();
+            for i in 0..32 {
+                if !wfb(self, i / 16, i / 8 % 2, false) {
+                    self.subs[i].write_enable.next = self.dma_write.val() & (i == s);
+                }
+            }
+        }
+        if self._faults.has(Fault::FbWriteIgnoresSet) {
+            let o = self.wr_o.val().index();
+            for i in 0..32 {
+                let s = i % 8;
+                if !wfb(self, i / 16, i / 8 % 2, true) {
+                    continue;
+                }
+                self.subs[i].write_enable.next = true;
+                self.subs[i].write_address.next = if o > s {
+                    self.wr_row1.val()
+                } else {
+                    self.wr_row.val()
+                };
+                self.subs[i].write_data.next = self.wr_data[(s + 8 - o) % 8].val();
+            }
+        }
     }
 }

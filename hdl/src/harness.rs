@@ -58,6 +58,9 @@ pub struct RtlModule {
     /// Fault to arm at the start of a cycle: (cycle, cell index, context XOR mask).
     #[cfg(feature = "fault-injection")]
     fault: Option<(u64, usize, u32)>,
+    /// Faults to arm at the start of a cycle ([`RtlModule::inject`]).
+    #[cfg(feature = "fault-injection")]
+    faults: Vec<(u64, crate::fault::Fault)>,
 }
 
 impl RtlModule {
@@ -73,6 +76,8 @@ impl RtlModule {
             dump: None,
             #[cfg(feature = "fault-injection")]
             fault: None,
+            #[cfg(feature = "fault-injection")]
+            faults: Vec::new(),
         };
         m.settle("reset")?;
         Ok(m)
@@ -132,6 +137,8 @@ impl RtlModule {
                 self.fault = None;
             }
         }
+        #[cfg(feature = "fault-injection")]
+        crate::fault::arm_due(&mut self.faults, self.cycle, &mut self.uut);
         let u = &mut *self.uut;
         // 1. Memory port (registered state).
         let (addr, re, we, wdata) = (
@@ -198,6 +205,14 @@ impl RtlModule {
     #[cfg(feature = "fault-injection")]
     pub fn inject_decode_fault(&mut self, at: u64, cell: usize, mask: u32) {
         self.fault = Some((at, cell, mask));
+    }
+
+    /// Test-only fault injection: from the start of cycle `at` on, the design has the bug
+    /// `fault` (in every instance of its block). Simulation only, like
+    /// [`RtlModule::inject_decode_fault`].
+    #[cfg(feature = "fault-injection")]
+    pub fn inject(&mut self, fault: crate::fault::Fault, at: u64) {
+        self.faults.push((at, fault));
     }
 
     /// Like [`RtlModule::cycle`] with no command.

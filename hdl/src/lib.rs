@@ -11,6 +11,8 @@ pub mod decode;
 pub mod dma;
 pub mod eda;
 pub mod export;
+#[cfg(feature = "fault-injection")]
+pub mod fault;
 pub mod frame_buffer;
 pub mod harness;
 pub mod ram;

@@ -166,6 +166,9 @@ pub struct RcCell {
     /// Simulation only (no Verilog): XOR mask applied to the context word the decoder sees,
     /// 0 unless a fault-injection test arms it ([`RcCell::inject_decode_fault`]).
     _fault_mask: u32,
+    /// Simulation only: armed test faults ([`crate::fault`]).
+    #[cfg(feature = "fault-injection")]
+    _faults: crate::fault::FaultSet,
 }
 
 impl RcCell {
@@ -250,6 +253,8 @@ impl RcCell {
             zq_colour: Default::default(),
             _evaluated: false,
             _fault_mask: 0,
+            #[cfg(feature = "fault-injection")]
+            _faults: Default::default(),
         };
         c.row.next = (row as u64 & 7).into();
         c.col.next = (col as u64 & 7).into();
@@ -290,6 +295,8 @@ impl Logic for RcCell {
             let mask: Bits<32> = (self._fault_mask as u64).into();
             self.dec.word.next = self.ctx.q.val() ^ mask;
         }
+        #[cfg(feature = "fault-injection")]
+        self.apply_faults();
     }
     fn connect(&mut self) {
         RcCell::connect(self);
@@ -308,6 +315,48 @@ impl RcCell {
         self._fault_mask = mask;
         // Re-evaluate even if no input changes.
         self._evaluated = false;
+    }
+
+    /// Test-only: arm a [`crate::fault::Fault`] of this block (see `apply_faults`).
+    #[cfg(feature = "fault-injection")]
+    pub(crate) fn arm_fault(&mut self, f: crate::fault::Fault) {
+        self._faults.insert(f);
+        self._evaluated = false;
+    }
+
+    /// The armed [`crate::fault::Fault`]s, after `logic`: what the buggy line would drive.
+    /// GT-as-GE and the mux B swap rewrite the decoder's view of the context word.
+    #[cfg(feature = "fault-injection")]
+    fn apply_faults(&mut self) {
+        use crate::fault::Fault;
+        use model::isa::context::{COND, IMM_SEL, MUX_B};
+        use model::isa::{Cond, SrcB};
+        let f = self._faults;
+        if f.is_empty() {
+            return;
+        }
+        let mut w = self.dec.word.next.to_u32();
+        if f.has(Fault::PredGtAsGe) && COND.get(w) == Cond::Gt as u32 {
+            w = COND.put(w, Cond::Ge as u32);
+        }
+        if f.has(Fault::MuxBNorthSouth) && IMM_SEL.get(w) == 0 {
+            match SrcB::from_code(MUX_B.get(w)) {
+                Some(SrcB::North) => w = MUX_B.put(w, SrcB::South.code()),
+                Some(SrcB::South) => w = MUX_B.put(w, SrcB::North.code()),
+                _ => {}
+            }
+        }
+        self.dec.word.next = (w as u64).into();
+        if f.has(Fault::FlagNFromBit15) && self.run.val() & self.dec.wo.val() {
+            self.flag_n.d.next = self.s.val().get_bit(15);
+        }
+        if f.has(Fault::WakeTagThreeBits)
+            && (self.dec.op.val() == RcOpCode::Ptarg)
+            && self.asleep.q.val()
+            && (self.tag.q.val().get_bits::<3>(0) == self.dec.imm12.val().get_bits::<3>(0))
+        {
+            self.asleep.d.next = false;
+        }
     }
 
     /// Does an input carry a value the cell has not taken yet (`next` differs from `val`),

@@ -154,6 +154,9 @@ pub struct ZBuffer {
     new0_c: Signal<Local, Bits<24>>,
     new1_d: Signal<Local, Bits<16>>,
     new1_c: Signal<Local, Bits<24>>,
+    /// Simulation only: armed test faults (crate::fault).
+    #[cfg(feature = "fault-injection")]
+    pub(crate) _faults: crate::fault::FaultSet,
 }
 
 impl ZBuffer {
@@ -248,6 +251,8 @@ impl ZBuffer {
             new0_c: Default::default(),
             new1_d: Default::default(),
             new1_c: Default::default(),
+            #[cfg(feature = "fault-injection")]
+            _faults: Default::default(),
         }
     }
 
@@ -274,8 +279,22 @@ impl Default for ZBuffer {
 }
 
 impl Logic for ZBuffer {
-    #[hdl_gen]
     fn update(&mut self) {
+        self.logic();
+        #[cfg(feature = "fault-injection")]
+        self.apply_faults();
+    }
+    fn connect(&mut self) {
+        ZBuffer::connect(self);
+    }
+    fn hdl(&self) -> Verilog {
+        ZBuffer::hdl(self)
+    }
+}
+
+impl ZBuffer {
+    #[hdl_gen]
+    fn logic(&mut self) {
         dff_setup!(
             self,
             clock,
@@ -552,5 +571,59 @@ impl Logic for ZBuffer {
         // Outputs once per evaluation (see RcCell's docs).
         self.rb_depth.next = self.rb_d.val();
         self.rb_colour.next = self.rb_c.val();
+    }
+}
+
+#[cfg(feature = "fault-injection")]
+impl ZBuffer {
+    /// The armed [`crate::fault::Fault`]s, after `logic`: what the buggy line would drive.
+    fn apply_faults(&mut self) {
+        use crate::fault::Fault;
+        if self._faults.is_empty() {
+            return;
+        }
+        let clearing = self.clr_start.val() | self.clr_active.q.val();
+        let requests = self.req0_valid.q.val() | self.req1_valid.q.val();
+        if self._faults.has(Fault::ZCompareGe) && requests && !clearing {
+            self.commit_port0_ge();
+        }
+        if self._faults.has(Fault::ZForwardPort1Dropped) {
+            self.fwd1_en.d.next = false;
+        }
+        if self._faults.has(Fault::ZclrShort)
+            && clearing
+            && (self.clr_row.q.val() + 1 == self.last_row.val())
+        {
+            self.clr_active.d.next = false;
+            self.clr_row.d.next = 0.into();
+        }
+    }
+
+    /// The commit decisions of `logic` with port 0's test `z >= stored`.
+    fn commit_port0_ge(&mut self) {
+        let z0 = self.req0_z.q.val();
+        let we0 = self.req0_valid.q.val() & self.req0_inside.q.val() & (z0 >= self.stored0.val());
+        let same = self.same.val();
+        let mut stored1 = self.p1_d0.val() ^ self.p1_d1.val();
+        if we0 & same {
+            stored1 = z0;
+        }
+        let we1 =
+            self.req1_valid.q.val() & self.req1_inside.q.val() & (self.req1_z.q.val() > stored1);
+        let phys0 = we0 & !(we1 & same);
+        self.stored1.next = stored1;
+        self.we0.next = we0;
+        self.we1.next = we1;
+        self.phys0.next = phys0;
+        self.fwd0_en.d.next = phys0;
+        self.fwd1_en.d.next = we1;
+        let p0 = self.req0_addr.q.val().get_bit(0) as usize;
+        let p1 = self.req1_addr.q.val().get_bit(0) as usize;
+        for c in 0..2 {
+            self.d0[d_ram(p0, c)].write_enable.next = phys0;
+            self.d1[d_ram(p1, c)].write_enable.next = we1;
+        }
+        self.c0[p0].write_enable.next = phys0;
+        self.c1[p1].write_enable.next = we1;
     }
 }

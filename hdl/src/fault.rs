@@ -1,0 +1,134 @@
+//! Test-only design bugs (feature `fault-injection`): one realistic one-line bug per kind,
+//! in the block it names, armed per [`crate::harness::RtlModule`] from a cycle on
+//! ([`crate::harness::RtlModule::inject`]) to check that lockstep catches it.
+//!
+//! Each block applies its armed faults on the Rust side right after its `#[hdl_gen]` logic,
+//! by rewriting what the buggy line would have driven (a flip-flop input, a RAM port, a
+//! decoder input); the logic itself, and so the exported Verilog, is always the correct one.
+
+use crate::reconfigurable_module::ReconfigurableModule;
+
+/// A simulated one-line bug.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Fault {
+    /// ZBuffer: the port-0 depth test `z > stored` written `z >= stored`.
+    ZCompareGe,
+    /// ZBuffer: the forwarding register of the last port-1 write is never enabled.
+    ZForwardPort1Dropped,
+    /// ZBuffer: `zclr` stops one row (two entries) short of the end.
+    ZclrShort,
+    /// FrameBuffer: the DMA's sub-bank index uses the set and bank strides swapped.
+    FbDmaStridesSwapped,
+    /// FrameBuffer: the wfb write enable ignores the set (both sets' bank written).
+    FbWriteIgnoresSet,
+    /// Dma: `ldfb` busy for 2n - 1 cycles instead of 2n.
+    LdfbCountShort,
+    /// Dma: `stfb` advances the memory address by 2 per word.
+    StfbAddrStep2,
+    /// RcCell: predicate GT evaluated as GE.
+    PredGtAsGe,
+    /// RcCell: mux B's North and South inputs swapped.
+    MuxBNorthSouth,
+    /// RcCell: the N flag of an ALU result taken from bit 15 instead of bit 31.
+    FlagNFromBit15,
+    /// RcCell: PTARG compares only 3 of the 4 tag bits.
+    WakeTagThreeBits,
+    /// ContextMemory: the read address is the context index + 1.
+    CmReadCtxPlusOne,
+}
+
+impl Fault {
+    pub const ALL: [Fault; 12] = [
+        Fault::ZCompareGe,
+        Fault::ZForwardPort1Dropped,
+        Fault::ZclrShort,
+        Fault::FbDmaStridesSwapped,
+        Fault::FbWriteIgnoresSet,
+        Fault::LdfbCountShort,
+        Fault::StfbAddrStep2,
+        Fault::PredGtAsGe,
+        Fault::MuxBNorthSouth,
+        Fault::FlagNFromBit15,
+        Fault::WakeTagThreeBits,
+        Fault::CmReadCtxPlusOne,
+    ];
+
+    /// The RTL block (its docs/architecture.md name) the bug is in.
+    pub fn block(self) -> &'static str {
+        match self {
+            Fault::ZCompareGe | Fault::ZForwardPort1Dropped | Fault::ZclrShort => "ZBuffer",
+            Fault::FbDmaStridesSwapped | Fault::FbWriteIgnoresSet => "FrameBuffer",
+            Fault::LdfbCountShort | Fault::StfbAddrStep2 => "Dma",
+            Fault::PredGtAsGe
+            | Fault::MuxBNorthSouth
+            | Fault::FlagNFromBit15
+            | Fault::WakeTagThreeBits => "RcCell",
+            Fault::CmReadCtxPlusOne => "ContextMemory",
+        }
+    }
+
+    /// The bug as a reader of the source would see it.
+    pub fn description(self) -> &'static str {
+        match self {
+            Fault::ZCompareGe => "port-0 depth compare `>` -> `>=`",
+            Fault::ZForwardPort1Dropped => "forwarding of the last port-1 write dropped",
+            Fault::ZclrShort => "zclr extent one row (2 entries) short",
+            Fault::FbDmaStridesSwapped => "DMA sub-bank index: set/bank strides swapped",
+            Fault::FbWriteIgnoresSet => "wfb write enable ignores the set",
+            Fault::LdfbCountShort => "ldfb busy count 2n -> 2n-1",
+            Fault::StfbAddrStep2 => "stfb memory address increment 1 -> 2",
+            Fault::PredGtAsGe => "predicate GT evaluated as GE",
+            Fault::MuxBNorthSouth => "mux B North <-> South",
+            Fault::FlagNFromBit15 => "N flag from bit 15 instead of 31",
+            Fault::WakeTagThreeBits => "PTARG tag compare on 3 of 4 bits",
+            Fault::CmReadCtxPlusOne => "context-memory read address + 1",
+        }
+    }
+}
+
+impl std::fmt::Display for Fault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{:?}", self)
+    }
+}
+
+/// The faults armed in one block instance.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct FaultSet(u16);
+
+impl FaultSet {
+    pub fn has(self, f: Fault) -> bool {
+        self.0 & (1 << f as u16) != 0
+    }
+    pub fn insert(&mut self, f: Fault) {
+        self.0 |= 1 << f as u16;
+    }
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+}
+
+/// Arm `f` in every instance of its block (a design bug is in every copy of the module).
+pub(crate) fn arm(m: &mut ReconfigurableModule, f: Fault) {
+    match f.block() {
+        "ZBuffer" => m.zbuf._faults.insert(f),
+        "FrameBuffer" => m.fb._faults.insert(f),
+        "Dma" => m.dma._faults.insert(f),
+        "ContextMemory" => m.cm._faults.insert(f),
+        _ => {
+            for c in m.array.cells.iter_mut() {
+                c.arm_fault(f);
+            }
+        }
+    }
+}
+
+/// Arm the faults of `pending` due at `cycle` (armed at the start of that cycle).
+pub(crate) fn arm_due(pending: &mut Vec<(u64, Fault)>, cycle: u64, m: &mut ReconfigurableModule) {
+    pending.retain(|&(at, f)| {
+        if cycle >= at {
+            arm(m, f);
+        }
+        cycle < at
+    });
+}
