@@ -142,6 +142,11 @@ pub struct RandProgram {
     pub body: Vec<Op>,
 }
 
+/// A PBRAN/PTARG label: 0..3 and 8..11, so that tags also differ in bit 3 alone.
+fn tag(label: u8) -> u8 {
+    label % 4 + 8 * (label / 4 % 2)
+}
+
 /// Build a context from raw choices; shrinking the choices towards 0 gives KEEPP.
 #[allow(clippy::too_many_arguments)]
 fn build_context(
@@ -185,8 +190,8 @@ fn build_context(
                 Shape::DB => Context::db(opc, rd, b),
                 Shape::DAB => Context::dab(opc, rd, a, b),
                 Shape::AB => Context::cmp(a, b),
-                Shape::Branch => Context::pbran(cond, label % 4),
-                Shape::Target => Context::ptarg(label % 4),
+                Shape::Branch => Context::pbran(cond, tag(label)),
+                Shape::Target => Context::ptarg(tag(label)),
                 Shape::Zport => Context::zstor(rd, mask),
                 Shape::None => Context::KEEPP,
             };
@@ -221,8 +226,8 @@ fn build_context(
                 c
             }
         }
-        87..=93 => Context::pbran(cond, label % 4),
-        _ => Context::ptarg(label % 4),
+        87..=93 => Context::pbran(cond, tag(label)),
+        _ => Context::ptarg(tag(label)),
     };
     if c.validate().is_ok() {
         c
@@ -336,6 +341,204 @@ pub fn program(ops: std::ops::Range<usize>) -> impl Strategy<Value = RandProgram
             col,
             data: data_words(seed),
             body,
+        })
+}
+
+// ------------------------------------------------------------------------------------------
+// Z-buffer-heavy programs
+// ------------------------------------------------------------------------------------------
+
+/// A context of a Z-buffer-heavy program from raw choices (towards 0: KEEPP): the pixel
+/// registers r10..r15 (x, y, z, colour of ZSTOR r10) from small constants (x, y one off the
+/// 8 x 8 screen on each side, z in 0..7 so ties are common), from the FB buses (sbcb: per
+/// cell or per line) and from ramps (rising and falling depths, moving pixels); ZSTOR with
+/// masks that put both ports of a line on one pixel; CMPAB on the depth to predicate them;
+/// PBRAN/PTARG; and one in ten any context of [`context`].
+fn build_z_context(kind: u8, sel: u8, imm: i16, cond: u8, mask: u8, any: Context) -> Context {
+    let cond = Cond::from_code(cond as u32 % 8).unwrap_or(Cond::Al);
+    let r = 10 + sel % 3;
+    let step = |lo: i16, n: i16| OperandB::Imm(lo + imm.rem_euclid(n));
+    let c = match kind {
+        0..=3 => Context::KEEPP,
+        4..=17 if r == 12 => Context::db(RcOp::Bypsb, r, step(0, 32)),
+        4..=17 => Context::db(RcOp::Bypsb, r, step(-1, 10)),
+        // Mostly rising depths; falling ones and moving pixels.
+        18..=33 => match sel / 3 % 6 {
+            0 => Context::da(RcOp::Incmt, r, SrcA::Reg(r)),
+            1 => Context::da(RcOp::Decmt, r, SrcA::Reg(r)),
+            2 => Context::dab(RcOp::Addab, r, SrcA::Reg(r), step(-3, 7)),
+            3 => Context::dab(RcOp::Addab, 12, SrcA::Reg(12), step(1, 4)),
+            4 => Context::da(RcOp::Incmt, 12, SrcA::Reg(12)),
+            _ => Context::dab(RcOp::Subab, 12, SrcA::Reg(12), step(0, 3)),
+        },
+        34..=41 if sel % 2 == 0 => Context::da(RcOp::Bypas, r, SrcA::FbA),
+        34..=41 => Context::db(RcOp::Bypsb, r, OperandB::Src(SrcB::FbB, Shift::None)),
+        42..=45 => Context::db(RcOp::Bypsb, 13 + sel % 3, OperandB::Imm(imm)),
+        46..=81 => {
+            let m = match mask % 8 {
+                0 => 0x03,
+                1 => 0xff,
+                2 => 0x0c,
+                3 => 0x01,
+                4 => 0x02,
+                5 => 0x30,
+                6 => 0xc0,
+                _ => mask,
+            };
+            let c = Context::zstor(10, m);
+            if sel % 4 == 3 {
+                c.when(cond)
+            } else {
+                c
+            }
+        }
+        82..=85 => Context::cmp(SrcA::Reg(12), step(0, 32)),
+        // Few sleeps, more wake-ups on the same two tags (0 and 8: they differ in bit 3 alone).
+        86 => Context::pbran(cond, 8 * (sel % 2)),
+        87..=89 => Context::ptarg(8 * (sel % 2)),
+        _ => any,
+    };
+    if c.validate().is_ok() {
+        c
+    } else {
+        Context::KEEPP
+    }
+}
+
+/// A valid context of a Z-buffer-heavy program.
+pub fn z_context() -> impl Strategy<Value = Context> {
+    (
+        (0u8..100, 0u8..16, -2048i16..2048, 0u8..8, any::<u8>()),
+        context(),
+    )
+        .prop_map(|((kind, sel, imm, cond, mask), any)| {
+            build_z_context(kind, sel, imm, cond, mask, any)
+        })
+}
+
+/// The 8 sets of context `k` of a Z-buffer-heavy block: 3 in 4 the context of its role
+/// (k = 0, 1, 2: x, y, z from constants; 3: a depth ramp, mostly rising; 4, 5: ZSTOR;
+/// 6: a moving pixel or a rising depth; 7: any [`z_context`]), so broadcasts of a few indices set a pixel, move its depth and
+/// store it. Half of them are the same on every line, as a kernel's are: every cell then
+/// works on one pixel, so requests meet in one cycle and in consecutive ones.
+fn z_role(k: u8) -> impl Strategy<Value = [Context; 8]> {
+    let one = move || {
+        (
+            0u8..4,
+            0u8..16,
+            -2048i16..2048,
+            0u8..8,
+            any::<u8>(),
+            z_context(),
+        )
+            .prop_map(move |(p, sel, imm, cond, mask, any)| {
+                let kind = match (p, k) {
+                    (3, _) | (_, 7..) => return any,
+                    (_, 0..=2) => 4,
+                    (_, 3 | 6) => 18,
+                    _ => 46,
+                };
+                // Constants: sel picks the register (10 + sel % 3); ramps: sel / 3 % 6.
+                let sel = match k {
+                    0..=2 => k + 3 * (sel / 3),
+                    3 => [3, 4, 4, 12, 2, 5][sel as usize % 6] * 3 + sel % 3,
+                    6 => [0, 2, 4, 3][sel as usize % 4] * 3 + sel % 2,
+                    _ => sel,
+                };
+                build_z_context(kind, sel, imm, cond, mask, any)
+            })
+    };
+    (prop::array::uniform8(one()), any::<bool>())
+        .prop_map(|(s, same)| if same { [s[0]; 8] } else { s })
+}
+
+fn z_fbref() -> impl Strategy<Value = FbRef> {
+    (0u8..2, 0u16..64, dist()).prop_map(|(set, addr, dist)| FbRef { set, addr, dist })
+}
+
+/// A body operation of a Z-buffer-heavy program without loops: mostly broadcasts (runs of
+/// them put requests on one pixel in consecutive cycles), FB loads of coordinates followed
+/// by FB broadcasts (FB-interlock stalls), clears between writes and read-backs.
+pub fn z_leaf_op() -> impl Strategy<Value = Op> {
+    prop_oneof![
+        30 => (lines(), 0u8..MAX_CONTEXTS as u8).prop_map(|(lines, ctx)| Op::Cbcast { lines, ctx }),
+        5 => (lines(), 0u8..MAX_CONTEXTS as u8, z_fbref(), 0u8..2)
+            .prop_map(|(lines, ctx, fb, bank)| Op::Sbcb { lines, ctx, fb, bank }),
+        2 => (lines(), 0u8..MAX_CONTEXTS as u8, z_fbref())
+            .prop_map(|(lines, ctx, fb)| Op::Dbcb { lines, ctx, fb }),
+        4 => (0u8..2, 0u8..2, 0u16..64, 0u16..DATA_WORDS as u16, 1u16..12)
+            .prop_map(|(set, bank, entry, off, words)| Op::Ldfb { set, bank, entry, off, words }),
+        1 => (0u8..2, 0u8..2, 0u16..64, 0u16..32, 1u16..8)
+            .prop_map(|(set, bank, entry, off, words)| Op::Stfb { set, bank, entry, off, words }),
+        3 => any::<u16>().prop_map(|c| Op::Zclr { colour: c & 0x7fff }),
+        3 => (any::<bool>(), result_reg(), 0u16..66)
+            .prop_map(|(colour, rd, addr)| Op::Zrd { colour, rd, addr }),
+        1 => Just(Op::Dwait),
+        1 => (0u8..8, rowcol(), 0u8..2, 0u8..2, 0u16..64)
+            .prop_map(|(line, rc, set, bank, addr)| Op::Wfbi { line, rc, set, bank, addr }),
+        1 => Just(Op::Nop),
+        1 => (result_reg(), 0u8..8, 0u8..8).prop_map(|(rd, row, col)| Op::Rcrisc { rd, row, col }),
+    ]
+}
+
+/// A body operation of a Z-buffer-heavy program: 7 in 20 a counted loop (as [`op`]).
+pub fn z_op() -> impl Strategy<Value = Op> {
+    (
+        prop::collection::vec(z_leaf_op(), 1..6),
+        prop::option::weighted(0.35, 1u8..9),
+    )
+        .prop_map(|(mut body, n)| match n {
+            Some(n) => Op::Loop { n, body },
+            None => body.swap_remove(0),
+        })
+}
+
+/// A Z-buffer-heavy program: [`z_context`]s, FB data of small coordinates (-1..9 in each
+/// half-word) and a body of [`z_op`]s after a `dwait` (the contexts are loaded first).
+pub fn z_program(ops: std::ops::Range<usize>) -> impl Strategy<Value = RandProgram> {
+    let blocks = || {
+        (
+            z_role(0),
+            z_role(1),
+            z_role(2),
+            z_role(3),
+            z_role(4),
+            z_role(5),
+            z_role(6),
+            z_role(7),
+            1..=MAX_CONTEXTS,
+        )
+            .prop_map(|(a, b, c, d, e, f, g, h, n)| {
+                let mut v = vec![a, b, c, d, e, f, g, h];
+                v.truncate(n);
+                v
+            })
+    };
+    (
+        prop::collection::vec(z_op(), ops),
+        blocks(),
+        blocks(),
+        any::<u64>(),
+    )
+        .prop_map(|(mut body, row, col, seed)| {
+            body.insert(0, Op::Dwait);
+            let small = |h: u32| ((h % 11) as i32 - 1) as u32 & 0xffff;
+            let data = data_words(seed)
+                .into_iter()
+                .map(|w| {
+                    if seed == 0 {
+                        0
+                    } else {
+                        small(w & 0xffff) | small(w >> 16) << 16
+                    }
+                })
+                .collect();
+            RandProgram {
+                row,
+                col,
+                data,
+                body,
+            }
         })
 }
 
@@ -611,9 +814,7 @@ impl RandProgram {
 // Campaigns
 // ------------------------------------------------------------------------------------------
 
-use crate::lockstep::{
-    write_divergence_waves, Divergence, Lockstep, RtlSetup, Verdict, WaveOptions,
-};
+use crate::lockstep::{write_divergence_waves, Divergence, Lockstep, RtlSetup, WaveOptions};
 use proptest::test_runner::{Config as PtConfig, RngAlgorithm, TestError, TestRng, TestRunner};
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
@@ -636,84 +837,8 @@ impl std::fmt::Display for CaseFailure {
     }
 }
 
-/// What a passing program exercised (summed over a campaign): the model's counters.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Coverage {
-    pub broadcasts: u64,
-    pub fb_broadcasts: u64,
-    pub fb_line_writes: u64,
-    pub executed: u64,
-    pub predicated_off: u64,
-    pub slept: u64,
-    pub woken: u64,
-    pub dma_words: u64,
-    pub z_writes: u64,
-    pub z_rejects: u64,
-    pub z_clears: u64,
-    /// Cycles with both Z ports on the same pixel.
-    pub z_same_pixel: u64,
-    pub fb_interlock_stalls: u64,
-}
-
-impl Coverage {
-    fn add(&mut self, r: &model::sim::RunReport, same_pixel: u64) {
-        let m = &r.counters.module;
-        self.broadcasts += m.broadcasts;
-        self.fb_broadcasts += m.fb_broadcasts;
-        self.fb_line_writes += m.fb_line_writes;
-        self.executed += m.cells.executed;
-        self.predicated_off += m.cells.predicated_off;
-        self.slept += m.cells.slept;
-        self.woken += m.cells.woken;
-        self.dma_words += m.dma.ldctx_words + m.dma.ldfb_words + m.dma.stfb_words;
-        self.z_writes += m.z.writes[0] + m.z.writes[1];
-        self.z_rejects += m.z.rejects[0] + m.z.rejects[1];
-        self.z_clears += m.z.clears;
-        self.z_same_pixel += same_pixel;
-        self.fb_interlock_stalls += r.counters.risc.stalls.fb_interlock;
-    }
-}
-
-impl Coverage {
-    fn add_all(&mut self, o: &Coverage) {
-        self.broadcasts += o.broadcasts;
-        self.fb_broadcasts += o.fb_broadcasts;
-        self.fb_line_writes += o.fb_line_writes;
-        self.executed += o.executed;
-        self.predicated_off += o.predicated_off;
-        self.slept += o.slept;
-        self.woken += o.woken;
-        self.dma_words += o.dma_words;
-        self.z_writes += o.z_writes;
-        self.z_rejects += o.z_rejects;
-        self.z_clears += o.z_clears;
-        self.z_same_pixel += o.z_same_pixel;
-        self.fb_interlock_stalls += o.fb_interlock_stalls;
-    }
-}
-
-impl std::fmt::Display for Coverage {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(
-            f,
-            "broadcasts {} ({} FB), wfb {}, cell ops {} (+{} predicated off), slept {}, woken {}, \
-             DMA words {}, Z writes {} (rejects {}, same-pixel pairs {}), zclr {}, FB interlock stalls {}",
-            self.broadcasts,
-            self.fb_broadcasts,
-            self.fb_line_writes,
-            self.executed,
-            self.predicated_off,
-            self.slept,
-            self.woken,
-            self.dma_words,
-            self.z_writes,
-            self.z_rejects,
-            self.z_same_pixel,
-            self.z_clears,
-            self.fb_interlock_stalls
-        )
-    }
-}
+pub use crate::coverage::Coverage;
+use crate::coverage::Observer;
 
 /// One program in lockstep: the cycles run and what they exercised, or why it failed.
 pub fn check(
@@ -725,13 +850,34 @@ pub fn check(
     let image = prog.image().map_err(|e| err(format!("assembler: {e}")))?;
     let cfg = config();
     let mut ls = Lockstep::new(&image, &cfg, setup).map_err(|e| err(e.to_string()))?;
-    match ls.run(max_cycles).map_err(|e| err(e.to_string()))? {
-        Verdict::Agree(r) => {
-            let mut c = Coverage::default();
-            c.add(&r, ls.same_pixel_pairs());
-            Ok((r.cycles, c))
+    let mut obs = Observer::new();
+    while !ls.halted() && ls.cycle() < max_cycles {
+        obs.before(ls.model());
+        let div = ls.step(true).map_err(|e| err(e.to_string()))?;
+        obs.after(ls.model());
+        if let Some(d) = div {
+            return Err(CaseFailure::Diverged(Box::new(d)));
         }
-        Verdict::Diverged(d) => Err(CaseFailure::Diverged(d)),
+    }
+    let r = ls.report(max_cycles);
+    Ok((r.cycles, obs.finish(&r)))
+}
+
+/// Which programs a campaign generates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Focus {
+    /// Half [`program`], half [`z_program`].
+    #[default]
+    Mixed,
+    /// Only [`z_program`].
+    Zbuffer,
+}
+
+/// The programs of a campaign with `focus`.
+pub fn focused_program(focus: Focus, ops: std::ops::Range<usize>) -> BoxedStrategy<RandProgram> {
+    match focus {
+        Focus::Mixed => prop_oneof![1 => program(ops.clone()), 1 => z_program(ops)].boxed(),
+        Focus::Zbuffer => z_program(ops).boxed(),
     }
 }
 
@@ -747,6 +893,7 @@ pub struct CampaignOptions {
     pub out: PathBuf,
     /// Shrinking steps at most (each one is a lockstep run).
     pub max_shrink_iters: u32,
+    pub focus: Focus,
 }
 
 impl Default for CampaignOptions {
@@ -759,6 +906,7 @@ impl Default for CampaignOptions {
             ops: 1..90,
             out: PathBuf::from("waves"),
             max_shrink_iters: 256,
+            focus: Focus::Mixed,
         }
     }
 }
@@ -771,6 +919,8 @@ pub struct Failure {
     pub program: RandProgram,
     /// `.s` file written (its `.ctx` is next to it).
     pub file: Option<PathBuf>,
+    /// The divergence of the minimal program (none for an error).
+    pub divergence: Option<Box<Divergence>>,
 }
 
 /// Counts of a campaign: programs and lockstep cycles (shrinking runs included).
@@ -806,7 +956,7 @@ pub fn campaign(
     let (programs, cycles, stopped) = (Cell::new(0u64), Cell::new(0u64), Cell::new(false));
     let coverage = Cell::new(Coverage::default());
     let max_cycles = opts.max_cycles;
-    let result = runner.run(&program(opts.ops.clone()), |p| {
+    let result = runner.run(&focused_program(opts.focus, opts.ops.clone()), |p| {
         if should_stop() {
             stopped.set(true);
             return Ok(());
@@ -816,7 +966,7 @@ pub fn campaign(
         if let Ok((c, cov)) = &r {
             cycles.set(cycles.get() + c);
             let mut t = coverage.get();
-            t.add_all(cov);
+            t.add(cov);
             coverage.set(t);
         }
         progress(programs.get(), cycles.get());
@@ -835,6 +985,7 @@ pub fn campaign(
         Err(TestError::Fail(_, prog)) => {
             let name = format!("fuzz-equiv-seed{}", opts.seed);
             let file = prog.write(&opts.out, &name).ok();
+            let mut divergence = None;
             let report = match check(&prog, max_cycles, setup) {
                 Err(CaseFailure::Diverged(mut d)) => {
                     let w = WaveOptions {
@@ -848,7 +999,9 @@ pub fn campaign(
                             Err(e) => return failed(out, format!("{d}waves: {e}"), prog, file),
                         }
                     }
-                    d.to_string()
+                    let text = d.to_string();
+                    divergence = Some(d);
+                    text
                 }
                 Err(e) => e.to_string(),
                 Ok(_) => "the failure did not reproduce on the minimal program".into(),
@@ -857,6 +1010,7 @@ pub fn campaign(
                 report,
                 program: prog,
                 file,
+                divergence,
             });
         }
         Err(TestError::Abort(why)) => {
@@ -869,6 +1023,7 @@ pub fn campaign(
                     body: vec![],
                 },
                 file: None,
+                divergence: None,
             });
         }
     }
@@ -885,6 +1040,7 @@ fn failed(
         report,
         program,
         file,
+        divergence: None,
     });
     c
 }

@@ -5,16 +5,20 @@
 use super::CliError;
 use std::path::PathBuf;
 use testbench::progress::{install_interrupt_handler, interrupted, Progress};
-use testbench::randprog::{campaign, CampaignOptions};
+use testbench::randprog::{campaign, CampaignOptions, Focus};
 
 /// Lockstep fuzzing of the RTL against the model with random programs.
 ///
 /// Each case is a random program: contexts with every op, source, shift, predicate and
 /// sleep/wake, and a TinyRISC body of broadcasts in all modes, DMA transfers, FB writes,
-/// read-backs, Z-buffer writes and bounded loops. Prints the counts at the end.
+/// read-backs, Z-buffer writes and bounded loops; a third of them (all with --focus
+/// zbuffer) Z-buffer-heavy. Prints the counts and the coverage at the end: Z writes,
+/// same-pixel pairs, forwarding hits, ties, FB-interlock stalls, and the context ops and
+/// mux sources never executed.
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:
   morpho fuzz-equiv --cases 1000 --seed 7
+  morpho fuzz-equiv --cases 100 --focus zbuffer
   morpho fuzz-equiv --cases 50 --max-cycles 5000 --out build/fuzz")]
 pub struct Args {
     /// Number of random programs
@@ -29,9 +33,19 @@ pub struct Args {
     #[arg(long, value_name = "C", default_value_t = 20_000)]
     max_cycles: u64,
 
+    /// Which programs: mixed (a third Z-buffer-heavy) or zbuffer (all)
+    #[arg(long, value_enum, default_value = "mixed")]
+    focus: FocusArg,
+
     /// Folder for the minimal failing program and its waves
     #[arg(long, value_name = "DIR", default_value = "waves")]
     out: PathBuf,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum FocusArg {
+    Mixed,
+    Zbuffer,
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
@@ -44,6 +58,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
         seed: args.seed,
         max_cycles: args.max_cycles,
         out: args.out.clone(),
+        focus: match args.focus {
+            FocusArg::Mixed => Focus::Mixed,
+            FocusArg::Zbuffer => Focus::Zbuffer,
+        },
         ..CampaignOptions::default()
     };
     let bar = Progress::new(args.cases as u64, "programs", "fuzz-equiv");
