@@ -10,6 +10,8 @@ pub mod context_memory;
 pub mod decode;
 pub mod dma;
 pub mod export;
+#[cfg(feature = "fault-injection")]
+pub mod fault;
 pub mod frame_buffer;
 pub mod harness;
 pub mod ram;
