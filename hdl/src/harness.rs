@@ -16,9 +16,10 @@
 //!
 //! VCD: [`RtlModule::trace_to`] writes the shared architectural names of
 //! docs/architecture.md §6 with the model's writer ([`model::sim::wave::Wave`]) fed from
-//! these snapshots, so the model's and the RTL's traces diff directly; [`RtlModule::dump_to`] writes rust-hdl's
-//! full dump of every signal (two samples per cycle: clock low at 10t ns, high at 10t+5 ns,
-//! the timing of `eda::Testbench`, so the Verilog simulators' dumps diff against it).
+//! these snapshots, so the model's and the RTL's traces diff directly;
+//! [`RtlModule::dump_to`] writes rust-hdl's full dump of every signal (two samples per
+//! cycle: clock low at 10t ns, high at 10t+5 ns, the timing of `eda::Testbench`, so the
+//! Verilog simulators' dumps diff against it).
 
 use crate::reconfigurable_module::ReconfigurableModule;
 use crate::{export, ConfigError, RtlConfig};

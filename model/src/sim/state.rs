@@ -61,7 +61,9 @@ const fn same(a: &str, b: &str) -> bool {
 /// `"r"[0 1 … 15]: width = |s, k| value;` for an indexed family (`r0` … `r15`).
 macro_rules! signals {
     (@rows [$($row:expr,)*]) => { &[$($row,)*] };
-    (@rows [$($row:expr,)*] $stem:literal [$($k:literal)*]: $w:literal = |$s:ident, $i:ident| $get:expr; $($rest:tt)*) => {
+    (@rows [$($row:expr,)*]
+        $stem:literal [$($k:literal)*]: $w:literal = |$s:ident, $i:ident| $get:expr; $($rest:tt)*
+    ) => {
         signals!(@rows [$($row,)* $(Signal {
             name: concat!($stem, $k),
             width: $w,
