@@ -14,6 +14,7 @@ pub const LINKS: usize = 14;
 
 /// The index of an interconnect source of mux A in [`Buses::links`] (the order of [`LINKS`]),
 /// `None` for a register, FBA or OUT.
+#[inline(always)]
 pub const fn link_a(s: SrcA) -> Option<usize> {
     match s {
         SrcA::North => Some(0),
@@ -29,6 +30,7 @@ pub const fn link_a(s: SrcA) -> Option<usize> {
 }
 
 /// [`link_a`] for mux B (whose links are N, S, E, W).
+#[inline(always)]
 pub const fn link_b(s: SrcB) -> Option<usize> {
     match s {
         SrcB::North => Some(0),
