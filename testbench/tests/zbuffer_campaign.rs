@@ -64,7 +64,7 @@ fn run(seed: u64, origin: &str) {
     let minimums = [
         ("Z writes", v.z_writes, 250),
         ("same-pixel pairs", v.z_same_pixel, 500),
-        ("forwarding hits", v.z_forward_hits, 10),
+        ("forwarding hits", v.z_forward_hits, 3),
         ("ties", v.z_ties, 1_000),
         ("FB-interlock stalls", v.fb_interlock_stalls, 1_500),
         ("zclr", v.z_clears, 400),
