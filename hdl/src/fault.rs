@@ -6,8 +6,6 @@
 //! by rewriting what the buggy line would have driven (a flip-flop input, a RAM port, a
 //! decoder input); the logic itself, and so the exported Verilog, is always the correct one.
 
-use crate::reconfigurable_module::ReconfigurableModule;
-
 /// A simulated one-line bug.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum Fault {
@@ -106,29 +104,4 @@ impl FaultSet {
     pub fn is_empty(self) -> bool {
         self.0 == 0
     }
-}
-
-/// Arm `f` in every instance of its block (a design bug is in every copy of the module).
-pub(crate) fn arm(m: &mut ReconfigurableModule, f: Fault) {
-    match f.block() {
-        "ZBuffer" => m.zbuf._faults.insert(f),
-        "FrameBuffer" => m.fb._faults.insert(f),
-        "Dma" => m.dma._faults.insert(f),
-        "ContextMemory" => m.cm._faults.insert(f),
-        _ => {
-            for c in m.array.cells.iter_mut() {
-                c.arm_fault(f);
-            }
-        }
-    }
-}
-
-/// Arm the faults of `pending` due at `cycle` (armed at the start of that cycle).
-pub(crate) fn arm_due(pending: &mut Vec<(u64, Fault)>, cycle: u64, m: &mut ReconfigurableModule) {
-    pending.retain(|&(at, f)| {
-        if cycle >= at {
-            arm(m, f);
-        }
-        cycle < at
-    });
 }

@@ -140,7 +140,7 @@ impl RtlModule {
             }
         }
         #[cfg(feature = "fault-injection")]
-        crate::fault::arm_due(&mut self.faults, self.cycle, &mut self.uut);
+        arm_due(&mut self.faults, self.cycle, &mut self.uut);
         let u = &mut *self.uut;
         // 1. Memory port (registered state).
         let (addr, re, we, wdata) = (
@@ -427,4 +427,35 @@ impl Snapshot for RtlModule {
     fn status(&self) -> Status {
         RtlModule::status(self)
     }
+}
+
+#[cfg(feature = "fault-injection")]
+/// Arm `f` in every instance of its block (a design bug is in every copy of the module).
+fn arm(m: &mut ReconfigurableModule, f: crate::fault::Fault) {
+    match f.block() {
+        "ZBuffer" => m.zbuf._faults.insert(f),
+        "FrameBuffer" => m.fb._faults.insert(f),
+        "Dma" => m.dma._faults.insert(f),
+        "ContextMemory" => m.cm._faults.insert(f),
+        _ => {
+            for c in m.array.cells.iter_mut() {
+                c.arm_fault(f);
+            }
+        }
+    }
+}
+
+#[cfg(feature = "fault-injection")]
+/// Arm the faults of `pending` due at `cycle` (armed at the start of that cycle).
+fn arm_due(
+    pending: &mut Vec<(u64, crate::fault::Fault)>,
+    cycle: u64,
+    m: &mut ReconfigurableModule,
+) {
+    pending.retain(|&(at, f)| {
+        if cycle >= at {
+            arm(m, f);
+        }
+        cycle < at
+    });
 }
