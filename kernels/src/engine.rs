@@ -16,8 +16,10 @@ pub enum Engine {
     Model,
     /// The kernel on the RTL (model TinyRISC driving the RTL module).
     Rtl,
-    /// Both, compared cycle by cycle.
+    /// Both run apart, compared at the end (cycles, Z-buffer).
     Both,
+    /// Both in per-cycle lockstep, every block compared every cycle.
+    Lockstep,
     /// The scene crate's f64 renderer only.
     Reference,
 }

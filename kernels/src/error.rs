@@ -28,6 +28,9 @@ pub enum KernelError {
     /// `--engine both`: the model and the RTL disagree.
     #[error("model and RTL differ: {0}")]
     Mismatch(String),
+    /// `--engine lockstep`: the first divergence, its full report.
+    #[error("{0}")]
+    Diverged(String),
     /// An engine outside this crate failed (the RTL).
     #[error("{0}")]
     Engine(String),

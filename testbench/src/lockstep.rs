@@ -275,6 +275,17 @@ impl Lockstep {
     pub fn memory(&self) -> &Memory {
         &self.drv.mem
     }
+    /// The shared memory, e.g. to write a kernel chunk's data before a [`Lockstep::restart`].
+    pub fn memory_mut(&mut self) -> &mut Memory {
+        &mut self.drv.mem
+    }
+
+    /// Restarts the TinyRISC at the image's entry (the next kernel chunk); both modules, the
+    /// memory, the cycle count and the command history carry on. Returns the old TinyRISC
+    /// (its counters).
+    pub fn restart(&mut self) -> TinyRisc {
+        self.drv.restart()
+    }
 
     /// The model's report of the run so far (the format of `morpho run --engine model`).
     pub fn report(&self, max_cycles: u64) -> RunReport {
@@ -569,18 +580,66 @@ pub fn write_divergence_waves(
     cycle: u64,
     opts: &WaveOptions,
 ) -> Result<Vec<PathBuf>, LockstepError> {
+    write_chunked_divergence_waves(image, cfg, setup, &Chunks::default(), cycle, opts)
+}
+
+/// The data of a chunked run (the render kernel): before run `i`, `data[i]` is written at
+/// `base`, and every run after the first restarts the TinyRISC ([`Lockstep::restart`]).
+/// No data: one run of the image as loaded.
+#[derive(Clone, Debug, Default)]
+pub struct Chunks {
+    pub base: u32,
+    pub data: Vec<Vec<u32>>,
+}
+
+impl Chunks {
+    /// Writes run `i`'s data into `mem`; false if it does not fit.
+    pub fn load(&self, i: usize, mem: &mut Memory) -> bool {
+        let words = self.data.get(i).map(|d| &d[..]).unwrap_or(&[]);
+        (0u32..)
+            .zip(words)
+            .all(|(k, w)| mem.set(self.base.wrapping_add(k), *w))
+    }
+}
+
+/// [`write_divergence_waves`] for a run in `chunks`, replayed chunk by chunk.
+pub fn write_chunked_divergence_waves(
+    image: &MemoryImage,
+    cfg: &Config,
+    setup: Option<&RtlSetup>,
+    chunks: &Chunks,
+    cycle: u64,
+    opts: &WaveOptions,
+) -> Result<Vec<PathBuf>, LockstepError> {
     std::fs::create_dir_all(&opts.dir)
         .map_err(|e| LockstepError::Vcd(format!("{}: {e}", opts.dir.display())))?;
     let mp = opts.dir.join(format!("{}.model.vcd", opts.name));
     let rp = opts.dir.join(format!("{}.rtl.vcd", opts.name));
     let mut ls = Lockstep::new(image, cfg, setup)?;
-    let start = cycle.saturating_sub(opts.window);
-    while ls.cycle() < start && !ls.halted() {
-        ls.step(false)?;
+    let (start, end) = (cycle.saturating_sub(opts.window), cycle + 2);
+    let mut tracing = false;
+    for i in 0..chunks.data.len().max(1) {
+        if i > 0 {
+            ls.restart();
+        }
+        if !chunks.load(i, ls.memory_mut()) {
+            return Err(LockstepError::Input(format!(
+                "chunk {i} does not fit the memory"
+            )));
+        }
+        while ls.cycle() < end && !ls.halted() {
+            if !tracing && ls.cycle() >= start {
+                ls.trace_to(&mp, &rp)?;
+                tracing = true;
+            }
+            ls.step(false)?;
+        }
+        if ls.cycle() >= end {
+            break;
+        }
     }
-    ls.trace_to(&mp, &rp)?;
-    while ls.cycle() < cycle + 2 && !ls.halted() {
-        ls.step(false)?;
+    if !tracing {
+        ls.trace_to(&mp, &rp)?;
     }
     ls.finish()?;
     Ok(vec![mp, rp])

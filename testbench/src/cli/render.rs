@@ -8,7 +8,9 @@ use kernels::render::{FrontOptions, ReportOptions};
 use kernels::{Engine as KEngine, KernelError, RenderOptions, Strategy};
 use scene::{Projection, Shading};
 use std::path::{Path, PathBuf};
+use testbench::lockstep::WaveOptions;
 use testbench::progress::{self, Progress};
+use testbench::render_lockstep::LockstepEngine;
 use testbench::render_rtl::{BothEngine, RtlEngine};
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -19,6 +21,10 @@ pub enum Engine {
     Rtl,
     /// The model and the RTL on the same data; fails unless image, Z-buffer and cycles match
     Both,
+    /// The model and the RTL in per-cycle lockstep (every block compared every cycle, at RTL
+    /// speed); the first divergence stops the render (exit 1) with its report and VCDs of
+    /// both engines around it in waves/
+    Lockstep,
     /// The scene crate's f64 reference renderer only
     Reference,
 }
@@ -81,6 +87,10 @@ pub struct Args {
     /// two files, FILE with .model.vcd and .rtl.vcd extensions
     #[arg(long, value_name = "FILE")]
     vcd: Option<PathBuf>,
+
+    /// Lockstep: cycles before a divergence to include in its VCDs (waves/SCENE.*.vcd)
+    #[arg(long, value_name = "N", default_value_t = 200)]
+    vcd_window: u64,
 
     /// Write the report as JSON to FILE (`-` for stdout instead of the text summary)
     #[arg(long, value_name = "FILE")]
@@ -224,7 +234,50 @@ fn kernel_error(e: KernelError) -> CliError {
         KernelError::Sim(e) => CliError::Internal(format!("simulation: {e}")),
         KernelError::Mismatch(m) => CliError::Internal(format!("model and RTL differ: {m}")),
         KernelError::Engine(m) => CliError::Internal(m),
+        // As `morpho run --engine lockstep`: a divergence is a finding, exit 1.
+        KernelError::Diverged(m) => CliError::input(m),
         other => CliError::input(other.to_string()),
+    }
+}
+
+/// Options that only some engines take.
+fn check_engine_options(args: &Args) -> Result<(), CliError> {
+    if args.profile && matches!(args.engine, Engine::Rtl | Engine::Both | Engine::Lockstep) {
+        return Err(CliError::Usage(
+            "--profile attributes model cycles: use it with --engine model".into(),
+        ));
+    }
+    if args.vcd.is_some() && args.engine == Engine::Lockstep {
+        return Err(CliError::Usage(
+            "--vcd is for the model, rtl and both engines; lockstep writes waves/ on a \
+             divergence (see --vcd-window)"
+                .into(),
+        ));
+    }
+    Ok(())
+}
+
+/// Where `--engine lockstep` writes a divergence's VCDs: waves/SCENE.{model,rtl}.vcd, the
+/// scene's name with anything but letters, digits, `-` and `_` made `-`.
+fn divergence_waves(args: &Args) -> WaveOptions {
+    let stem = Path::new(&args.scene)
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "render".into());
+    let name = stem
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                c
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    WaveOptions {
+        dir: PathBuf::from("waves"),
+        name,
+        window: args.vcd_window,
     }
 }
 
@@ -278,11 +331,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     }
     let opts = render_options(&args, projection, shading);
     kernels::format::check_frac_bits(args.frac_bits).map_err(CliError::Usage)?;
-    if args.profile && matches!(args.engine, Engine::Rtl | Engine::Both) {
-        return Err(CliError::Usage(
-            "--profile attributes model cycles: use it with --engine model".into(),
-        ));
-    }
+    check_engine_options(&args)?;
     // Output folders first, so a long render is not lost to a missing directory.
     for p in [&args.png, &args.reference_png, &args.vcd]
         .into_iter()
@@ -298,15 +347,17 @@ pub fn run(args: Args) -> Result<(), CliError> {
         (Some(p), Engine::Model | Engine::Rtl) => vec![p.clone()],
         _ => Vec::new(),
     };
+    let waves = divergence_waves(&args);
     progress::install_interrupt_handler();
     let bar = Progress::spinner("cycles", "render");
     let engine = args.engine;
     let mut factory = |setup: &kernels::engine::EngineSetup| -> Result<Box<dyn kernels::engine::KernelEngine>, KernelError> {
-        if matches!(engine, Engine::Rtl | Engine::Both) {
+        if matches!(engine, Engine::Rtl | Engine::Both | Engine::Lockstep) {
             bar.set_message("building the RTL module");
         }
         Ok(match engine {
             Engine::Rtl => Box::new(RtlEngine::new(setup)?),
+            Engine::Lockstep => Box::new(LockstepEngine::new(setup, None, Some(waves.clone()))?),
             Engine::Both => Box::new(BothEngine::new(
                 setup,
                 vcds.first().cloned(),
@@ -366,11 +417,14 @@ fn write_results(
         }
         None => write_output(None, out.report.summary().as_bytes())?,
     }
-    if args.engine == Engine::Both {
+    if matches!(args.engine, Engine::Both | Engine::Lockstep) {
         // Reaching here means the engines agreed.
         let k = out.report.kernel.as_ref().map(|k| k.cycles).unwrap_or(0);
-        let msg =
-            format!("model and RTL agree: identical image, Z-buffer and cycle count ({k} cycles)");
+        let msg = if args.engine == Engine::Both {
+            format!("model and RTL agree: identical image, Z-buffer and cycle count ({k} cycles)")
+        } else {
+            format!("model and RTL agree in lockstep: every block, every cycle ({k} cycles)")
+        };
         // Keep stdout pure JSON with `--json -`.
         if json_stdout {
             eprintln!("{msg}");
@@ -419,6 +473,7 @@ fn render_options(args: &Args, projection: Projection, shading: Shading) -> Rend
             Engine::Model => KEngine::Model,
             Engine::Rtl => KEngine::Rtl,
             Engine::Both => KEngine::Both,
+            Engine::Lockstep => KEngine::Lockstep,
             Engine::Reference => KEngine::Reference,
         },
         front: FrontOptions {
