@@ -1,6 +1,6 @@
 //! Ctrl-C (SIGINT) stops `morpho render` cleanly: a message, exit status 130 and a valid,
-//! closed VCD. Cost: about 5 s (an RTL run interrupted once its VCD is being written, and a
-//! model run interrupted after a moment).
+//! closed VCD. Cost: about 8 s (an RTL run interrupted once its VCD is being written, a
+//! model run and a lockstep run interrupted after a moment).
 
 mod cli_common;
 use cli_common::*;
@@ -89,4 +89,31 @@ fn ctrl_c_stops_a_model_render() {
     );
     assert_eq!(code, 130, "{stderr}");
     assert!(stderr.contains("interrupted after"), "{stderr}");
+}
+
+#[test]
+fn ctrl_c_stops_a_lockstep_render() {
+    let t0 = Instant::now();
+    // ~90 k cycles of lockstep (about 20 s), interrupted after a moment.
+    let (code, stderr) = interrupt(
+        &[
+            "render",
+            "builtin:icosphere:2",
+            "--engine",
+            "lockstep",
+            "--size",
+            "128x128",
+            "--no-compare",
+        ],
+        || t0.elapsed() > Duration::from_millis(2500),
+    );
+    assert_eq!(code, 130, "{stderr}");
+    let cycles: u64 = stderr
+        .split("interrupted after ")
+        .nth(1)
+        .and_then(|t| t.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("{stderr}"));
+    // Stopped at a poll point (every 1024 lockstep cycles).
+    assert!(cycles > 0 && cycles % 1024 == 0, "{stderr}");
 }
