@@ -26,15 +26,15 @@ pub trait Driven {
 
 impl Driven for RtlModule {
     type Error = RtlError;
+    /// The registered outputs as [`RtlModule::status`] reads them; the per-cycle ones
+    /// (`rd_data` and the memory port) are 0 before the cycle runs.
     fn pre_status(&self) -> Status {
-        let u = self.design();
         Status {
-            dma_busy: u.dma_busy.val(),
-            dma_set: u.dma_set.val() as u8,
-            dma_is_fb: u.dma_is_fb.val(),
-            array_busy: u.array_busy.val(),
-            zclr_busy: u.zclr_busy.val(),
-            ..Status::default()
+            rd_data: 0,
+            mem_addr: 0,
+            mem_we: false,
+            mem_wdata: 0,
+            ..self.status()
         }
     }
     fn drive(&mut self, cmd: &Command, port: &mut Port) -> Result<Status, RtlError> {
