@@ -50,6 +50,11 @@ pub enum RtlError {
     Vcd(#[from] std::io::Error),
 }
 
+/// Test-only (feature `fault-injection`): `CYCLE` makes every new [`RtlModule`] panic at the
+/// start of that cycle ([`RtlModule::inject_panic`]).
+#[cfg(feature = "fault-injection")]
+pub const PANIC_AT_VAR: &str = "MORPHO_FAULT_RTL_PANIC_AT";
+
 pub struct RtlModule {
     cfg: RtlConfig,
     uut: Box<ReconfigurableModule>,
@@ -63,6 +68,9 @@ pub struct RtlModule {
     /// Faults to arm at the start of a cycle ([`RtlModule::inject`]).
     #[cfg(feature = "fault-injection")]
     faults: Vec<(u64, crate::fault::Fault)>,
+    /// Cycle at whose start the simulation panics ([`RtlModule::inject_panic`]).
+    #[cfg(feature = "fault-injection")]
+    panic_at: Option<u64>,
 }
 
 impl RtlModule {
@@ -80,6 +88,10 @@ impl RtlModule {
             fault: None,
             #[cfg(feature = "fault-injection")]
             faults: Vec::new(),
+            #[cfg(feature = "fault-injection")]
+            panic_at: std::env::var(PANIC_AT_VAR)
+                .ok()
+                .and_then(|v| v.parse().ok()),
         };
         m.settle("reset")?;
         Ok(m)
@@ -141,6 +153,10 @@ impl RtlModule {
         }
         #[cfg(feature = "fault-injection")]
         arm_due(&mut self.faults, self.cycle, &mut self.uut);
+        #[cfg(feature = "fault-injection")]
+        if self.panic_at == Some(self.cycle) {
+            panic!("injected test panic in RTL cycle {}", self.cycle);
+        }
         let u = &mut *self.uut;
         // 1. Memory port (registered state).
         let (addr, re, we, wdata) = (
@@ -214,6 +230,14 @@ impl RtlModule {
     #[cfg(feature = "fault-injection")]
     pub fn inject(&mut self, fault: crate::fault::Fault, at: u64) {
         self.faults.push((at, fault));
+    }
+
+    /// Test-only: the simulation panics at the start of cycle `at` (lockstep reports an
+    /// engine's panic as a finding). A module also arms it from the environment variable
+    /// [`PANIC_AT_VAR`] when it is built, for tests of the command line.
+    #[cfg(feature = "fault-injection")]
+    pub fn inject_panic(&mut self, at: u64) {
+        self.panic_at = Some(at);
     }
 
     /// Like [`RtlModule::cycle`] with no command.

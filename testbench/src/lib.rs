@@ -2,6 +2,7 @@
 //! comparison, waveform diffing, random program generators, progress reporting).
 
 pub mod bench_engines;
+pub mod catch;
 pub mod coverage;
 pub mod drive;
 pub mod lockstep;

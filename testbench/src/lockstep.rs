@@ -12,8 +12,11 @@
 //! entries either engine wrote. CM and FB are compared in full in cycles that can write
 //! them (DMA busy, wfb/wfbi commit, zclr), and everything in full every [`FULL_EVERY`]
 //! cycles and at the end. Each state is compared whole; the first difference, a
-//! [`Divergence`], is named by the state's table in `model::sim::state`.
+//! [`Divergence`], is named by the state's table in `model::sim::state`. An engine that
+//! panics or fails with a run-time error in a cycle is a finding too, reported the same way
+//! ([`EngineFailure`]).
 
+use crate::catch::catch;
 use crate::drive::{self, Driven, Driver, Fault, Port};
 use hdl::harness::{RtlError, RtlModule};
 use model::image::MemoryImage;
@@ -53,6 +56,8 @@ pub enum Block {
     Fb,
     /// Z-buffer contents.
     Zmem,
+    /// No state compared: an engine panicked or failed ([`Divergence::failure`]).
+    Engine,
 }
 
 impl fmt::Display for Block {
@@ -65,6 +70,7 @@ impl fmt::Display for Block {
             Block::Cm => "cm",
             Block::Fb => "fb",
             Block::Zmem => "zbuf-contents",
+            Block::Engine => "engine",
         })
     }
 }
@@ -98,23 +104,48 @@ pub struct Divergence {
     pub history: Vec<HistoryEntry>,
     /// VCDs written for the divergence (model, RTL), if any.
     pub waves: Vec<PathBuf>,
+    /// For [`Block::Engine`]: the engine that panicked or failed in the cycle.
+    pub failure: Option<EngineFailure>,
+}
+
+/// An engine that panicked or returned a run-time error in a cycle instead of finishing it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct EngineFailure {
+    /// `model`, `RTL`, or `TinyRISC` (the model's, which drives both).
+    pub engine: &'static str,
+    pub panicked: bool,
+    /// The panic's message and location, or the error.
+    pub message: String,
 }
 
 impl fmt::Display for Divergence {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(
-            f,
-            "lockstep divergence in cycle {} (pc {:#x}): {}",
-            self.cycle, self.pc, self.block
-        )?;
-        if let Some((r, c)) = self.cell {
-            write!(f, " rc_{r}_{c}")?;
+        if let Some(e) = &self.failure {
+            let how = if e.panicked {
+                "panicked"
+            } else {
+                "stopped with an error"
+            };
+            writeln!(
+                f,
+                "lockstep: the {} {how} in cycle {} (pc {:#x}): {}",
+                e.engine, self.cycle, self.pc, e.message
+            )?;
+        } else {
+            write!(
+                f,
+                "lockstep divergence in cycle {} (pc {:#x}): {}",
+                self.cycle, self.pc, self.block
+            )?;
+            if let Some((r, c)) = self.cell {
+                write!(f, " rc_{r}_{c}")?;
+            }
+            writeln!(
+                f,
+                " signal {}: model {:#x}, RTL {:#x}",
+                self.signal, self.model, self.rtl
+            )?;
         }
-        writeln!(
-            f,
-            " signal {}: model {:#x}, RTL {:#x}",
-            self.signal, self.model, self.rtl
-        )?;
         writeln!(f, "recent commands:")?;
         for h in &self.history {
             let text = if h.cmd.valid {
@@ -170,11 +201,23 @@ struct Both<'a> {
     rtl: &'a mut RtlModule,
     /// The RTL's outputs in the cycle.
     rtl_status: Status,
+    /// The cycle's command (for the report of a failure).
+    cmd: Option<Command>,
 }
 
 enum BothError {
-    Rtl(RtlError),
-    Model(ModuleError),
+    /// An engine panicked or failed: a finding.
+    Failed(EngineFailure),
+    /// The RTL's VCD could not be written.
+    Vcd(RtlError),
+}
+
+fn failed(engine: &'static str, panicked: bool, message: String) -> BothError {
+    BothError::Failed(EngineFailure {
+        engine,
+        panicked,
+        message,
+    })
 }
 
 impl Driven for Both<'_> {
@@ -183,18 +226,29 @@ impl Driven for Both<'_> {
         self.model.status()
     }
     fn drive(&mut self, cmd: &Command, port: &mut Port) -> Result<Status, BothError> {
-        let mem = port.memory();
-        self.rtl_status = self
-            .rtl
-            .cycle(cmd, &mut |addr, we, _| {
+        self.cmd = Some(*cmd);
+        let (mem, rtl) = (port.memory(), &mut *self.rtl);
+        let r = catch(|| {
+            rtl.cycle(cmd, &mut |addr, we, _| {
                 if we {
                     0
                 } else {
                     mem.get(addr).unwrap_or(0)
                 }
             })
-            .map_err(BothError::Rtl)?;
-        self.model.cycle(cmd, port).map_err(BothError::Model)
+        });
+        self.rtl_status = match r {
+            Ok(Ok(s)) => s,
+            Ok(Err(e @ RtlError::Vcd(_))) => return Err(BothError::Vcd(e)),
+            Ok(Err(e)) => return Err(failed("RTL", false, e.to_string())),
+            Err(p) => return Err(failed("RTL", true, p)),
+        };
+        let model = &mut *self.model;
+        match catch(|| model.cycle(cmd, port)) {
+            Ok(Ok(s)) => Ok(s),
+            Ok(Err(e)) => Err(failed("model", false, module_error(e))),
+            Err(p) => Err(failed("model", true, p)),
+        }
     }
 }
 
@@ -212,6 +266,8 @@ pub struct Lockstep {
     same_pixel: u64,
     /// The last [`Lockstep::run_until`] was stopped by its poll hook.
     interrupted: bool,
+    /// An engine failed ([`EngineFailure`]): its state is not to be trusted any more.
+    failed: bool,
 }
 
 fn mop(cmd: &Command) -> Option<Mop> {
@@ -246,6 +302,7 @@ impl Lockstep {
             wave: None,
             same_pixel: 0,
             interrupted: false,
+            failed: false,
         })
     }
 
@@ -308,8 +365,16 @@ impl Lockstep {
         Ok(())
     }
 
-    /// Final samples and flush of the VCDs.
+    /// Final samples and flush of the VCDs (after an engine's failure: as far as they go).
     pub fn finish(&mut self) -> Result<(), LockstepError> {
+        if self.failed {
+            let _ = catch(|| self.close_waves());
+            return Ok(());
+        }
+        self.close_waves()
+    }
+
+    fn close_waves(&mut self) -> Result<(), LockstepError> {
         if let Some(mut w) = self.wave.take() {
             w.finish(self.drv.cycle(), &self.drv.risc, &self.model)
                 .map_err(|e| LockstepError::Vcd(e.to_string()))?;
@@ -326,7 +391,9 @@ impl Lockstep {
         ))
     }
 
-    /// Run one cycle on both engines. With `compare`, returns the first difference.
+    /// Run one cycle on both engines. With `compare`, returns the first difference; an
+    /// engine's panic or run-time error is returned as a [`Block::Engine`] divergence (with
+    /// or without `compare`), after which the engines are not to be stepped again.
     /// Does nothing once the program has halted.
     pub fn step(&mut self, compare: bool) -> Result<Option<Divergence>, LockstepError> {
         if self.drv.risc.halted() {
@@ -342,19 +409,33 @@ impl Lockstep {
             model: &mut self.model,
             rtl: &mut self.rtl,
             rtl_status: Status::default(),
+            cmd: None,
         };
-        let beat = match self.drv.step(&mut both) {
-            Ok(b) => b,
-            Err(f) => {
-                return Err(match f {
-                    Fault::Module(BothError::Rtl(e)) => e.into(),
-                    Fault::Module(BothError::Model(e)) => self.input_error(module_error(e)),
-                    Fault::Risc(e) => self.input_error(risc_error(e)),
-                    Fault::Memory { addr, write } => self.input_error(format!(
+        let drv = &mut self.drv;
+        let stepped = catch(|| drv.step(&mut both));
+        let cmd = both.cmd;
+        let beat = match stepped {
+            Ok(Ok(b)) => b,
+            Err(p) => {
+                let e = EngineFailure {
+                    engine: "TinyRISC",
+                    panicked: true,
+                    message: p,
+                };
+                return Ok(Some(self.failure(cycle, pc, cmd, e)));
+            }
+            Ok(Err(f)) => {
+                return match f {
+                    Fault::Module(BothError::Failed(e)) => {
+                        Ok(Some(self.failure(cycle, pc, cmd, e)))
+                    }
+                    Fault::Module(BothError::Vcd(e)) => Err(e.into()),
+                    Fault::Risc(e) => Err(self.input_error(risc_error(e))),
+                    Fault::Memory { addr, write } => Err(self.input_error(format!(
                         "{} at address {addr:#x} outside memory",
                         if write { "DMA write" } else { "DMA read" }
-                    )),
-                })
+                    ))),
+                }
             }
         };
         let (cmd, pre, mst, rst) = (beat.cmd, beat.pre, beat.status, both.rtl_status);
@@ -393,7 +474,35 @@ impl Lockstep {
             rtl,
             history: self.history.iter().copied().collect(),
             waves: vec![],
+            failure: None,
         }))
+    }
+
+    /// The report of an engine's failure in `cycle` (with its command, if issued).
+    fn failure(
+        &mut self,
+        cycle: u64,
+        pc: u32,
+        cmd: Option<Command>,
+        e: EngineFailure,
+    ) -> Divergence {
+        self.failed = true;
+        let mut history: Vec<HistoryEntry> = self.history.iter().copied().collect();
+        if let Some(cmd) = cmd {
+            history.push(HistoryEntry { cycle, pc, cmd });
+        }
+        Divergence {
+            cycle,
+            pc,
+            block: Block::Engine,
+            cell: None,
+            signal: e.engine.to_string(),
+            model: 0,
+            rtl: 0,
+            history,
+            waves: vec![],
+            failure: Some(e),
+        }
     }
 
     /// Compare after a cycle: the first difference, in a fixed order (status, cells, DMA,
@@ -618,7 +727,7 @@ pub fn write_chunked_divergence_waves(
     let mut ls = Lockstep::new(image, cfg, setup)?;
     let (start, end) = (cycle.saturating_sub(opts.window), cycle + 2);
     let mut tracing = false;
-    for i in 0..chunks.data.len().max(1) {
+    'chunks: for i in 0..chunks.data.len().max(1) {
         if i > 0 {
             ls.restart();
         }
@@ -632,7 +741,10 @@ pub fn write_chunked_divergence_waves(
                 ls.trace_to(&mp, &rp)?;
                 tracing = true;
             }
-            ls.step(false)?;
+            if ls.step(false)?.is_some() {
+                // An engine's failure, reproduced: the waves end with it.
+                break 'chunks;
+            }
         }
         if ls.cycle() >= end {
             break;

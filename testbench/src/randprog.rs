@@ -823,8 +823,9 @@ use std::path::{Path, PathBuf};
 #[derive(Clone, Debug)]
 pub enum CaseFailure {
     Diverged(Box<Divergence>),
-    /// Assembler, model or RTL error: the generator made an invalid program, or a simulator
-    /// failed.
+    /// Assembler, TinyRISC or VCD error: the generator made an invalid program, or a file
+    /// could not be written (an engine's panic or run-time error is a [`Divergence`] with
+    /// its `failure`).
     Error(String),
 }
 
