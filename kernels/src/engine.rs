@@ -16,7 +16,8 @@ pub enum Engine {
     Model,
     /// The kernel on the RTL (model TinyRISC driving the RTL module).
     Rtl,
-    /// Both run apart, compared at the end (cycles, Z-buffer).
+    /// Both run apart, compared at each kernel run's end (cycles, TinyRISC registers,
+    /// memory, context memory, frame buffer, Z-buffer).
     Both,
     /// Both in per-cycle lockstep, every block compared every cycle.
     Lockstep,
@@ -160,6 +161,11 @@ impl ModelEngine {
     /// The machine, loaded and not yet run (for tests and `morpho bench`).
     pub fn into_machine(self) -> Machine {
         self.m
+    }
+
+    /// The machine as it stands (`--engine both` compares its end state with the RTL's).
+    pub fn machine(&self) -> &Machine {
+        &self.m
     }
 
     fn steps(&mut self, poll: &mut Poll) -> Result<(), KernelError> {

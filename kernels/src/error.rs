@@ -25,6 +25,9 @@ pub enum KernelError {
     /// Stopped by the progress hook (Ctrl-C) after this many cycles; waves are closed.
     #[error("interrupted after {0} cycles")]
     Interrupted(u64),
+    /// `--engine both`: the model did not halt within the cycle limit (the message names it).
+    #[error("{0}")]
+    NotHalted(String),
     /// `--engine both`: the model and the RTL disagree.
     #[error("model and RTL differ: {0}")]
     Mismatch(String),

@@ -2,7 +2,8 @@
 //! `ReconfigurableModule` through its command bus (docs/architecture.md §4.1), the run
 //! reported in the model engine's format. [`RtlDriver`] is the loop `morpho run --engine rtl`
 //! and `morpho render --engine rtl|both` share; [`RtlEngine`] and [`BothEngine`] plug it
-//! into `kernels::render_with` (docs/kernels.md §7).
+//! into `kernels::render_with` (docs/kernels.md §7). `--engine both` gives the RTL one cycle
+//! more than the model took (a hanging RTL stops there) and compares the end states.
 //!
 //! The module's counters are derived from what the RTL shows each cycle: commands, status,
 //! the cells' context registers, awake bits and flags, and the Z-buffer's latched requests and
@@ -18,7 +19,9 @@ use kernels::KernelError;
 use model::image::MemoryImage;
 use model::isa::{Context, Instr, RcOp};
 use model::sim::state::{CellState, Command};
-use model::sim::{Config, Memory, ModuleStats, RiscCounters, RiscError, RunReport};
+use model::sim::{
+    Config, Machine, Memory, ModuleStats, RiscCounters, RiscError, RunReport, TinyRisc,
+};
 use std::path::Path;
 
 /// Cycles between two polls of [`RtlDriver::run`]: a quarter second of RTL, so progress
@@ -70,8 +73,21 @@ impl RtlDriver {
         &mut self.drv.mem
     }
 
+    pub fn memory(&self) -> &Memory {
+        &self.drv.mem
+    }
+
+    pub fn risc(&self) -> &TinyRisc {
+        &self.drv.risc
+    }
+
     pub fn rtl(&self) -> &RtlModule {
         &self.rtl
+    }
+
+    /// The RTL module, e.g. for a test to arm a fault before the run.
+    pub fn rtl_mut(&mut self) -> &mut RtlModule {
+        &mut self.rtl
     }
 
     /// Cycles run since reset (over all restarts).
@@ -89,8 +105,17 @@ impl RtlDriver {
     /// Runs until halt, `cfg.max_cycles` cycles in total, or `poll(cycles)` (called every
     /// [`RTL_POLL_CYCLES`] cycles) returning false.
     pub fn run(&mut self, poll: &mut dyn FnMut(u64) -> bool) -> Result<RunEnd, String> {
+        self.run_to(self.cfg.max_cycles, poll)
+    }
+
+    /// [`RtlDriver::run`] with its own limit of `max_cycles` cycles in total.
+    pub fn run_to(
+        &mut self,
+        max_cycles: u64,
+        poll: &mut dyn FnMut(u64) -> bool,
+    ) -> Result<RunEnd, String> {
         self.interrupted = false;
-        while self.drv.running(self.cfg.max_cycles) {
+        while self.drv.running(max_cycles) {
             self.cycle_once()?;
             let cycle = self.drv.cycle();
             if cycle.is_multiple_of(RTL_POLL_CYCLES) && !poll(cycle) {
@@ -245,6 +270,7 @@ fn count_z(rtl: &RtlModule, cfg: &Config, s: &mut ModuleStats) {
 pub struct RtlEngine {
     d: RtlDriver,
     data_base: u32,
+    max_cycles: u64,
     started: bool,
 }
 
@@ -255,13 +281,26 @@ impl RtlEngine {
         Ok(RtlEngine {
             d,
             data_base: setup.kernel.data_base,
+            max_cycles: setup.cfg.max_cycles,
             started: false,
         })
     }
-}
 
-impl KernelEngine for RtlEngine {
-    fn run_chunk(&mut self, data: &[u32], poll: &mut Poll) -> Result<u64, KernelError> {
+    pub fn driver(&self) -> &RtlDriver {
+        &self.d
+    }
+
+    pub fn driver_mut(&mut self) -> &mut RtlDriver {
+        &mut self.d
+    }
+
+    /// [`KernelEngine::run_chunk`] stopping at `max_cycles` cycles in total.
+    pub fn run_chunk_to(
+        &mut self,
+        data: &[u32],
+        max_cycles: u64,
+        poll: &mut Poll,
+    ) -> Result<u64, KernelError> {
         if self.started {
             self.d.restart();
         }
@@ -277,7 +316,7 @@ impl KernelEngine for RtlEngine {
                 )));
             }
         }
-        let end = self.d.run(&mut |c| poll("rtl", c));
+        let end = self.d.run_to(max_cycles, &mut |c| poll("rtl", c));
         let cycles = self.d.cycles();
         let r = match end {
             Ok(RunEnd::Halted) => return Ok(cycles),
@@ -288,6 +327,12 @@ impl KernelEngine for RtlEngine {
         // Leave a valid, closed VCD behind on every exit path.
         let _ = self.d.finish();
         Err(r)
+    }
+}
+
+impl KernelEngine for RtlEngine {
+    fn run_chunk(&mut self, data: &[u32], poll: &mut Poll) -> Result<u64, KernelError> {
+        self.run_chunk_to(data, self.max_cycles, poll)
     }
 
     fn finish(&mut self) -> Result<EngineOutput, KernelError> {
@@ -302,12 +347,16 @@ impl KernelEngine for RtlEngine {
     }
 }
 
-/// The model and the RTL on the same chunks; fails unless the cycle counts, the Z-buffers'
-/// depths and the colours are identical. The result is the model's (with its counters).
+/// The model and the RTL on the same chunks; fails unless every chunk ends in both at the
+/// same cycle with the same end state ([`compare_end_state`]) and the Z-buffers' depths and
+/// colours are identical. The RTL runs at most one cycle more than the model took, so a
+/// hanging RTL is reported, not waited for. The result is the model's (with its counters).
 pub struct BothEngine {
     model: ModelEngine,
     rtl: RtlEngine,
     width: u32,
+    /// Chunks run (for the messages).
+    chunks: usize,
 }
 
 impl BothEngine {
@@ -327,19 +376,56 @@ impl BothEngine {
             model: ModelEngine::new(&one(model_vcd))?,
             rtl: RtlEngine::new(&one(rtl_vcd))?,
             width: setup.cfg.z_width,
+            chunks: 0,
         })
+    }
+
+    /// The RTL side (a test arms a fault in its module).
+    pub fn rtl_mut(&mut self) -> &mut RtlEngine {
+        &mut self.rtl
+    }
+
+    /// "in kernel run K" when the render has more than one.
+    fn chunk_note(&self) -> String {
+        match self.chunks {
+            0 | 1 => String::new(),
+            k => format!(" (kernel run {k})"),
+        }
     }
 }
 
 impl KernelEngine for BothEngine {
     fn run_chunk(&mut self, data: &[u32], poll: &mut Poll) -> Result<u64, KernelError> {
-        let m = self.model.run_chunk(data, poll)?;
-        let r = self.rtl.run_chunk(data, poll)?;
+        self.chunks += 1;
+        let at = self.chunk_note();
+        let m = match self.model.run_chunk(data, poll) {
+            Err(KernelError::CycleLimit(c)) => {
+                return Err(KernelError::NotHalted(format!(
+                    "the model did not halt within {c} cycles{at} (raise --max-cycles); the \
+                     RTL was not run"
+                )))
+            }
+            r => r?,
+        };
+        // One cycle more than the model took: a hanging RTL stops there.
+        let r = match self.rtl.run_chunk_to(data, m + 1, poll) {
+            Err(KernelError::CycleLimit(c)) => {
+                return Err(KernelError::Mismatch(format!(
+                    "the RTL did not halt{at}: the model halted after {m} cycles, the RTL \
+                     was still running after {c} (pc {:#x})",
+                    self.rtl.driver().risc().pc
+                )))
+            }
+            Err(KernelError::Engine(e)) => return Err(KernelError::Engine(format!("RTL: {e}"))),
+            r => r?,
+        };
         if m != r {
             return Err(KernelError::Mismatch(format!(
-                "cycle count: model halted after {m} cycles, RTL after {r}"
+                "cycle count{at}: model halted after {m} cycles, RTL after {r}"
             )));
         }
+        compare_end_state(self.model.machine(), self.rtl.driver())
+            .map_err(|e| KernelError::Mismatch(format!("after {m} cycles{at}: {e}")))?;
         Ok(m)
     }
 
@@ -355,6 +441,51 @@ impl KernelEngine for BothEngine {
         compare_zbuffers(&m, &r, self.width).map_err(KernelError::Mismatch)?;
         Ok(m)
     }
+}
+
+/// The first difference between the model's and the RTL's state at the end of a kernel run,
+/// each engine's own: the TinyRISC's pc and registers, the external memory, the context
+/// memory and the frame buffer, as a message naming it and both values.
+pub fn compare_end_state(m: &Machine, r: &RtlDriver) -> Result<(), String> {
+    let (mr, rr) = (m.risc(), r.risc());
+    if mr.pc != rr.pc {
+        return Err(format!("TinyRISC pc: model {:#x}, RTL {:#x}", mr.pc, rr.pc));
+    }
+    if let Some(i) = (0..16).find(|&i| mr.regs()[i] != rr.regs()[i]) {
+        let (a, b) = (mr.regs()[i], rr.regs()[i]);
+        return Err(format!("TinyRISC register r{i}: model {a:#x}, RTL {b:#x}"));
+    }
+    let (mw, rw) = (m.memory().words(), r.memory().words());
+    if let Some(i) = (0..mw.len().max(rw.len())).find(|&i| mw.get(i) != rw.get(i)) {
+        let show = |w: Option<&u32>| w.map_or("none".into(), |v| format!("{v:#010x}"));
+        return Err(format!(
+            "memory word {i:#x}: model {}, RTL {}",
+            show(mw.get(i)),
+            show(rw.get(i))
+        ));
+    }
+    let (module, rtl) = (m.module(), r.rtl());
+    let cm = module.cm();
+    let cm_words = (0..2).flat_map(|b| (0..8).flat_map(move |s| (0..64).map(move |c| (b, s, c))));
+    for (block, set, ctx) in cm_words.filter(|k| k.2 < cm.depth()) {
+        let (a, b) = (cm.word(block, set, ctx), rtl.cm_word(block, set, ctx));
+        if a != b {
+            return Err(format!(
+                "context memory cm[{block}][{set}][{ctx}]: model {a:#010x}, RTL {b:#010x}"
+            ));
+        }
+    }
+    for (set, bank) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
+        for (e, a) in module.fb().bank(set, bank).iter().enumerate() {
+            let b = rtl.fb_entry(set, bank, e);
+            if *a != b {
+                return Err(format!(
+                    "frame buffer fb[{set}][{bank}][{e}]: model {a:#06x}, RTL {b:#06x}"
+                ));
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The first Z-buffer entry (row-major, `width` wide) whose depth or colour differs, as
@@ -436,5 +567,48 @@ mod tests {
         let r = d.finish().unwrap();
         assert_eq!(r.cycles, 2 * once);
         assert_eq!(r.counters.risc.instructions, 2);
+    }
+
+    #[test]
+    fn end_state_mismatch_names_the_first_register_or_word() {
+        // `addi r3, r0, 7; halt`: both engines end with r3 = 7.
+        let words = vec![
+            Instr::AluI {
+                op: model::isa::risc::Opc::Add,
+                rt: 3,
+                rs: 0,
+                imm: 7,
+            }
+            .encode(),
+            Instr::Halt.encode(),
+        ];
+        let image = MemoryImage {
+            segments: vec![model::image::Segment { addr: 0, words }],
+            ..Default::default()
+        };
+        let cfg = Config {
+            z_width: 4,
+            z_height: 4,
+            mem_words: 1024,
+            ..Config::default()
+        };
+        let mut m = Machine::with_image(&cfg, &image).unwrap();
+        m.run(100).unwrap();
+        let mut d = RtlDriver::new(&image, &cfg, None).unwrap();
+        assert_eq!(d.run(&mut |_| true).unwrap(), RunEnd::Halted);
+        assert_eq!(m.risc().reg(3), 7);
+        assert_eq!(compare_end_state(&m, &d), Ok(()));
+        m.risc_mut().set_reg(5, 9);
+        assert_eq!(
+            compare_end_state(&m, &d).unwrap_err(),
+            "TinyRISC register r5: model 0x9, RTL 0x0"
+        );
+        m.risc_mut().set_reg(5, 0);
+        m.memory_mut().set(0x21, 0xabc);
+        d.memory_mut().set(0x30, 1);
+        assert_eq!(
+            compare_end_state(&m, &d).unwrap_err(),
+            "memory word 0x21: model 0x00000abc, RTL 0x00000000"
+        );
     }
 }

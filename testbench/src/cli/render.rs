@@ -19,7 +19,9 @@ pub enum Engine {
     Model,
     /// The kernel on the RTL (the model's TinyRISC driving hdl's RtlModule; ~4.5 k cycles/s)
     Rtl,
-    /// The model and the RTL on the same data; fails unless image, Z-buffer and cycles match
+    /// The model and the RTL on the same data; fails unless image, Z-buffer, cycles and end
+    /// state (TinyRISC registers, memory, CM, FB) match; the RTL stops one cycle after the
+    /// model's halt
     Both,
     /// The model and the RTL in per-cycle lockstep (every block compared every cycle, at RTL
     /// speed); the first divergence stops the render (exit 1) with its report and VCDs of
@@ -421,7 +423,11 @@ fn write_results(
         // Reaching here means the engines agreed.
         let k = out.report.kernel.as_ref().map(|k| k.cycles).unwrap_or(0);
         let msg = if args.engine == Engine::Both {
-            format!("model and RTL agree: identical image, Z-buffer and cycle count ({k} cycles)")
+            format!(
+                "model and RTL agree: identical image, Z-buffer and cycle count ({k} cycles); \
+                 the same TinyRISC registers, memory, context memory and frame buffer at the \
+                 end of every kernel run"
+            )
         } else {
             format!("model and RTL agree in lockstep: every block, every cycle ({k} cycles)")
         };
