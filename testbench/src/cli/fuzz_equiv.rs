@@ -1,6 +1,7 @@
 //! `morpho fuzz-equiv`: random valid programs (testbench/src/randprog.rs) run in lockstep on
-//! the model and the RTL; the first divergence is shrunk to a minimal program, written to
-//! DIR as `.s` + `.ctx` with VCDs of both engines, and the command exits 1.
+//! the model and the RTL; the first divergence (an engine's panic or run-time error counts as
+//! one) is shrunk to a minimal program, written to DIR as `.s` + `.ctx` with VCDs of both
+//! engines, and the command exits 1.
 
 use super::CliError;
 use std::path::PathBuf;

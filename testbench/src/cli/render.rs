@@ -24,8 +24,8 @@ pub enum Engine {
     /// model's halt
     Both,
     /// The model and the RTL in per-cycle lockstep (every block compared every cycle, at RTL
-    /// speed); the first divergence stops the render (exit 1) with its report and VCDs of
-    /// both engines around it in waves/
+    /// speed); the first divergence, or an engine's panic or run-time error, stops the
+    /// render (exit 1) with its report and VCDs of both engines around it in waves/
     Lockstep,
     /// The scene crate's f64 reference renderer only
     Reference,

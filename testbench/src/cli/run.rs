@@ -15,7 +15,8 @@ pub enum Engine {
     /// thousands of cycles per second).
     Rtl,
     /// Model and RTL in lockstep, all architectural state compared after every cycle; the
-    /// first divergence stops the run (exit 1) and writes VCDs of both engines into waves/.
+    /// first divergence, or an engine's panic or run-time error, stops the run (exit 1) and
+    /// writes VCDs of both engines into waves/.
     Lockstep,
 }
 
