@@ -1,8 +1,9 @@
 //! `morpho render --engine lockstep`: the kernel under per-cycle lockstep gives the model's
 //! image and report (both strategies, cell planes, chunks, host setup, the specialised
 //! kernel), and a fault injected into the RTL (hdl feature `fault-injection`) is reported as
-//! a divergence with its VCDs. Cost: about 20 s (five lockstep renders of 14–36 k cycles
-//! and one divergence with its replay).
+//! a divergence with its VCDs; CI's kernel lockstep campaign (over 10^6 cycles). Cost: about
+//! 20 s (five lockstep renders of 14–36 k cycles and one divergence with its replay) plus the
+//! campaign's, about 270 s of CPU in two threads.
 
 mod cli_common;
 use cli_common::*;
@@ -169,4 +170,176 @@ fn injected_fault_is_reported_as_a_divergence_with_waves() {
             "{name} lacks cycle {cycle}"
         );
     }
+}
+
+/// One kernel configuration of the CI lockstep campaign.
+struct Case {
+    name: &'static str,
+    scene: &'static str,
+    size: u32,
+    tweak: fn(&mut RenderOptions),
+}
+
+/// Renders `c` on the model and in lockstep: the same image, depths and kernel report, and
+/// the specialised kernel where the name says so. Returns the lockstep cycles.
+fn lockstep_case(c: &Case) -> u64 {
+    let mut opts = RenderOptions::default();
+    opts.front.size = Some((c.size, c.size));
+    opts.report.compare = false;
+    (c.tweak)(&mut opts);
+    let render = |lockstep: bool| {
+        let mut factory = |s: &EngineSetup| -> Result<Box<dyn KernelEngine>, KernelError> {
+            Ok(if lockstep {
+                Box::new(LockstepEngine::new(s, None, None)?)
+            } else {
+                Box::new(kernels::engine::ModelEngine::new(s)?)
+            })
+        };
+        kernels::render::render_with(c.scene, &opts, &mut factory, &mut |_, _, _| true)
+            .unwrap_or_else(|e| panic!("{}: {e}", c.name))
+    };
+    let (m, l) = (render(false), render(true));
+    let json = |o: &kernels::RenderOutput| serde_json::to_value(&o.report.kernel).unwrap();
+    assert_eq!(json(&m), json(&l), "{}", c.name);
+    assert_eq!(m.framebuffer.color, l.framebuffer.color, "{}", c.name);
+    assert_eq!(m.depth, l.depth, "{}", c.name);
+    let spec = l
+        .report
+        .specialisation
+        .as_ref()
+        .is_some_and(|s| s.specialised);
+    assert_eq!(spec, c.name.contains("specialised"), "{}", c.name);
+    l.report.kernel.as_ref().unwrap().cycles
+}
+
+/// CI's kernel lockstep campaign: the ball at 32×32 with both strategies, cell planes, host
+/// setup, async refill and unroll 1, the scene-specialised cube, and larger balls in chunks,
+/// at least 10^6 lockstep cycles in all (with the tests above, which cover the ball with the
+/// defaults, strategy 1 with cell planes, chunks and the cube with host setup). Two threads;
+/// about 270 s of CPU (docs/verification.md, "CI's kernel lockstep campaign").
+#[test]
+fn kernel_lockstep_campaign_of_a_million_cycles() {
+    use kernels::gen::Refill;
+    use kernels::Strategy;
+    let ball = "builtin:icosphere:2";
+    let cases = [
+        Case {
+            name: "ball 64x64 icosphere:4, strategy 2, cell planes",
+            scene: "builtin:icosphere:4",
+            size: 64,
+            tweak: |o| o.setup.cell_planes = true,
+        },
+        Case {
+            name: "ball 64x64 icosphere:4, strategy 1",
+            scene: "builtin:icosphere:4",
+            size: 64,
+            tweak: |o| o.batch.strategy = Strategy::S1,
+        },
+        Case {
+            name: "ball 64x64 icosphere:3, strategy 1, cell planes",
+            scene: "builtin:icosphere:3",
+            size: 64,
+            tweak: |o| {
+                o.batch.strategy = Strategy::S1;
+                o.setup.cell_planes = true;
+            },
+        },
+        Case {
+            name: "ball 48x48 icosphere:3, chunks of 2 batches",
+            scene: "builtin:icosphere:3",
+            size: 48,
+            tweak: |o| o.batch.chunk_batches = 2,
+        },
+        Case {
+            name: "ball 64x64 icosphere:3, strategy 2",
+            scene: "builtin:icosphere:3",
+            size: 64,
+            tweak: |_| {},
+        },
+        Case {
+            name: "ball 32x32, strategy 2, cell planes",
+            scene: ball,
+            size: 32,
+            tweak: |o| o.setup.cell_planes = true,
+        },
+        Case {
+            name: "ball 32x32, strategy 2, async refill",
+            scene: ball,
+            size: 32,
+            tweak: |o| o.kernel.refill = Refill::Async(1),
+        },
+        Case {
+            name: "ball 32x32, strategy 1",
+            scene: ball,
+            size: 32,
+            tweak: |o| o.batch.strategy = Strategy::S1,
+        },
+        Case {
+            name: "ball 32x32, strategy 1, cell planes, async refill",
+            scene: ball,
+            size: 32,
+            tweak: |o| {
+                o.batch.strategy = Strategy::S1;
+                o.setup.cell_planes = true;
+                o.kernel.refill = Refill::Async(2);
+            },
+        },
+        Case {
+            name: "ball 32x32, strategy 1, unroll 1",
+            scene: ball,
+            size: 32,
+            tweak: |o| {
+                o.batch.strategy = Strategy::S1;
+                o.kernel.unroll = 1;
+            },
+        },
+        Case {
+            name: "ball 32x32, strategy 2, host setup",
+            scene: ball,
+            size: 32,
+            tweak: |o| o.batch.host_setup = true,
+        },
+        Case {
+            name: "cube 32x32, specialised kernel, cell planes",
+            scene: "builtin:cube",
+            size: 32,
+            tweak: |o| o.setup.cell_planes = true,
+        },
+        Case {
+            name: "cube 32x32, specialised kernel",
+            scene: "builtin:cube",
+            size: 32,
+            tweak: |_| {},
+        },
+    ];
+    let t = std::time::Instant::now();
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let done = std::sync::Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..2 {
+            s.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(c) = cases.get(i) else { break };
+                let t = std::time::Instant::now();
+                let cycles = lockstep_case(c);
+                let line = format!(
+                    "{}: {cycles} lockstep cycles ({:.1} s)",
+                    c.name,
+                    t.elapsed().as_secs_f64()
+                );
+                eprintln!("{line}");
+                done.lock().unwrap().push((cycles, line));
+            });
+        }
+    });
+    let done = done.into_inner().unwrap();
+    let total: u64 = done.iter().map(|d| d.0).sum();
+    let lines: Vec<&str> = done.iter().map(|d| d.1.as_str()).collect();
+    eprintln!(
+        "kernel lockstep campaign: {} renders, {total} lockstep cycles, no divergence ({:.1} s)",
+        done.len(),
+        t.elapsed().as_secs_f64()
+    );
+    assert_eq!(done.len(), cases.len());
+    assert!(total >= 1_000_000, "{total} cycles:\n{}", lines.join("\n"));
 }
