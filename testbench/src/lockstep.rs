@@ -416,6 +416,7 @@ impl Lockstep {
         let cmd = both.cmd;
         let beat = match stepped {
             Ok(Ok(b)) => b,
+            Ok(Err(f)) => return self.fault(cycle, pc, cmd, f),
             Err(p) => {
                 let e = EngineFailure {
                     engine: "TinyRISC",
@@ -423,19 +424,6 @@ impl Lockstep {
                     message: p,
                 };
                 return Ok(Some(self.failure(cycle, pc, cmd, e)));
-            }
-            Ok(Err(f)) => {
-                return match f {
-                    Fault::Module(BothError::Failed(e)) => {
-                        Ok(Some(self.failure(cycle, pc, cmd, e)))
-                    }
-                    Fault::Module(BothError::Vcd(e)) => Err(e.into()),
-                    Fault::Risc(e) => Err(self.input_error(risc_error(e))),
-                    Fault::Memory { addr, write } => Err(self.input_error(format!(
-                        "{} at address {addr:#x} outside memory",
-                        if write { "DMA write" } else { "DMA read" }
-                    ))),
-                }
             }
         };
         let (cmd, pre, mst, rst) = (beat.cmd, beat.pre, beat.status, both.rtl_status);
@@ -476,6 +464,26 @@ impl Lockstep {
             waves: vec![],
             failure: None,
         }))
+    }
+
+    /// A cycle that did not complete: an engine's failure is a finding, a TinyRISC fault (the
+    /// program's) bad input.
+    fn fault(
+        &mut self,
+        cycle: u64,
+        pc: u32,
+        cmd: Option<Command>,
+        f: Fault<BothError>,
+    ) -> Result<Option<Divergence>, LockstepError> {
+        match f {
+            Fault::Module(BothError::Failed(e)) => Ok(Some(self.failure(cycle, pc, cmd, e))),
+            Fault::Module(BothError::Vcd(e)) => Err(e.into()),
+            Fault::Risc(e) => Err(self.input_error(risc_error(e))),
+            Fault::Memory { addr, write } => Err(self.input_error(format!(
+                "{} at address {addr:#x} outside memory",
+                if write { "DMA write" } else { "DMA read" }
+            ))),
+        }
     }
 
     /// The report of an engine's failure in `cycle` (with its command, if issued).
