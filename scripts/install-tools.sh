@@ -3,7 +3,8 @@
 #   yosys      -> yosys
 #   iverilog   -> iverilog, vvp
 #   verilator  -> verilator
-# and cargo-fuzz (cargo install) for scripts/fuzz.sh.
+# cargo-fuzz (cargo install) for scripts/fuzz.sh, and cargo-mutants for scripts/mutants.sh
+# when MORPHO_MUTANTS=1 (that script sets it; CI does not run it).
 # Idempotent: only installs what is missing; runs `apt-get update` at most once.
 # Works as root (no sudo needed) or as a user with sudo.
 set -euo pipefail
@@ -40,7 +41,14 @@ if [[ ${MORPHO_FUZZ_SECONDS:-15} != 0 ]] && ! cargo fuzz --version >/dev/null 2>
     cargo install cargo-fuzz --locked
 fi
 
+# cargo-mutants for scripts/mutants.sh (crates.io), only when asked: CI never runs it.
+if [[ ${MORPHO_MUTANTS:-0} == 1 ]] && ! cargo mutants --version >/dev/null 2>&1; then
+    echo "install-tools.sh: installing cargo-mutants" >&2
+    cargo install cargo-mutants --locked
+fi
+
 echo "yosys:     $(yosys -V 2>&1 | head -n1)"
 echo "iverilog:  $(iverilog -V 2>&1 | head -n1)"
 echo "verilator: $(verilator --version 2>&1 | head -n1)"
 if cargo fuzz --version >/dev/null 2>&1; then echo "cargo-fuzz: $(cargo fuzz --version 2>&1)"; fi
+if cargo mutants --version >/dev/null 2>&1; then echo "cargo-mutants: $(cargo mutants --version 2>&1)"; fi

@@ -97,6 +97,18 @@ impl RtlModule {
         Ok(())
     }
 
+    /// Turns the design's evaluation shortcuts on or off from now on (and after a
+    /// [`RtlModule::reset`]); they change no value, only the simulation's speed.
+    pub fn set_eval_shortcuts(&mut self, on: bool) {
+        self.cfg.eval_shortcuts = on;
+        self.uut.set_eval_shortcuts(on);
+    }
+
+    /// Are the design's evaluation shortcuts on?
+    pub fn eval_shortcuts(&self) -> bool {
+        self.uut.eval_shortcuts()
+    }
+
     /// Cycles run since reset.
     pub fn cycles(&self) -> u64 {
         self.cycle

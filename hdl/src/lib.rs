@@ -31,6 +31,9 @@ pub struct RtlConfig {
     pub zbuf_height: usize,
     /// Frame-buffer entries per bank: a power of two, 8 ..= 2048.
     pub fb_depth: usize,
+    /// Simulation only: the exact evaluation shortcuts of the RC array and its cells
+    /// (hdl/README.md); off to check them. The Verilog does not depend on it.
+    pub eval_shortcuts: bool,
 }
 
 impl Default for RtlConfig {
@@ -39,6 +42,7 @@ impl Default for RtlConfig {
             zbuf_width: 64,
             zbuf_height: 64,
             fb_depth: 1024,
+            eval_shortcuts: true,
         }
     }
 }

@@ -85,6 +85,8 @@ pub struct RcArray {
 
     /// Simulation only: `logic` has run at least once.
     _evaluated: bool,
+    /// Simulation only: the evaluation shortcuts are on ([`RcArray::set_eval_shortcuts`]).
+    _shortcut: bool,
 }
 
 impl Default for RcArray {
@@ -143,6 +145,7 @@ impl Default for RcArray {
             by_col: Default::default(),
             count: Default::default(),
             _evaluated: false,
+            _shortcut: true,
         }
     }
 }
@@ -154,9 +157,11 @@ impl Default for RcArray {
 /// it left them (a test may poke them between settles). Updating such a cell would
 /// recompute what it holds, so the result is the same. A cell settles after 2-3 of the
 /// ~6 iterations of a clock phase; the rest are spent on the array, the CM and the FB.
-/// `set_eval_shortcut(false)` turns the skip off.
+/// [`RcArray::set_eval_shortcuts`] turns the skip off.
 pub struct Cells {
     cells: Vec<RcCell>,
+    /// Skip settled cells (the evaluation shortcut; on by default).
+    shortcut: bool,
     settled: Vec<bool>,
     /// Each settled cell's flip-flops after its last update.
     state: Vec<CellSnapshot>,
@@ -173,6 +178,7 @@ impl Cells {
         let n = cells.len();
         Self {
             cells,
+            shortcut: true,
             settled: vec![false; n],
             state: vec![CellSnapshot::default(); n],
             changed: true,
@@ -207,7 +213,7 @@ impl Block for Cells {
     }
 
     fn update_all(&mut self) {
-        let skip = crate::rc_cell::eval_shortcut();
+        let skip = self.shortcut;
         let (fresh, neighbours) = (self.fresh.replace(false), self.out_changed);
         let (mut changed, mut out_changed) = (false, false);
         let cells = self
@@ -251,7 +257,7 @@ impl Logic for RcArray {
     /// inputs and the cells' outputs, so when neither changed in the last settle iteration
     /// it would rewrite the same values. The Verilog is that of [`RcArray::logic`].
     fn update(&mut self) {
-        let shortcut = crate::rc_cell::eval_shortcut();
+        let shortcut = self._shortcut;
         if self._evaluated && shortcut && !self.reads_changed() {
             return;
         }
@@ -273,6 +279,23 @@ impl Logic for RcArray {
 }
 
 impl RcArray {
+    /// Turns the evaluation shortcuts of the array, its skipping of settled cells and every
+    /// cell's on or off (simulation only: none changes a value).
+    pub fn set_eval_shortcuts(&mut self, on: bool) {
+        self._shortcut = on;
+        self._evaluated = false;
+        self.cells.shortcut = on;
+        self.cells.settled.iter_mut().for_each(|s| *s = false);
+        for c in self.cells.cells.iter_mut() {
+            c.set_eval_shortcuts(on);
+        }
+    }
+
+    /// Are the array's evaluation shortcuts (and every cell's) on?
+    pub fn eval_shortcuts(&self) -> bool {
+        self._shortcut && self.cells.shortcut && self.cells.iter().all(|c| c.eval_shortcuts())
+    }
+
     /// Did an input of the array, or anything in a cell, change in the last settle
     /// iteration? (The constants `row_of`, `col_of` never do.)
     fn reads_changed(&self) -> bool {

@@ -9,19 +9,6 @@
 use crate::bits_ext::{Sl1, Sl2, Sl4, Sl8, Sr1, Sr2, Sr4, Sr8};
 use crate::decode::{ASrc, BSrc, CondCode, ContextDecoder, RcOpCode};
 use rust_hdl::prelude::*;
-use std::sync::atomic::{AtomicBool, Ordering};
-
-/// Whether cells skip re-evaluating unchanged logic (see `Logic for RcCell`). On by
-/// default; tests turn it off to check that it changes nothing.
-static EVAL_SHORTCUT: AtomicBool = AtomicBool::new(true);
-
-pub fn set_eval_shortcut(on: bool) {
-    EVAL_SHORTCUT.store(on, Ordering::Relaxed);
-}
-
-pub(crate) fn eval_shortcut() -> bool {
-    EVAL_SHORTCUT.load(Ordering::Relaxed)
-}
 
 /// The values of a cell's flip-flops ([`RcCell::state`]).
 #[derive(Clone, Copy, Default, PartialEq)]
@@ -146,6 +133,9 @@ pub struct RcCell {
 
     /// Simulation only: `logic` has run at least once.
     _evaluated: bool,
+    /// Simulation only: the evaluation shortcuts of `Logic for RcCell` are on (the default;
+    /// [`RcCell::set_eval_shortcuts`]).
+    _shortcut: bool,
     /// Simulation only (no Verilog): XOR mask applied to the context word the decoder sees,
     /// 0 unless a fault-injection test arms it ([`RcCell::inject_decode_fault`]).
     _fault_mask: u32,
@@ -235,6 +225,7 @@ impl RcCell {
             zq_z: Default::default(),
             zq_colour: Default::default(),
             _evaluated: false,
+            _shortcut: true,
             _fault_mask: 0,
             #[cfg(feature = "fault-injection")]
             _faults: Default::default(),
@@ -261,7 +252,7 @@ impl Logic for RcCell {
     /// The clock alone only reaches the flip-flops' clock inputs: when it is all that
     /// changed, only those are rewritten.
     fn update(&mut self) {
-        let shortcut = eval_shortcut();
+        let shortcut = self._shortcut;
         if self._evaluated && shortcut && !self.inputs_changed() {
             if self.clock.changed {
                 self.clock_tree();
@@ -290,6 +281,18 @@ impl Logic for RcCell {
 }
 
 impl RcCell {
+    /// Turns this cell's evaluation shortcuts on or off (simulation only: they never change
+    /// a value, and tests turn them off to check that).
+    pub fn set_eval_shortcuts(&mut self, on: bool) {
+        self._shortcut = on;
+        self._evaluated = false;
+    }
+
+    /// Are this cell's evaluation shortcuts on?
+    pub fn eval_shortcuts(&self) -> bool {
+        self._shortcut
+    }
+
     /// Test-only fault: the decoder sees the context word XOR `mask` from now on (e.g.
     /// `1 << 22` flips mux A's select: r0 <-> r1, N <-> S, ...); 0 disarms it. Simulation
     /// only: the Verilog export never contains it.

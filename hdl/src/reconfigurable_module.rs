@@ -99,12 +99,15 @@ pub struct ReconfigurableModule {
     line_en: [Signal<Local, Bit>; 8],
     mask_now: Signal<Local, Bits<8>>,
     sel_cell: Signal<Local, Bits<6>>,
+
+    /// Simulation only: the evaluation shortcuts are on ([`RtlConfig::eval_shortcuts`]).
+    _shortcut: bool,
 }
 
 impl ReconfigurableModule {
     /// The module for a configuration (see [`RtlConfig::validate`]).
     pub fn new(cfg: &RtlConfig) -> Self {
-        Self {
+        let mut m = Self {
             clock: Default::default(),
             cmd_valid: Default::default(),
             cmd_instr: Default::default(),
@@ -161,7 +164,23 @@ impl ReconfigurableModule {
             line_en: Default::default(),
             mask_now: Default::default(),
             sel_cell: Default::default(),
-        }
+            _shortcut: true,
+        };
+        m.set_eval_shortcuts(cfg.eval_shortcuts);
+        m
+    }
+
+    /// Turns the evaluation shortcuts of the module, the array and every cell on or off
+    /// (simulation only: none changes a value or the Verilog; off, every block evaluates in
+    /// every settle iteration).
+    pub fn set_eval_shortcuts(&mut self, on: bool) {
+        self._shortcut = on;
+        self.array.set_eval_shortcuts(on);
+    }
+
+    /// Are the evaluation shortcuts on (in every block that has some)?
+    pub fn eval_shortcuts(&self) -> bool {
+        self._shortcut && self.array.eval_shortcuts()
     }
 }
 
@@ -177,7 +196,7 @@ impl Logic for ReconfigurableModule {
     /// drives, so an edge reaches them in the iteration it reaches the module.
     fn update(&mut self) {
         self.logic();
-        if crate::rc_cell::eval_shortcut() && self.clock.changed {
+        if self._shortcut && self.clock.changed {
             self.commit_clock_tree();
         }
     }

@@ -11,6 +11,7 @@ fn full_module_passes_yosys_verilator_and_icarus() {
         zbuf_width: 8,
         zbuf_height: 8,
         fb_depth: 64,
+        ..Default::default()
     };
     let dir = std::env::temp_dir().join(format!("morpho-hdl-export-{}", std::process::id()));
     let path = dir.join("morphosys.v");

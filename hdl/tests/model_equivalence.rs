@@ -106,6 +106,7 @@ fn equal_on_seed(seed: u64) {
         zbuf_width: w,
         zbuf_height: h,
         fb_depth: 64,
+        ..Default::default()
     };
     let mcfg = ModuleConfig {
         z_width: w as u32,

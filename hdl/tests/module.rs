@@ -5,6 +5,7 @@
 mod common;
 use common::*;
 use hdl::harness::RtlModule;
+use hdl::RtlConfig;
 use model::isa::*;
 use model::sim::state::{Command, ZRequest, ZWrite};
 
@@ -21,7 +22,11 @@ fn col(line: u8) -> Lines {
 
 /// Contexts 1.. of every row-block set, from `ctxs`.
 fn setup(ctxs: &[Context]) -> (RtlModule, Mem) {
-    let mut r = rtl(small());
+    setup_with(small(), ctxs)
+}
+
+fn setup_with(cfg: RtlConfig, ctxs: &[Context]) -> (RtlModule, Mem) {
+    let mut r = rtl(cfg);
     let mut mem = Mem::new(4096);
     let mut words = vec![0];
     words.extend(ctxs.iter().map(|c| c.encode()));
@@ -370,16 +375,10 @@ fn vcd_trace_uses_the_shared_names() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// The cells' evaluation shortcut and the array's skipping of settled cells
-/// (`hdl::rc_array::Cells`) change nothing: not the state after each cycle, and not any
-/// signal of the full rust-hdl dump (which would show an input a skipped cell had not
-/// taken), on a program that reads the neighbours, the quadrants, the express lanes and
-/// OUT, sleeps and wakes, with registers poked before the first cycle.
-#[test]
-fn evaluation_shortcut_changes_nothing() {
-    let dir = std::env::temp_dir().join(format!("morpho-hdl-shortcut-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let prog = vec![
+/// A program that reads the neighbours, the quadrants, the express lanes and OUT, sleeps
+/// and wakes (for the evaluation-shortcut tests).
+fn shortcut_program() -> Vec<Context> {
+    vec![
         Context::dab(
             RcOp::Macab,
             3,
@@ -401,39 +400,95 @@ fn evaluation_shortcut_changes_nothing() {
             SrcA::XCol,
             OperandB::Src(SrcB::Reg(4), Shift::None),
         ),
-    ];
-    let run = |shortcut: bool| {
-        hdl::rc_cell::set_eval_shortcut(shortcut);
-        let (mut r, mut mem) = setup(&prog);
+    ]
+}
+
+/// Cycle `c` of the shortcut tests: a broadcast of context `1 + ...` to all rows or a column.
+fn shortcut_beat(c: u32, contexts: usize) -> Command {
+    let k = 1 + (c * 7 + c / 5) % contexts as u32;
+    let lines = if c % 3 == 0 {
+        all_rows()
+    } else {
+        col((c % 8) as u8)
+    };
+    cbcast(lines, k as u8)
+}
+
+/// The cells' evaluation shortcut and the array's skipping of settled cells
+/// (`hdl::rc_array::Cells`) change nothing: not the state after each cycle, and not any
+/// signal of the full rust-hdl dump (which would show an input a skipped cell had not
+/// taken), with registers poked before the first cycle. The switch is per module: one
+/// instance with the shortcuts off and one with them on step side by side.
+#[test]
+fn evaluation_shortcut_changes_nothing() {
+    let dir = std::env::temp_dir().join(format!("morpho-hdl-shortcut-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let prog = shortcut_program();
+    let make = |shortcuts: bool| {
+        let cfg = RtlConfig {
+            eval_shortcuts: shortcuts,
+            ..small()
+        };
+        let (mut r, mem) = setup_with(cfg, &prog);
+        assert_eq!(r.eval_shortcuts(), shortcuts);
         for i in 0..64 {
             r.design_mut().array.cells[i].regs[3].q.next = ((i * 977) as u64).into();
         }
-        let vcd = dir.join(format!("dump-{shortcut}.vcd"));
+        let vcd = dir.join(format!("dump-{shortcuts}.vcd"));
         r.dump_to(&vcd).unwrap();
-        let mut states = vec![];
-        for c in 0..120u32 {
-            let k = 1 + (c * 7 + c / 5) % prog.len() as u32;
-            let lines = if c % 3 == 0 {
-                all_rows()
-            } else {
-                col((c % 8) as u8)
-            };
-            step(&mut r, &cbcast(lines, k as u8), &mut mem);
-            states.push(r.cells());
-        }
-        r.finish().unwrap();
-        hdl::rc_cell::set_eval_shortcut(true);
-        // The value changes, after the header (whose identifiers may differ).
-        let text = std::fs::read_to_string(&vcd).unwrap();
-        let body = text.split("$enddefinitions").nth(1).unwrap().to_string();
-        (states, body)
+        (r, mem, vcd)
     };
-    let slow = run(false);
-    let fast = run(true);
+    let (mut slow, mut slow_mem, slow_vcd) = make(false);
+    let (mut fast, mut fast_mem, fast_vcd) = make(true);
+    for c in 0..120u32 {
+        let beat = shortcut_beat(c, prog.len());
+        step(&mut slow, &beat, &mut slow_mem);
+        step(&mut fast, &beat, &mut fast_mem);
+        assert_eq!(slow.cells(), fast.cells(), "cycle {c}");
+    }
+    slow.finish().unwrap();
+    fast.finish().unwrap();
+    // The value changes, after the header (whose identifiers may differ).
+    let body = |p: &std::path::Path| {
+        let text = std::fs::read_to_string(p).unwrap();
+        text.split("$enddefinitions").nth(1).unwrap().to_string()
+    };
+    let (slow_body, fast_body) = (body(&slow_vcd), body(&fast_vcd));
     let _ = std::fs::remove_dir_all(&dir);
-    assert_eq!(slow.0, fast.0);
-    assert!(slow.1.len() > 100_000, "dump of {} bytes", slow.1.len());
-    assert!(slow.1 == fast.1, "the full dumps differ");
+    assert!(
+        slow_body.len() > 100_000,
+        "dump of {} bytes",
+        slow_body.len()
+    );
+    assert!(slow_body == fast_body, "the full dumps differ");
+}
+
+/// The switch reaches every block and can be flipped between cycles (and survives a
+/// reset): a module whose shortcuts go off and on every few cycles ends every cycle in the
+/// state of one that keeps them on.
+#[test]
+fn evaluation_shortcuts_switch_per_instance_at_run_time() {
+    let prog = shortcut_program();
+    let (mut flip, mut flip_mem) = setup(&prog);
+    let (mut fast, mut fast_mem) = setup(&prog);
+    assert!(flip.eval_shortcuts() && fast.eval_shortcuts());
+    for c in 0..90u32 {
+        if c % 7 == 0 {
+            let on = c % 14 != 0;
+            flip.set_eval_shortcuts(on);
+            assert_eq!(flip.eval_shortcuts(), on, "cycle {c}");
+            assert!(fast.eval_shortcuts(), "the other instance keeps its own");
+            let cells = &flip.design().array.cells;
+            assert!(cells.iter().all(|cell| cell.eval_shortcuts() == on));
+        }
+        let beat = shortcut_beat(c, prog.len());
+        step(&mut flip, &beat, &mut flip_mem);
+        step(&mut fast, &beat, &mut fast_mem);
+        assert_eq!(flip.cells(), fast.cells(), "cycle {c}");
+    }
+    flip.set_eval_shortcuts(false);
+    flip.reset().unwrap();
+    assert!(!flip.eval_shortcuts(), "a reset keeps the setting");
 }
 
 #[test]

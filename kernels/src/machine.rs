@@ -56,6 +56,8 @@ pub struct RunOptions {
     pub max_cycles: u64,
     /// Attribute cycles to program regions (labels) by sampling the pc every cycle.
     pub profile: bool,
+    /// RTL engines: the simulation's evaluation shortcuts (`Config::rtl_eval_shortcuts`).
+    pub rtl_eval_shortcuts: bool,
 }
 
 impl Default for RunOptions {
@@ -64,6 +66,7 @@ impl Default for RunOptions {
             vcd: None,
             max_cycles: 4_000_000_000,
             profile: false,
+            rtl_eval_shortcuts: true,
         }
     }
 }
@@ -134,6 +137,7 @@ pub fn engine_setup(
         mem_words: (data_end as usize).next_power_of_two().max(1 << 20),
         max_cycles: run.max_cycles,
         fb_depth: gen::FB_DEPTH,
+        rtl_eval_shortcuts: run.rtl_eval_shortcuts,
         ..Config::default()
     };
     Ok(EngineSetup {

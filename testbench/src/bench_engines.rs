@@ -218,6 +218,8 @@ pub struct BenchOptions {
     pub min_model_seconds: f64,
     /// Scratch directory for the Verilog runs (`None`: a fresh one under the temp dir).
     pub work_dir: Option<PathBuf>,
+    /// The RTL's evaluation shortcuts (`--no-eval-shortcuts` turns them off).
+    pub rtl_eval_shortcuts: bool,
 }
 
 /// What the hardware engines replay: per cycle the command beat and memory read data, and
@@ -485,7 +487,11 @@ pub fn run_bench(o: &BenchOptions) -> Result<BenchReport, String> {
     let frames: Vec<Frame> = o
         .frames
         .iter()
-        .map(|&k| build_frame(k))
+        .map(|&k| {
+            let mut f = build_frame(k)?;
+            f.cfg.rtl_eval_shortcuts = o.rtl_eval_shortcuts;
+            Ok::<_, String>(f)
+        })
         .collect::<Result<_, _>>()?;
     let has = |e| o.engines.contains(&e);
     let hw_cycles: u64 = frames.len() as u64 * o.cycles;

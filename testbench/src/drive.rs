@@ -240,7 +240,8 @@ impl Driver {
     }
 }
 
-/// The RTL configuration matching a model configuration (the RTL has 64 contexts per set).
+/// The RTL configuration matching a model configuration (the RTL has 64 contexts per set),
+/// with its evaluation shortcuts as `cfg.rtl_eval_shortcuts` says.
 pub fn rtl_config(cfg: &Config) -> Result<RtlConfig, String> {
     if cfg.cm_depth != 64 {
         return Err(format!(
@@ -252,5 +253,6 @@ pub fn rtl_config(cfg: &Config) -> Result<RtlConfig, String> {
         zbuf_width: cfg.z_width as usize,
         zbuf_height: cfg.z_height as usize,
         fb_depth: cfg.fb_depth,
+        eval_shortcuts: cfg.rtl_eval_shortcuts,
     })
 }

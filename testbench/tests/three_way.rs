@@ -63,6 +63,7 @@ fn rust_hdl_icarus_and_verilator_agree_on_the_sample() {
         zbuf_width: 16,
         zbuf_height: 8,
         fb_depth: 128,
+        ..Default::default()
     };
     let hdl_vcd = dir.join("rust-hdl.vcd");
     let rec = threeway::record_stimulus(&image, cfg, 1 << 16, CYCLES, Some(&hdl_vcd)).unwrap();
@@ -110,6 +111,7 @@ fn rust_hdl_dump_has_the_testbench_timing() {
         zbuf_width: 8,
         zbuf_height: 8,
         fb_depth: 64,
+        ..Default::default()
     };
     let mut rtl = hdl::harness::RtlModule::new(cfg).unwrap();
     rtl.dump_to(&path).unwrap();

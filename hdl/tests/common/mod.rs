@@ -27,6 +27,7 @@ pub fn small() -> RtlConfig {
         zbuf_width: 16,
         zbuf_height: 8,
         fb_depth: 64,
+        ..Default::default()
     }
 }
 

@@ -13,6 +13,8 @@
 pub mod bench;
 pub mod context_memory;
 pub mod dma;
+#[cfg(feature = "fault-injection")]
+pub mod fault;
 pub mod frame_buffer;
 pub mod memory;
 pub mod module;
@@ -53,6 +55,12 @@ pub struct Config {
     pub mem_words: usize,
     /// Cycle limit of [`run_image`] (and the CLI's default).
     pub max_cycles: u64,
+    /// RTL runs only (the model ignores it): the rust-hdl simulation's exact evaluation
+    /// shortcuts, on by default; off to check them (`--no-eval-shortcuts`).
+    pub rtl_eval_shortcuts: bool,
+    /// Test-only model bugs ([`fault`]), passed to [`ModuleConfig::faults`].
+    #[cfg(feature = "fault-injection")]
+    pub model_faults: fault::ModelFaults,
 }
 
 impl Default for Config {
@@ -65,6 +73,9 @@ impl Default for Config {
             z_height: m.z_height,
             mem_words: 1 << 20,
             max_cycles: 100_000_000,
+            rtl_eval_shortcuts: true,
+            #[cfg(feature = "fault-injection")]
+            model_faults: Default::default(),
         }
     }
 }
@@ -76,6 +87,8 @@ impl Config {
             fb_depth: self.fb_depth,
             z_width: self.z_width,
             z_height: self.z_height,
+            #[cfg(feature = "fault-injection")]
+            faults: self.model_faults,
         }
     }
 

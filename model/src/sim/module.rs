@@ -31,6 +31,9 @@ pub struct ModuleConfig {
     pub fb_depth: usize,
     pub z_width: u32,
     pub z_height: u32,
+    /// Test-only bugs this module has ([`crate::sim::fault`]).
+    #[cfg(feature = "fault-injection")]
+    pub faults: crate::sim::fault::ModelFaults,
 }
 
 impl Default for ModuleConfig {
@@ -40,6 +43,8 @@ impl Default for ModuleConfig {
             fb_depth: 1024,
             z_width: 64,
             z_height: 64,
+            #[cfg(feature = "fault-injection")]
+            faults: Default::default(),
         }
     }
 }
@@ -154,7 +159,7 @@ pub struct Module {
 impl Module {
     /// A module in the reset state. `cfg` should satisfy [`ModuleConfig::validate`].
     pub fn new(cfg: &ModuleConfig) -> Self {
-        Module {
+        let mut m = Module {
             cfg: *cfg,
             array: RcArray::new(),
             cm: ContextMemory::new(cfg.cm_depth.max(1)),
@@ -171,6 +176,19 @@ impl Module {
             last_z: ZCycle::default(),
             cycle: 0,
             stats: ModuleStats::default(),
+        };
+        m.arm_faults();
+        m
+    }
+
+    /// Test-only: the bugs of `cfg.faults` into the parts they are in.
+    fn arm_faults(&mut self) {
+        #[cfg(feature = "fault-injection")]
+        {
+            use crate::sim::fault::ModelFault;
+            let f = self.cfg.faults;
+            self.array.fault_shift_logical = f.has(ModelFault::FastShiftLogical);
+            self.z.fault_x_clip = f.has(ModelFault::ZClipXInclusive);
         }
     }
 
@@ -179,6 +197,7 @@ impl Module {
         let reference = self.array.reference();
         self.array = RcArray::new();
         self.array.set_reference(reference);
+        self.arm_faults();
         self.cm.reset();
         self.fb.reset();
         self.z.reset();

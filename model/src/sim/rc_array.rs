@@ -241,6 +241,9 @@ pub struct RcArray {
     reference: bool,
     /// The CPU runs the AVX2 build of the fast path (detected once, at construction).
     avx2: bool,
+    /// Test-only: [`crate::sim::fault::ModelFault::FastShiftLogical`].
+    #[cfg(feature = "fault-injection")]
+    pub(super) fault_shift_logical: bool,
 }
 
 impl Default for RcArray {
@@ -271,6 +274,8 @@ impl RcArray {
             plan: Plan::ALL_KEEPP,
             reference: false,
             avx2: fast::has_avx2(),
+            #[cfg(feature = "fault-injection")]
+            fault_shift_logical: false,
         }
     }
 

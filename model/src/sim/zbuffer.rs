@@ -29,6 +29,9 @@ pub struct ZBuffer {
     depth: Vec<u16>,
     colour: Vec<u32>,
     clear: Option<ZClear>,
+    /// Test-only: [`crate::sim::fault::ModelFault::ZClipXInclusive`].
+    #[cfg(feature = "fault-injection")]
+    pub(super) fault_x_clip: bool,
 }
 
 /// A `zclr` in progress: entries `2·next`, `2·next + 1` are cleared in its next cycle.
@@ -48,6 +51,8 @@ impl ZBuffer {
             depth: vec![0; n],
             colour: vec![0; n],
             clear: None,
+            #[cfg(feature = "fault-injection")]
+            fault_x_clip: false,
         }
     }
     pub(super) fn reset(&mut self) {
@@ -85,7 +90,14 @@ impl ZBuffer {
     ) -> Option<ZWrite> {
         // Clip: x, y as signed 16-bit must lie in 0..W, 0..H.
         let (x, y) = (r.x as i16, r.y as i16);
-        if x < 0 || y < 0 || x as u32 >= self.width || y as u32 >= self.height {
+        let x_out = x as u32 >= self.width;
+        #[cfg(feature = "fault-injection")]
+        let x_out = if self.fault_x_clip {
+            x as u32 > self.width
+        } else {
+            x_out
+        };
+        if x < 0 || y < 0 || x_out || y as u32 >= self.height {
             c.clipped[port] += 1;
             return None;
         }

@@ -65,6 +65,11 @@ pub struct Args {
     /// Print the result as JSON
     #[arg(long)]
     json: bool,
+
+    /// RTL engines: turn off the RTL simulation's exact evaluation shortcuts (slower; checks
+    /// that they change nothing)
+    #[arg(long)]
+    no_eval_shortcuts: bool,
 }
 
 fn to_json<T: serde::Serialize>(r: &T) -> Result<String, CliError> {
@@ -153,6 +158,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 cycles: args.cycles.unwrap_or(4000),
                 min_model_seconds: args.min_seconds,
                 work_dir: args.work_dir.clone(),
+                rtl_eval_shortcuts: !args.no_eval_shortcuts,
             };
             // Everything that fails here is a simulator or tool failure (the inputs are built in).
             let r = run_bench(&opts).map_err(CliError::Internal)?;

@@ -61,6 +61,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         zbuf_width: zbuffer.0 as usize,
         zbuf_height: zbuffer.1 as usize,
         fb_depth: args.fb_depth.unwrap_or(fb_default),
+        ..Default::default()
     };
     cfg.validate().map_err(|e| CliError::Usage(e.to_string()))?;
     let tool = |e: ExportError| match e {

@@ -3,7 +3,9 @@
 //! DIR as `.s` + `.ctx` with VCDs of both engines, and the command exits 1.
 
 use super::CliError;
+use hdl::harness::RtlModule;
 use std::path::PathBuf;
+use testbench::lockstep::RtlSetup;
 use testbench::progress::{install_interrupt_handler, interrupted, Progress};
 use testbench::randprog::{campaign, CampaignOptions, Focus};
 
@@ -40,6 +42,11 @@ pub struct Args {
     /// Folder for the minimal failing program and its waves
     #[arg(long, value_name = "DIR", default_value = "waves")]
     out: PathBuf,
+
+    /// RTL engines: turn off the RTL simulation's exact evaluation shortcuts (slower; checks
+    /// that they change nothing)
+    #[arg(long)]
+    no_eval_shortcuts: bool,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
@@ -65,9 +72,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
         ..CampaignOptions::default()
     };
     let bar = Progress::new(args.cases as u64, "programs", "fuzz-equiv");
+    let setup: Option<RtlSetup> = args
+        .no_eval_shortcuts
+        .then(|| std::sync::Arc::new(|r: &mut RtlModule| r.set_eval_shortcuts(false)) as _);
     let c = campaign(
         &opts,
-        None,
+        setup.as_ref(),
         &|p, cycles| {
             bar.set_position(p.min(args.cases as u64));
             bar.set_message(format!("{cycles} cycles"));

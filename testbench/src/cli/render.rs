@@ -177,6 +177,11 @@ pub struct Args {
     #[arg(long, value_name = "CYCLES", default_value_t = kernels::SetupOptions::default().tile_work,
           value_parser = clap::value_parser!(u32).range(0..=1 << 24))]
     tile_work: u32,
+
+    /// RTL engines: turn off the RTL simulation's exact evaluation shortcuts (slower; checks
+    /// that they change nothing)
+    #[arg(long)]
+    no_eval_shortcuts: bool,
 }
 
 /// `--tile`: a tile size or no tiling.
@@ -504,6 +509,7 @@ fn render_options(args: &Args, projection: Projection, shading: Shading) -> Rend
             vcd: args.vcd.clone(),
             max_cycles: args.max_cycles,
             profile: args.profile,
+            rtl_eval_shortcuts: !args.no_eval_shortcuts,
         },
         report: ReportOptions {
             compare: !args.no_compare,

@@ -62,6 +62,11 @@ pub struct Args {
     /// External memory size in 32-bit words
     #[arg(long, value_name = "WORDS", default_value_t = 1 << 20)]
     mem_words: usize,
+
+    /// RTL engines: turn off the RTL simulation's exact evaluation shortcuts (slower; checks
+    /// that they change nothing)
+    #[arg(long)]
+    no_eval_shortcuts: bool,
 }
 
 /// `WxH`, each side within the Z-buffer's limit (the model's [`ModuleConfig::z_side_error`]).
@@ -121,6 +126,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         z_height: args.zbuffer.1,
         mem_words: args.mem_words,
         max_cycles: args.max_cycles,
+        rtl_eval_shortcuts: !args.no_eval_shortcuts,
         ..Config::default()
     };
     cfg.validate().map_err(|e| CliError::Usage(e.to_string()))?;

@@ -110,6 +110,19 @@ impl Plan {
 }
 
 impl RcArray {
+    /// Test-only ([`crate::sim::fault::ModelFault::FastShiftLogical`]): the fast paths'
+    /// right shift is logical. Always false without the `fault-injection` feature.
+    #[cfg(feature = "fault-injection")]
+    #[inline(always)]
+    fn logical_right_shift(&self) -> bool {
+        self.fault_shift_logical
+    }
+    #[cfg(not(feature = "fault-injection"))]
+    #[inline(always)]
+    fn logical_right_shift(&self) -> bool {
+        false
+    }
+
     /// The fast paths of [`RcArray::execute`] (context registers loaded).
     #[inline(always)]
     pub(super) fn execute_fast(
@@ -447,8 +460,13 @@ impl RcArray {
                 }
             }
             Shift::Right(n) => {
+                let arithmetic = !self.logical_right_shift();
                 for x in r.iter_mut() {
-                    *x = ((*x as i32) >> n) as u32;
+                    *x = if arithmetic {
+                        ((*x as i32) >> n) as u32
+                    } else {
+                        *x >> n
+                    };
                 }
             }
         }
@@ -699,8 +717,13 @@ impl RcArray {
                 }
             }
             Shift::Right(n) => {
+                let arithmetic = !self.logical_right_shift();
                 for x in r.iter_mut() {
-                    *x = ((*x as i32) >> n) as u32;
+                    *x = if arithmetic {
+                        ((*x as i32) >> n) as u32
+                    } else {
+                        *x >> n
+                    };
                 }
             }
         }
