@@ -10,8 +10,9 @@
 # the mutants tested so far are in target/mutants.out. The ~3 000 mutants take days on a
 # small machine, so pass a sample, e.g. `--shard 0/100 --sharding round-robin` (every
 # 100th mutant) or `--file hdl/src/zbuffer.rs`. Each mutant is built in a copy of the tree
-# (with target/, so builds are incremental); MORPHO_MUTANTS_IN_PLACE=1 mutates this tree
-# instead (faster; do not edit or build it meanwhile).
+# (with target/; do not build in the tree while it is copied), whose first build rebuilds
+# the dependencies for this package selection; MORPHO_MUTANTS_IN_PLACE=1 mutates this tree
+# instead (do not edit or build it meanwhile; an interrupted run restores the file).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -23,10 +24,12 @@ fi
 
 MORPHO_MUTANTS=1 MORPHO_FUZZ_SECONDS=0 bash scripts/install-tools.sh >/dev/null
 
-# The test command: the lockstep tests (random programs, the mutation suite) and the
-# fast-path cross-checks of the model.
-tests=(--test lockstep_campaign --test lockstep_mutation --test bench_fastpath
-    --test sim_fastpath --test sim_idle_skip)
+# The test command (built and run for every mutant, as cargo arguments): the lockstep tests
+# (random programs, the mutation suite) and the fast-path cross-checks of the model.
+tests=()
+for t in lockstep_campaign lockstep_mutation bench_fastpath sim_fastpath sim_idle_skip; do
+    tests+=("--cargo-arg=--test=$t")
+done
 
 where=(--copy-target=true)
 if [[ ${MORPHO_MUTANTS_IN_PLACE:-0} == 1 ]]; then
@@ -43,7 +46,7 @@ timeout --signal=INT --kill-after=60 "${minutes}m" \
     --exclude-re 'apply_faults|arm_fault|inject|arm_due' \
     --test-workspace=false --test-package testbench --test-package model \
     --baseline skip --timeout 600 --build-timeout 1800 \
-    --output target "$@" -- "${tests[@]}" || status=$?
+    "${tests[@]}" --output target "$@" || status=$?
 
 out=target/mutants.out
 count() { if [[ -f $out/$1 ]]; then grep -c . "$out/$1" || true; else echo 0; fi; }

@@ -406,7 +406,7 @@ fn shortcut_program() -> Vec<Context> {
 /// Cycle `c` of the shortcut tests: a broadcast of context `1 + ...` to all rows or a column.
 fn shortcut_beat(c: u32, contexts: usize) -> Command {
     let k = 1 + (c * 7 + c / 5) % contexts as u32;
-    let lines = if c % 3 == 0 {
+    let lines = if c.is_multiple_of(3) {
         all_rows()
     } else {
         col((c % 8) as u8)
