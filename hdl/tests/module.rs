@@ -233,6 +233,7 @@ fn zclr_clears_two_entries_per_cycle() {
         assert!(step(&mut r, &nop(), &mut mem).zclr_busy, "cycle t+{i}");
     }
     assert!(!step(&mut r, &nop(), &mut mem).zclr_busy);
+    assert_eq!(r.zbuffer().len(), 16 * 8, "the snapshot has W·H entries");
     assert!(r.zbuffer().iter().all(|e| *e == (0, 0xff8844)));
 }
 
