@@ -33,6 +33,28 @@ pub struct FrontOptions {
     /// Sub-pixel bits S of the snapping grid (default: the largest safe for the size,
     /// `format::check_subpixel_bits`). The fraction bits F are `setup.frac_bits`.
     pub subpixel_bits: Option<u32>,
+    /// Free border when fitting (fraction of the extent).
+    pub margin: f64,
+    /// Free camera, rotation, viewer-frame lights (docs/scene.md).
+    pub view: scene::ViewSettings,
+    /// Skip triangles that wind clockwise as seen by the viewer (host side, before setup).
+    pub cull_backfaces: bool,
+}
+
+impl FrontOptions {
+    /// The scene crate's settings for these options (the kernel's front end and the
+    /// reference renderer of the studies open scenes alike).
+    pub fn settings(&self) -> RenderSettings {
+        RenderSettings {
+            projection: self.projection,
+            size: self.size,
+            margin: self.margin,
+            lighting: self.lighting.clone(),
+            shading: self.shading,
+            view: self.view.clone(),
+            ..RenderSettings::default()
+        }
+    }
 }
 
 impl Default for FrontOptions {
@@ -44,6 +66,9 @@ impl Default for FrontOptions {
             lighting: None,
             background: [0, 0, 0],
             subpixel_bits: None,
+            margin: RenderSettings::default().margin,
+            view: scene::ViewSettings::default(),
+            cull_backfaces: false,
         }
     }
 }
@@ -160,9 +185,53 @@ pub fn render_with(
     progress: &mut RenderPoll,
 ) -> Result<RenderOutput, KernelError> {
     let front = open_front(spec, opts)?;
-    if opts.engine == Engine::Reference {
-        return reference_only(spec, opts, front);
+    let stretch = front.camera.stretch();
+    let mut out = match opts.engine {
+        Engine::Reference => reference_only(spec, opts, front),
+        _ => kernel_render(spec, opts, front, factory, progress),
+    }?;
+    out.report.warnings = warnings(&out, stretch);
+    Ok(out)
+}
+
+/// What a user would not see from the numbers alone: an image with nothing drawn, a `.tri`
+/// window stretched to a size of another aspect ratio.
+fn warnings(out: &RenderOutput, stretch: f64) -> Vec<String> {
+    let r = &out.report;
+    let mut w = Vec::new();
+    if !out.framebuffer.depth.iter().any(|d| *d > 0.0) {
+        w.push(if r.triangles == 0 {
+            "nothing was drawn: the scene has no triangles (a point cloud, or every face \
+             skipped)"
+                .to_string()
+        } else {
+            format!(
+                "nothing was drawn: {} triangles read, {} on screen{}, none covering a pixel \
+                 centre",
+                r.triangles,
+                r.triangles_rasterized,
+                r.skipped.text()
+            )
+        });
     }
+    if (stretch - 1.0).abs() > 1e-6 {
+        w.push(format!(
+            "the scene's .tri window is shown at {}x{}, another aspect ratio: the image is \
+             stretched {stretch:.3}x vertically (--fit keeps the aspect ratio)",
+            r.width, r.height
+        ));
+    }
+    w
+}
+
+/// The kernel's render of an opened front end (the reference alongside when comparing).
+fn kernel_render(
+    spec: &str,
+    opts: &RenderOptions,
+    front: Front,
+    factory: &mut EngineFactory,
+    progress: &mut RenderPoll,
+) -> Result<RenderOutput, KernelError> {
     let Front {
         mut stream,
         camera,
@@ -238,13 +307,7 @@ fn open_front(spec: &str, opts: &RenderOptions) -> Result<Front, KernelError> {
     if let Some((w, h)) = f.size {
         check_viewport(w, h)?;
     }
-    let settings = RenderSettings {
-        projection: f.projection,
-        size: f.size,
-        lighting: f.lighting.clone(),
-        shading: f.shading,
-        ..RenderSettings::default()
-    };
+    let settings = f.settings();
     let scene::PreparedScene {
         stream,
         camera,
@@ -275,6 +338,7 @@ fn scene_options(opts: &RenderOptions, bits: u32) -> SceneOptions {
     SceneOptions {
         subpixel_bits: bits,
         background: opts.front.background,
+        cull_backfaces: opts.front.cull_backfaces,
         ..SceneOptions::default()
     }
 }
@@ -302,6 +366,8 @@ fn base_report(
         reference_seconds: None,
         specialisation: None,
         setup: None,
+        skipped: report::Skipped::of(stats),
+        warnings: Vec::new(),
     }
 }
 

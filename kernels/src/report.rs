@@ -109,6 +109,53 @@ pub struct RenderReport {
     /// How triangle halves were cut into pieces (tiles, docs/kernels.md §3.2; kernel
     /// engines only).
     pub setup: Option<SetupOptions>,
+    /// Triangles the front end did not send, by reason.
+    pub skipped: Skipped,
+    /// What the user should know about this render: nothing drawn, a stretched image.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
+}
+
+/// Triangles the front end did not send, by reason (`RenderStats`' counters).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Skipped {
+    /// Zero area after snapping (a point cloud's, a sliver's).
+    pub zero_area: u64,
+    /// Wholly outside the image.
+    pub off_screen: u64,
+    /// Back faces (`--cull-backfaces`).
+    pub culled: u64,
+    /// Wholly behind a perspective eye's near plane.
+    pub behind: u64,
+    /// Non-finite or absurdly large coordinates.
+    pub rejected: u64,
+}
+
+impl Skipped {
+    pub fn of(s: &RenderStats) -> Skipped {
+        Skipped {
+            zero_area: s.triangles_degenerate,
+            off_screen: s.triangles_offscreen,
+            culled: s.triangles_culled,
+            behind: s.triangles_behind,
+            rejected: s.triangles_rejected,
+        }
+    }
+
+    /// `, 3 zero-area, 12 off screen` (the non-zero counts).
+    pub fn text(&self) -> String {
+        [
+            (self.zero_area, "zero-area"),
+            (self.off_screen, "off screen"),
+            (self.culled, "culled"),
+            (self.behind, "behind the eye"),
+            (self.rejected, "rejected"),
+        ]
+        .iter()
+        .filter(|(n, _)| *n > 0)
+        .map(|(n, what)| format!(", {n} {what}"))
+        .collect()
+    }
 }
 
 /// The run's measurements: the machine's counters over all chunks, the kernel that ran and
@@ -262,13 +309,14 @@ impl RenderReport {
         let mut s = String::new();
         let _ = writeln!(
             s,
-            "{}: {}x{} (1/{} px grid), {} triangles ({} on screen), engine {:?}, strategy {}",
+            "{}: {}x{} (1/{} px grid), {} triangles ({} on screen{}), engine {:?}, strategy {}",
             self.scene,
             self.width,
             self.height,
             1u32 << self.subpixel_bits,
             self.triangles,
             self.triangles_rasterized,
+            self.skipped.text(),
             self.engine,
             self.strategy.number()
         );

@@ -234,11 +234,43 @@ impl Camera {
         height: u32,
         margin: f64,
     ) -> Result<Camera> {
+        Camera::fit_basis(
+            projection,
+            projection.view().basis(),
+            bounds,
+            (width, height),
+            margin,
+        )
+    }
+
+    /// As [`Camera::fit`], with the scene turned by `rotate_deg` (degrees about x, then y,
+    /// then z, about its centre): the view's basis turned the other way, fitted to the
+    /// projection of the scene's box in that basis (so at most a little looser).
+    pub fn fit_rotated(
+        projection: &Projection,
+        bounds: &Aabb,
+        width: u32,
+        height: u32,
+        margin: f64,
+        rotate_deg: Vec3,
+    ) -> Result<Camera> {
+        let r = rotation(rotate_deg).map_err(bad)?;
+        let (a, b, c) = projection.view().basis();
+        let basis = (unrotate(&r, a), unrotate(&r, b), unrotate(&r, c));
+        Camera::fit_basis(projection, basis, bounds, (width, height), margin)
+    }
+
+    fn fit_basis(
+        projection: &Projection,
+        (right, up, toward): (Vec3, Vec3, Vec3),
+        bounds: &Aabb,
+        (width, height): (u32, u32),
+        margin: f64,
+    ) -> Result<Camera> {
         check_image_size(width, height).map_err(bad)?;
         projection.validate().map_err(bad)?;
         let margin = check_margin(margin)?;
         let b = bounds.or_unit();
-        let (right, up, toward) = projection.view().basis();
         let (w, h) = (width as f64, height as f64);
         match *projection {
             Projection::Orthographic { .. } | Projection::Oblique { .. } => {
@@ -375,6 +407,41 @@ impl Camera {
                     .unwrap_or((1024, 1024));
                 Camera::fit(projection, bounds, w, h, margin)
             }
+        }
+    }
+
+    /// The perspective camera of a [`LookAt`] in a `width`×`height` image, its near and far
+    /// planes enclosing `bounds` (near at least 1/1000 of far when the eye is inside);
+    /// with `rotate_deg`, the scene is turned about its centre first (the eye, target and
+    /// up turned the other way).
+    pub fn for_look_at(
+        la: &LookAt,
+        bounds: &Aabb,
+        width: u32,
+        height: u32,
+        rotate_deg: Option<Vec3>,
+    ) -> Result<Camera> {
+        let b = bounds.or_unit();
+        let c = b.center();
+        let (mut eye, mut target, mut up) = (la.eye, la.target, la.up);
+        if let Some(deg) = rotate_deg {
+            let r = rotation(deg).map_err(bad)?;
+            let about = |p: Vec3| math::add(c, unrotate(&r, math::sub(p, c)));
+            (eye, target, up) = (about(eye), about(target), unrotate(&r, up));
+        }
+        let r = b.radius().max(1e-300);
+        let d = math::length(math::sub(eye, c));
+        let far = d + 1.01 * r;
+        let near = (d - 1.01 * r).max(far * 1e-3);
+        Camera::look_at(eye, target, up, la.fov_y_deg, width, height, near, far)
+    }
+
+    /// sy/sx of a parallel camera: 1 unless a `.tri` window is shown at a size of another
+    /// aspect ratio (the image stretched); 1 for perspective cameras.
+    pub fn stretch(&self) -> f64 {
+        match self.kind {
+            Kind::Parallel { sx, sy, .. } => sy / sx,
+            Kind::Perspective { .. } => 1.0,
         }
     }
 
@@ -550,6 +617,38 @@ impl Camera {
             }
         }
     }
+}
+
+/// A free camera (`--look-at EYE:TARGET[:UP]`): a perspective eye at `eye` looking at
+/// `target`, `up` upward on screen, with a vertical field of view.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LookAt {
+    pub eye: Vec3,
+    pub target: Vec3,
+    pub up: Vec3,
+    pub fov_y_deg: f64,
+}
+
+/// The rotation Rz·Ry·Rx of `deg` (degrees about x, then y, then z), as rows.
+fn rotation(deg: Vec3) -> std::result::Result<[Vec3; 3], String> {
+    if !math::is_finite(deg) {
+        return Err(format!("rotation {deg:?} must be finite"));
+    }
+    let [x, y, z] = deg.map(f64::to_radians);
+    let (sx, cx, sy, cy, sz, cz) = (x.sin(), x.cos(), y.sin(), y.cos(), z.sin(), z.cos());
+    Ok([
+        [cz * cy, cz * sy * sx - sz * cx, cz * sy * cx + sz * sx],
+        [sz * cy, sz * sy * sx + cz * cx, sz * sy * cx - cz * sx],
+        [-sy, cy * sx, cy * cx],
+    ])
+}
+
+/// Rᵀ·v: what `v` is before the rotation `r` (rows).
+fn unrotate(r: &[Vec3; 3], v: Vec3) -> Vec3 {
+    math::add(
+        math::scale(r[0], v[0]),
+        math::add(math::scale(r[1], v[1]), math::scale(r[2], v[2])),
+    )
 }
 
 fn shear_of(p: &Projection) -> [f64; 2] {

@@ -35,14 +35,15 @@ pub mod scene;
 pub mod tri;
 
 pub use builtin::Builtin;
-pub use camera::{Camera, Projection, View};
+pub use camera::{Camera, LookAt, Projection, View};
 pub use error::{ErrorKind, Location, Result, RowContext, SceneError};
-pub use lighting::{Light, LightKind, Lighting, Material, Shading};
+pub use lighting::{Light, LightKind, Lighting, Material, Shading, ViewLight};
 pub use mesh::{Aabb, Mesh, NormalWeighting, Triangle, TriangleSource, Viewport};
 pub use ply::{PlyFormat, PlyReader, ScalarType};
 pub use render::{Framebuffer, RenderOptions, RenderStats, Renderer};
 pub use scene::{
     convert, load_scene, open_scene, parse_spec, render_scene, scene_info, ConvertOptions,
     ConvertReport, PreparedScene, RenderOutput, RenderSettings, SceneInfo, SceneSpec, SceneStream,
+    ViewSettings,
 };
 pub use tri::{TriReader, TriWriter};

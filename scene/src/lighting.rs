@@ -33,6 +33,41 @@ impl Shading {
     }
 }
 
+/// A white directional light in the viewer's frame (`--light DIR[:INTENSITY]`): `to_light`
+/// is (right, up, toward the viewer), so it keeps its place on screen whatever the view;
+/// no ambient term.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ViewLight {
+    pub to_light: Vec3,
+    pub diffuse: f64,
+    pub specular: f64,
+}
+
+impl ViewLight {
+    /// The default scene light: from the viewer's upper left and a little in front,
+    /// (−0.5, 0.5, 1), diffuse 0.8, specular 0.3.
+    pub const DEFAULT: ViewLight = ViewLight {
+        to_light: [-0.5, 0.5, 1.0],
+        diffuse: 0.8,
+        specular: 0.3,
+    };
+
+    /// A light of `intensity`: diffuse `intensity`, specular in the default's proportion
+    /// (0.375·`intensity`; exactly the default's 0.3 at 0.8).
+    pub fn new(to_light: Vec3, intensity: f64) -> ViewLight {
+        let specular = if intensity == Self::DEFAULT.diffuse {
+            Self::DEFAULT.specular
+        } else {
+            0.375 * intensity
+        };
+        ViewLight {
+            to_light,
+            diffuse: intensity,
+            specular,
+        }
+    }
+}
+
 /// Light geometry.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
@@ -131,6 +166,31 @@ impl Lighting {
             material: Material::default(),
             shading: Shading::Gouraud,
             two_sided: false,
+        }
+    }
+
+    /// White directional lights given in the viewer's frame ([`ViewLight`]), global
+    /// ambient `ambient`, otherwise as [`Lighting::default_for`]: `default_for` is
+    /// `from_view(camera, &[ViewLight::DEFAULT], 0.1)`.
+    pub fn from_view(camera: &Camera, lights: &[ViewLight], ambient: f64) -> Lighting {
+        let (right, up, toward) = camera.basis();
+        let light = |l: &ViewLight| {
+            let [x, y, z] = l.to_light;
+            let dir = math::add(
+                math::scale(toward, z),
+                math::add(math::scale(up, y), math::scale(right, x)),
+            );
+            Light {
+                kind: LightKind::Directional { to_light: dir },
+                ambient: [0.0; 3],
+                diffuse: [l.diffuse; 3],
+                specular: [l.specular; 3],
+            }
+        };
+        Lighting {
+            global_ambient: [ambient; 3],
+            lights: lights.iter().map(light).collect(),
+            ..Lighting::default_for(camera)
         }
     }
 

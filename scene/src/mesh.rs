@@ -144,6 +144,27 @@ impl Viewport {
         check_image_size(self.width, self.height)
     }
 
+    /// The window widened (or heightened) about its centre to the aspect ratio of `size`,
+    /// at that size: shown at `size`, it keeps square pixels (`--fit`).
+    pub fn with_aspect(&self, (width, height): (u32, u32)) -> Viewport {
+        let (cx, cy) = (0.5 * (self.xmin + self.xmax), 0.5 * (self.ymin + self.ymax));
+        let (mut w, mut h) = (self.xmax - self.xmin, self.ymax - self.ymin);
+        let want = width as f64 / height as f64;
+        if w / h < want {
+            w = h * want;
+        } else {
+            h = w / want;
+        }
+        Viewport {
+            xmin: cx - 0.5 * w,
+            xmax: cx + 0.5 * w,
+            ymin: cy - 0.5 * h,
+            ymax: cy + 0.5 * h,
+            width,
+            height,
+        }
+    }
+
     /// A viewport centred on the x/y extent of `bounds` with a relative
     /// `margin` on each side, widened along one axis so that its aspect
     /// ratio matches `width`×`height` (pixels stay square). If `height` is

@@ -95,6 +95,23 @@ impl Framebuffer {
         wr.finish().map_err(err)
     }
 
+    /// Encodes the depth buffer as a 16-bit grey PNG: depth d ∈ [0, 1] (larger = closer)
+    /// as round(d·65535), so the cleared background is black and nearer is brighter.
+    pub fn encode_depth_png<W: Write>(&self, w: W) -> Result<()> {
+        let err = |e: png::EncodingError| SceneError::general("png", ErrorKind::Png(e.to_string()));
+        let mut enc = png::Encoder::new(w, self.width, self.height);
+        enc.set_color(png::ColorType::Grayscale);
+        enc.set_depth(png::BitDepth::Sixteen);
+        let mut wr = enc.write_header().map_err(err)?;
+        let bytes: Vec<u8> = self
+            .depth
+            .iter()
+            .flat_map(|d| ((d.clamp(0.0, 1.0) * 65535.0).round() as u16).to_be_bytes())
+            .collect();
+        wr.write_image_data(&bytes).map_err(err)?;
+        wr.finish().map_err(err)
+    }
+
     /// Writes the colour buffer to a PNG file.
     pub fn write_png(&self, path: &Path) -> Result<()> {
         let name = path.display().to_string();

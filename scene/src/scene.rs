@@ -9,9 +9,9 @@
 //! `Coordenadas`/`numTriangulos`).
 
 use crate::builtin::Builtin;
-use crate::camera::{Camera, Projection, View};
+use crate::camera::{Camera, LookAt, Projection, View};
 use crate::error::{ErrorKind, Result, SceneError};
-use crate::lighting::{Lighting, Shading};
+use crate::lighting::{Lighting, Shading, ViewLight};
 use crate::math::{self, Vec3, FALLBACK_NORMAL};
 use crate::mesh::{
     Aabb, Mesh, MeshSource, NormalAccumulator, NormalWeighting, Triangle, TriangleSource, Viewport,
@@ -874,7 +874,29 @@ pub struct RenderSettings {
     pub lighting: Option<Lighting>,
     /// Overrides the lighting's shading mode.
     pub shading: Shading,
+    /// Free camera, rotation and viewer-frame lights (`morpho render --look-at …`).
+    pub view: ViewSettings,
     pub options: RenderOptions,
+}
+
+/// What the command line adds to a projection and the default light (docs/scene.md,
+/// "Camera and light options"); the default changes nothing.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct ViewSettings {
+    /// A perspective eye instead of the fitted projection.
+    pub look_at: Option<LookAt>,
+    /// Turn the scene about its centre (degrees about x, then y, then z) before viewing.
+    pub rotate_deg: Option<Vec3>,
+    /// Lights in the viewer's frame instead of the default light (`Some(vec![])`: none);
+    /// ignored when [`RenderSettings::lighting`] is given.
+    pub lights: Option<Vec<ViewLight>>,
+    /// Global ambient (default 0.1).
+    pub ambient: Option<f64>,
+    /// Light back faces as front faces (normals turned to the viewer).
+    pub two_sided: bool,
+    /// Show a `.tri` window at a `size` of another aspect ratio without stretching it
+    /// (the window widened or heightened about its centre).
+    pub keep_aspect: bool,
 }
 
 impl Default for RenderSettings {
@@ -885,6 +907,7 @@ impl Default for RenderSettings {
             margin: 0.05,
             lighting: None,
             shading: Shading::Gouraud,
+            view: ViewSettings::default(),
             options: RenderOptions::default(),
         }
     }
@@ -911,17 +934,19 @@ impl RenderSettings {
     /// (`lighting`, else [`Lighting::default_for`] the camera, with `shading`'s mode).
     pub fn open(&self, spec: &str) -> Result<PreparedScene> {
         let stream = open_scene(spec)?;
-        let camera = Camera::for_scene(
-            &self.projection,
-            &stream.bounds,
-            stream.viewport.as_ref(),
-            self.size,
-            self.margin,
-        )?;
-        let mut lighting = self
-            .lighting
-            .clone()
-            .unwrap_or_else(|| Lighting::default_for(&camera));
+        let camera = self.camera(&stream)?;
+        let v = &self.view;
+        let mut lighting = match (&self.lighting, &v.lights) {
+            (Some(l), _) => l.clone(),
+            (None, Some(lights)) => {
+                Lighting::from_view(&camera, lights, v.ambient.unwrap_or(DEFAULT_AMBIENT))
+            }
+            (None, None) => Lighting::default_for(&camera),
+        };
+        if let Some(a) = v.ambient {
+            lighting.global_ambient = [a; 3];
+        }
+        lighting.two_sided |= v.two_sided;
         lighting.shading = self.shading;
         Ok(PreparedScene {
             stream,
@@ -929,7 +954,40 @@ impl RenderSettings {
             lighting,
         })
     }
+
+    /// The camera: the look-at eye, else the projection fitted (turned by `rotate_deg`),
+    /// else [`Camera::for_scene`].
+    fn camera(&self, stream: &SceneStream) -> Result<Camera> {
+        let v = &self.view;
+        let size = || {
+            self.size
+                .or(stream.viewport.map(|v| (v.width, v.height)))
+                .unwrap_or((1024, 1024))
+        };
+        if let Some(la) = &v.look_at {
+            let (w, h) = size();
+            return Camera::for_look_at(la, &stream.bounds, w, h, v.rotate_deg);
+        }
+        if let Some(deg) = v.rotate_deg {
+            let (w, h) = size();
+            return Camera::fit_rotated(&self.projection, &stream.bounds, w, h, self.margin, deg);
+        }
+        let viewport = match (stream.viewport, self.size) {
+            (Some(vp), Some(size)) if v.keep_aspect => Some(vp.with_aspect(size)),
+            (vp, _) => vp,
+        };
+        Camera::for_scene(
+            &self.projection,
+            &stream.bounds,
+            viewport.as_ref(),
+            self.size,
+            self.margin,
+        )
+    }
 }
+
+/// The default light's global ambient ([`Lighting::default_for`]).
+pub const DEFAULT_AMBIENT: f64 = 0.1;
 
 /// Opens, fits a camera, lights and renders a scene with the reference renderer,
 /// streaming it in `options.batch` batches.

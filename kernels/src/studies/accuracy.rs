@@ -127,16 +127,15 @@ fn reference(
     let out = scene::render_scene(
         spec,
         &RenderSettings {
-            projection: base.front.projection,
             size: Some(size),
             shading,
-            lighting: base.front.lighting.clone(),
             options: SceneOptions {
                 subpixel_bits: bits,
                 background: base.front.background,
+                cull_backfaces: base.front.cull_backfaces,
                 ..SceneOptions::default()
             },
-            ..RenderSettings::default()
+            ..base.front.settings()
         },
     )?;
     Ok((out.framebuffer, out.stats))

@@ -171,6 +171,8 @@ pub struct StatsOptions {
     pub max_cycles: u64,
     /// Let the cells set up the attribute planes too (docs/kernels.md §3.3).
     pub cell_planes: bool,
+    /// Camera and light (`size` is the one above).
+    pub front: FrontOptions,
 }
 
 impl Default for StatsOptions {
@@ -185,6 +187,7 @@ impl Default for StatsOptions {
             refill: Refill::Sync,
             max_cycles: 20_000_000_000,
             cell_planes: false,
+            front: FrontOptions::default(),
         }
     }
 }
@@ -239,7 +242,7 @@ pub fn run_stats(
                 engine: Engine::Model,
                 front: FrontOptions {
                     size: Some(o.size),
-                    ..d.front
+                    ..o.front.clone()
                 },
                 setup: crate::setup::SetupOptions {
                     cell_planes: o.cell_planes,

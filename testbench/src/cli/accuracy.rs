@@ -7,6 +7,8 @@ use kernels::{KernelError, RenderOptions};
 use scene::Shading;
 use std::path::PathBuf;
 
+/// The kernel's error against the f64 reference set against its cycles, Pareto front.
+///
 /// Error against run time: for each configuration (strategy 1/2 × S = finest, −1, −2 ×
 /// F = 10, 7, 4 × Gouraud/flat), the PSNR, max abs error per channel, % pixels differing,
 /// depth error (max / mean, depth units), coverage mismatches against the f64 reference
@@ -67,11 +69,14 @@ pub struct Args {
     )]
     planes: Vec<String>,
 
-    /// Write the rows as JSON to FILE
+    #[command(flatten)]
+    scene_opts: super::scene_opts::SceneOpts,
+
+    /// Write the rows as JSON to FILE (`-`: stdout, the table then on stderr)
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
 
-    /// Write the error-vs-cycles plot (Pareto front marked) as SVG to FILE
+    /// Write the error-vs-cycles plot (Pareto front marked) as SVG to FILE (`-`: stdout)
     #[arg(long, value_name = "FILE")]
     svg: Option<PathBuf>,
 }
@@ -115,7 +120,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
         shadings,
         planes,
     };
+    super::check_stdout_outputs(&[
+        ("--json", args.json.as_deref()),
+        ("--svg", args.svg.as_deref()),
+    ])?;
     let mut base = RenderOptions::default();
+    args.scene_opts.apply(&mut base.front)?;
     base.front.size = Some(args.size);
     let total = args.scenes.len()
         * grid.strategies.len()
@@ -137,5 +147,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
     if let Some(p) = &args.svg {
         write_output(Some(p), report.svg().as_bytes())?;
     }
-    write_output(None, report.table().as_bytes())
+    let stdout_taken = [&args.json, &args.svg]
+        .into_iter()
+        .any(|p| p.as_deref().is_some_and(super::is_stdout));
+    super::write_summary(stdout_taken, &report.table())
 }

@@ -12,8 +12,12 @@ pub enum Encoding {
     BinaryBigEndian,
 }
 
-/// Convert a scene. The output format follows OUT's extension: `.tri` (the source's own
-/// triangle format: `Coordenadas`, `numTriangulos`, `Triangulo` lines) or `.ply`.
+/// Convert a scene between PLY and the source's .tri format (or re-encode a PLY).
+///
+/// The output format follows OUT's extension: `.tri` (the source's own triangle format:
+/// `Coordenadas`, `numTriangulos`, `Triangulo` lines) or `.ply`. A .tri gives each
+/// triangle its own three vertices (shared vertices are dropped) and keeps positions,
+/// normals and colours exactly; what a conversion drops is printed as `note:` lines.
 ///
 /// IN is a PLY file (ascii, binary_little_endian, binary_big_endian), a `.tri` file or a
 /// built-in scene (`builtin:icosphere:N`, `builtin:cube`, `builtin:triangle`,
@@ -66,6 +70,13 @@ pub fn run(args: Args) -> Result<(), CliError> {
         (_, Some(Encoding::BinaryBigEndian)) => PlyFormat::BinaryBigEndian,
         _ => PlyFormat::Ascii,
     };
+    if super::is_stdout(&args.output) {
+        return Err(CliError::Usage(
+            "OUT -: convert writes through a temporary file renamed into place, and the \
+             format follows OUT's extension: name a .tri or .ply file"
+                .into(),
+        ));
+    }
     create_parent(&args.output)?;
     let opts = ConvertOptions {
         width: args.width,
@@ -75,9 +86,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
     };
     let report =
         convert(&args.input, &args.output, &opts).map_err(|e| CliError::input(e.to_string()))?;
+    let notes = format_notes(&args.input, &report);
     let text = if args.json {
-        serde_json::to_string_pretty(&report)
-            .map_err(|e| CliError::Internal(format!("JSON: {e}")))?
+        let mut j =
+            serde_json::to_value(&report).map_err(|e| CliError::Internal(format!("JSON: {e}")))?;
+        j["notes"] = serde_json::json!(notes);
+        serde_json::to_string_pretty(&j).map_err(|e| CliError::Internal(format!("JSON: {e}")))?
             + "\n"
     } else {
         let mut s = format!(
@@ -100,6 +114,48 @@ pub fn run(args: Args) -> Result<(), CliError> {
             s += ", colours defaulted to grey";
         }
         s + "\n"
+            + &notes
+                .iter()
+                .map(|n| format!("note: {n}\n"))
+                .collect::<String>()
     };
     write_output(None, text.as_bytes())
+}
+
+/// What the output format keeps and what it drops.
+fn format_notes(input: &str, r: &scene::ConvertReport) -> Vec<String> {
+    let mut notes = Vec::new();
+    if r.output_format == "tri" {
+        if r.vertices < 3 * r.triangles {
+            notes.push(format!(
+                "shared vertices dropped: .tri gives each triangle its own three, so {} \
+                 vertices became {}",
+                r.vertices,
+                3 * r.triangles
+            ));
+        }
+        if let Ok(scene::SceneSpec::Ply(p)) = scene::parse_spec(input) {
+            let ignored = std::fs::File::open(&p)
+                .ok()
+                .and_then(|f| scene::PlyReader::new(f, input).ok())
+                .map(|r| r.ignored())
+                .unwrap_or_default();
+            if !ignored.is_empty() {
+                notes.push(format!(
+                    "dropped (no place in .tri): {}",
+                    ignored.join(", ")
+                ));
+            }
+        }
+        notes.push(
+            "kept exactly: positions, normals and colours (shortest round-trip decimals of \
+             the f64 values)"
+                .into(),
+        );
+    } else if !matches!(scene::parse_spec(input), Ok(scene::SceneSpec::Ply(_))) {
+        notes.push(
+            "PLY output: coordinates and normals as float32, colours as 8-bit (uchar)".into(),
+        );
+    }
+    notes
 }

@@ -5,8 +5,10 @@ use super::{run::parse_size, write_output, CliError};
 use hdl::{export_and_check, export_verilog, ExportError, RtlConfig};
 use std::path::PathBuf;
 
-/// Export the RTL of the reconfigurable module (RC array, context memory, frame buffer, DMA,
-/// Z-buffer) as one Verilog file with top module `top`.
+/// Export the RTL as Verilog, optionally checked by Yosys, Verilator and Icarus.
+///
+/// The reconfigurable module (RC array, context memory, frame buffer, DMA, Z-buffer) as one
+/// Verilog file with top module `top`.
 ///
 /// --check then runs Yosys (`read_verilog -noautowire; hierarchy -check -top top; proc;
 /// check -assert; synth`; fails on latches, undriven or implicit nets; prints cells per
@@ -20,7 +22,7 @@ use std::path::PathBuf;
   morpho export-verilog --scene scene.tri -o build/scene.v     # Z-buffer = the scene's viewport
   morpho export-verilog --scene builtin:cube --size 48x32 --check")]
 pub struct Args {
-    /// Output file
+    /// Output file (`-`: stdout, the summary then on stderr)
     #[arg(short, long, value_name = "FILE", default_value = "build/morphosys.v")]
     output: PathBuf,
 
@@ -68,6 +70,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
         ExportError::Write { .. } => CliError::input(e.to_string()),
         other => CliError::Internal(other.to_string()),
     };
+    if args.check && super::is_stdout(&args.output) {
+        return Err(CliError::Usage(
+            "--check runs the tools on a file: name one with -o".into(),
+        ));
+    }
     if args.check {
         let report = export_and_check(&args.output, &cfg).map_err(tool)?;
         write_output(None, report.summary().as_bytes())
@@ -84,7 +91,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             cfg.zbuf_height,
             cfg.fb_depth
         );
-        write_output(None, msg.as_bytes())
+        super::write_summary(super::is_stdout(&args.output), &msg)
     }
 }
 

@@ -4,6 +4,7 @@
 pub mod accuracy;
 pub mod asm;
 pub mod bench;
+pub mod completions;
 pub mod convert;
 pub mod disasm;
 pub mod export_verilog;
@@ -11,6 +12,7 @@ pub mod fuzz_equiv;
 pub mod info;
 pub mod render;
 pub mod run;
+pub mod scene_opts;
 pub mod stats;
 pub mod stiff;
 pub mod wave_diff;
@@ -55,6 +57,14 @@ impl From<model::asm::AsmError> for CliError {
     }
 }
 
+/// `morpho --version`: the crate version and the git commit it was built from.
+pub const VERSION: &str = concat!(
+    env!("CARGO_PKG_VERSION"),
+    " (git ",
+    env!("MORPHO_GIT_COMMIT"),
+    ")"
+);
+
 pub const EXIT_CODES_HELP: &str = "\
 Exit status:
   0    success
@@ -70,10 +80,11 @@ Exit status:
 /// provides `Args` (with a doc comment: the subcommand's help) and `run(Args)`.
 macro_rules! commands {
     ($($variant:ident => $module:ident),* $(,)?) => {
-        /// MorphoSys reconfigurable processor toolkit: assemble and disassemble kernels for the
-        /// 8x8 RC array and its TinyRISC control processor.
+        /// MorphoSys (8x8 RC array + TinyRISC) rebuilt as a cycle-level model and as RTL:
+        /// render scenes with its scanline kernel, run, compare and fuzz the two engines,
+        /// assemble and disassemble kernels, export Verilog.
         #[derive(clap::Parser)]
-        #[command(name = "morpho", version, after_help = cli::EXIT_CODES_HELP)]
+        #[command(name = "morpho", version = cli::VERSION, after_help = cli::EXIT_CODES_HELP)]
         struct Cli {
             #[command(subcommand)]
             command: Command,
@@ -82,14 +93,23 @@ macro_rules! commands {
         #[derive(clap::Subcommand)]
         enum Command {
             $( $variant(cli::$module::Args), )*
+            Completions(cli::completions::Args),
+            Man(cli::completions::ManArgs),
         }
 
         impl cli::Dispatch for Cli {
             fn dispatch(self) -> Result<(), cli::CliError> {
                 match self.command {
                     $( Command::$variant(args) => cli::$module::run(args), )*
+                    Command::Completions(args) => cli::completions::run(args),
+                    Command::Man(args) => cli::completions::man(args),
                 }
             }
+        }
+
+        /// The whole command line, as `morpho completions` and `morpho man` describe it.
+        pub fn command() -> clap::Command {
+            <Cli as clap::CommandFactory>::command()
         }
     };
 }
@@ -116,7 +136,10 @@ pub fn main<C: clap::Parser + Dispatch>() -> ExitCode {
             .unwrap_or_default();
         eprintln!("error: internal error (a bug in morpho): {msg}{at}");
     }));
-    let cli = C::parse(); // exits 2 on usage errors, 0 for --help/--version
+    // Exits 2 on usage errors, 0 for --help/--version. Negative numbers are values, so
+    // that `--frac-bits -6` is told its range rather than that `-6` is an unknown flag.
+    let cmd = C::command().mut_subcommands(|s| s.allow_negative_numbers(true));
+    let cli = C::from_arg_matches(&cmd.get_matches()).unwrap_or_else(|e| e.exit());
     let result = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| cli.dispatch()));
     let err = match result {
         Ok(Ok(())) => return ExitCode::SUCCESS,
@@ -166,19 +189,69 @@ pub fn read_text(path: &Path) -> Result<String, CliError> {
     })
 }
 
-/// Create the missing parent directories of an output file.
-pub fn create_parent(path: &Path) -> Result<(), CliError> {
-    match path.parent().filter(|d| !d.as_os_str().is_empty()) {
-        Some(dir) => std::fs::create_dir_all(dir).map_err(|e| {
-            CliError::input(format!("{}: cannot create directory: {e}", dir.display()))
-        }),
+/// `-`: the output goes to stdout.
+pub fn is_stdout(path: &Path) -> bool {
+    path.as_os_str() == "-"
+}
+
+/// At most one of a command's outputs may be `-` (stdout); `outputs` are (option, path).
+pub fn check_stdout_outputs(outputs: &[(&str, Option<&Path>)]) -> Result<(), CliError> {
+    let dashes: Vec<&str> = outputs
+        .iter()
+        .filter(|(_, p)| p.is_some_and(is_stdout))
+        .map(|(name, _)| *name)
+        .collect();
+    if dashes.len() > 1 {
+        return Err(CliError::Usage(format!(
+            "{} all write to stdout (`-`): at most one output can",
+            dashes.join(", ")
+        )));
+    }
+    Ok(())
+}
+
+/// An image output must be named for what is written: `.png` (any case) or no extension;
+/// `--png x.jpg` would be a PNG under a JPEG name.
+pub fn check_png_name(option: &str, path: &Path) -> Result<(), CliError> {
+    match path
+        .extension()
+        .map(|e| e.to_string_lossy().to_ascii_lowercase())
+    {
         None => Ok(()),
+        Some(e) if e == "png" => Ok(()),
+        Some(e) => Err(CliError::Usage(format!(
+            "{option} {}: writes PNG images only, but the name ends in .{e} (name it .png)",
+            path.display()
+        ))),
     }
 }
 
-/// Write `bytes` to `path` (creating missing parent directories) or to stdout.
+/// Create the missing parent directories of an output file, saying so on stderr (a typo
+/// in a folder name should not go unseen). Nothing to do for `-` (stdout).
+pub fn create_parent(path: &Path) -> Result<(), CliError> {
+    if is_stdout(path) {
+        return Ok(());
+    }
+    match path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        Some(dir) if !dir.exists() => {
+            std::fs::create_dir_all(dir).map_err(|e| {
+                CliError::input(format!("{}: cannot create directory: {e}", dir.display()))
+            })?;
+            eprintln!(
+                "note: created directory {} for {}",
+                dir.display(),
+                path.display()
+            );
+            Ok(())
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Write `bytes` to `path` (creating missing parent directories) or, for `None` or `-`,
+/// to stdout.
 pub fn write_output(path: Option<&Path>, bytes: &[u8]) -> Result<(), CliError> {
-    match path {
+    match path.filter(|p| !is_stdout(p)) {
         Some(p) => {
             create_parent(p)?;
             std::fs::write(p, bytes)
@@ -198,6 +271,17 @@ pub fn write_output(path: Option<&Path>, bytes: &[u8]) -> Result<(), CliError> {
                 })
                 .map_err(|e| CliError::input(format!("stdout: cannot write: {e}")))
         }
+    }
+}
+
+/// The text summary of a command whose data output may have taken stdout: to stderr then,
+/// so that stdout stays pure data.
+pub fn write_summary(stdout_taken: bool, text: &str) -> Result<(), CliError> {
+    if stdout_taken {
+        eprint!("{text}");
+        Ok(())
+    } else {
+        write_output(None, text.as_bytes())
     }
 }
 

@@ -6,7 +6,7 @@ use kernels::gen::Refill;
 use kernels::machine::{KernelOptions, RunOptions};
 use kernels::render::{FrontOptions, ReportOptions};
 use kernels::{Engine as KEngine, KernelError, RenderOptions, Strategy};
-use scene::{Projection, Shading};
+use scene::Shading;
 use std::path::{Path, PathBuf};
 use testbench::lockstep::WaveOptions;
 use testbench::progress::{self, Progress};
@@ -17,7 +17,8 @@ use testbench::render_rtl::{BothEngine, RtlEngine};
 pub enum Engine {
     /// The kernel on the behavioural model
     Model,
-    /// The kernel on the RTL (the model's TinyRISC driving hdl's RtlModule; ~4.5 k cycles/s)
+    /// The kernel on the RTL (the model's TinyRISC driving hdl's RtlModule; see the
+    /// README for its measured speed)
     Rtl,
     /// The model and the RTL on the same data; fails unless image, Z-buffer and cycles match
     Both,
@@ -67,21 +68,30 @@ pub struct Args {
     #[arg(long, value_name = "WxH", value_parser = parse_viewport)]
     size: Option<(u32, u32)>,
 
-    /// Projection: front|side|plan, cavalier[:VIEW], cabinet[:VIEW], perspective[:FOV[:VIEW]]
-    #[arg(long, default_value = "front")]
-    projection: String,
-
-    /// Shading: gouraud or flat (the kernel interpolates per-vertex colours)
+    /// Shading: gouraud or flat on every engine (the kernel interpolates per-vertex
+    /// colours); phong (per-pixel lighting) with --engine reference only
     #[arg(long, default_value = "gouraud")]
     shading: String,
 
-    /// Write the image as PNG
+    #[command(flatten)]
+    scene_opts: super::scene_opts::SceneOpts,
+
+    /// Write the image as PNG (`-`: stdout)
     #[arg(long, value_name = "FILE")]
     png: Option<PathBuf>,
 
-    /// Also write the reference image as PNG
+    /// Also write the reference image as PNG (`-`: stdout)
     #[arg(long, value_name = "FILE")]
     reference_png: Option<PathBuf>,
+
+    /// Write the Z-buffer as a 16-bit grey PNG: round(depth·65535), nearer brighter, the
+    /// cleared background black (`-`: stdout)
+    #[arg(long, value_name = "FILE")]
+    depth_png: Option<PathBuf>,
+
+    /// Exit 1 when nothing is drawn (the warning is printed either way)
+    #[arg(long)]
+    strict: bool,
 
     /// Stream a VCD of the run (docs/architecture.md §6 names; large). With --engine both:
     /// two files, FILE with .model.vcd and .rtl.vcd extensions
@@ -92,7 +102,7 @@ pub struct Args {
     #[arg(long, value_name = "N", default_value_t = 200)]
     vcd_window: u64,
 
-    /// Write the report as JSON to FILE (`-` for stdout instead of the text summary)
+    /// Write the report as JSON to FILE (`-`: stdout, the text summary then on stderr)
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
 
@@ -159,12 +169,14 @@ pub struct Args {
     #[arg(long)]
     cell_planes: bool,
 
-    /// Sub-pixel bits S (default: the largest safe for the size; 4 up to 2047 px)
-    #[arg(long, value_name = "S")]
+    /// Sub-pixel bits S (1..=16 and safe for the size; default: the largest safe, 4 up to
+    /// 2047 px)
+    #[arg(long, value_name = "S", value_parser = clap::value_parser!(u32).range(1..=16))]
     subpixel_bits: Option<u32>,
 
     /// Interpolation fraction bits F (1..=10)
-    #[arg(long, value_name = "F", default_value_t = kernels::format::F)]
+    #[arg(long, value_name = "F", default_value_t = kernels::format::F,
+          value_parser = clap::value_parser!(u32).range(1..=10))]
     frac_bits: u32,
 
     /// Tiles: triangle halves are cut into pieces of at most WIDTH pixels by about ROWS
@@ -318,22 +330,18 @@ fn setup_options(args: &Args) -> kernels::SetupOptions {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let projection =
-        Projection::parse(&args.projection).map_err(|e| CliError::Usage(e.to_string()))?;
-    let shading = Shading::parse(&args.shading).ok_or_else(|| {
-        CliError::Usage(format!(
-            "unknown shading '{}' (gouraud, flat)",
-            args.shading
-        ))
-    })?;
+    let shading = parse_shading(&args)?;
+    let mut opts = render_options(&args, shading);
+    args.scene_opts.apply(&mut opts.front)?;
+    kernels::format::check_frac_bits(args.frac_bits).map_err(CliError::Usage)?;
+    check_engine_options(&args)?;
+    check_subpixel_bits(&args)?;
+    check_outputs(&args)?;
     if let Some(dir) = &args.dump_kernel {
         dump_kernel(&args, dir)?;
     }
-    let opts = render_options(&args, projection, shading);
-    kernels::format::check_frac_bits(args.frac_bits).map_err(CliError::Usage)?;
-    check_engine_options(&args)?;
     // Output folders first, so a long render is not lost to a missing directory.
-    for p in [&args.png, &args.reference_png, &args.vcd]
+    for p in [&args.png, &args.reference_png, &args.depth_png, &args.vcd]
         .into_iter()
         .flatten()
     {
@@ -389,33 +397,116 @@ pub fn run(args: Args) -> Result<(), CliError> {
     write_results(&args, &out, &vcds)
 }
 
-/// The PNGs, the JSON or summary, and the closing messages.
+/// `--shading`: the kernel engines shade per vertex (Gouraud, flat); Phong is the
+/// reference's alone.
+fn parse_shading(args: &Args) -> Result<Shading, CliError> {
+    match Shading::parse(&args.shading) {
+        Some(Shading::Phong) if args.engine != Engine::Reference => Err(CliError::Usage(
+            "--shading phong: per-pixel lighting is the reference's alone (--engine \
+             reference); the kernel engines shade per vertex (gouraud, flat)"
+                .into(),
+        )),
+        Some(s) => Ok(s),
+        None => Err(CliError::Usage(format!(
+            "unknown shading '{}' (gouraud, flat; phong with --engine reference)",
+            args.shading
+        ))),
+    }
+}
+
+/// `--subpixel-bits` against the safe range of the image size (the scene's viewport when
+/// no --size: the scene is opened for it).
+fn check_subpixel_bits(args: &Args) -> Result<(), CliError> {
+    let Some(bits) = args.subpixel_bits else {
+        return Ok(());
+    };
+    let (w, h) = match args.size {
+        Some(size) => size,
+        None => kernels::specialise::scene_size(&args.scene, None).map_err(kernel_error)?,
+    };
+    kernels::format::check_subpixel_bits(Some(bits), w, h)
+        .map(|_| ())
+        .map_err(|m| CliError::Usage(format!("--subpixel-bits {bits}: {m}")))
+}
+
+/// At most one output on stdout; images named .png; `--vcd` to a file.
+fn check_outputs(args: &Args) -> Result<(), CliError> {
+    super::check_stdout_outputs(&[
+        ("--png", args.png.as_deref()),
+        ("--reference-png", args.reference_png.as_deref()),
+        ("--depth-png", args.depth_png.as_deref()),
+        ("--json", args.json.as_deref()),
+    ])?;
+    for (option, p) in [
+        ("--png", &args.png),
+        ("--reference-png", &args.reference_png),
+        ("--depth-png", &args.depth_png),
+    ] {
+        if let Some(p) = p {
+            super::check_png_name(option, p)?;
+        }
+    }
+    if args.vcd.as_deref().is_some_and(super::is_stdout) {
+        return Err(CliError::Usage(
+            "--vcd -: a VCD is streamed to a file during the run; name one".into(),
+        ));
+    }
+    if args.reference_png.is_some() && args.no_compare && args.engine != Engine::Reference {
+        return Err(CliError::Usage(
+            "--reference-png needs the reference render, which --no-compare skips".into(),
+        ));
+    }
+    Ok(())
+}
+
+/// A PNG (colour or depth) to a file or stdout.
+fn write_png(
+    p: &Path,
+    encode: impl FnOnce(&mut Vec<u8>) -> scene::Result<()>,
+) -> Result<(), CliError> {
+    let mut bytes = Vec::new();
+    encode(&mut bytes).map_err(|e| CliError::Internal(e.to_string()))?;
+    write_output(Some(p), &bytes)
+}
+
+/// The images asked for.
+fn write_images(args: &Args, out: &kernels::RenderOutput) -> Result<(), CliError> {
+    if let Some(p) = &args.png {
+        write_png(p, |w| out.framebuffer.encode_png(w))?;
+    }
+    if let (Some(p), Some(r)) = (&args.reference_png, &out.reference) {
+        write_png(p, |w| r.encode_png(w))?;
+    }
+    if let Some(p) = &args.depth_png {
+        write_png(p, |w| out.framebuffer.encode_depth_png(w))?;
+    }
+    Ok(())
+}
+
+/// The images, the JSON or summary, the warnings and the closing messages.
 fn write_results(
     args: &Args,
     out: &kernels::RenderOutput,
     vcds: &[PathBuf],
 ) -> Result<(), CliError> {
-    if let Some(p) = &args.png {
-        out.framebuffer
-            .write_png(p)
-            .map_err(|e| CliError::input(e.to_string()))?;
-    }
-    if let (Some(p), Some(r)) = (&args.reference_png, &out.reference) {
-        r.write_png(p).map_err(|e| CliError::input(e.to_string()))?;
-    }
+    write_images(args, out)?;
     let json = || {
         serde_json::to_string_pretty(&out.report)
             .map(|s| s + "\n")
             .map_err(|e| CliError::Internal(format!("JSON: {e}")))
     };
-    let json_stdout = args.json.as_deref().is_some_and(|p| p.as_os_str() == "-");
-    match args.json.as_deref() {
-        Some(_) if json_stdout => write_output(None, json()?.as_bytes())?,
-        Some(p) => {
-            write_output(Some(p), json()?.as_bytes())?;
-            write_output(None, out.report.summary().as_bytes())?
-        }
-        None => write_output(None, out.report.summary().as_bytes())?,
+    // Keep stdout pure data when an output took it.
+    let json_stdout = [&args.json, &args.png, &args.reference_png, &args.depth_png]
+        .into_iter()
+        .any(|p| p.as_deref().is_some_and(super::is_stdout));
+    if let Some(p) = args.json.as_deref() {
+        write_output(Some(p), json()?.as_bytes())?;
+    }
+    if !args.json.as_deref().is_some_and(super::is_stdout) {
+        super::write_summary(json_stdout, &out.report.summary())?;
+    }
+    for w in &out.report.warnings {
+        eprintln!("warning: {w}");
     }
     if matches!(args.engine, Engine::Both | Engine::Lockstep) {
         // Reaching here means the engines agreed.
@@ -440,6 +531,10 @@ fn write_results(
         } else {
             write_output(None, format!("{msg}\n").as_bytes())?;
         }
+    }
+    let nothing = out.report.warnings.iter().any(|w| w.starts_with("nothing"));
+    if args.strict && nothing {
+        return Err(CliError::input("--strict: nothing was drawn"));
     }
     Ok(())
 }
@@ -467,7 +562,7 @@ fn dump_kernel(args: &Args, dir: &Path) -> Result<(), CliError> {
 }
 
 /// The render options, stage by stage, from the arguments.
-fn render_options(args: &Args, projection: Projection, shading: Shading) -> RenderOptions {
+fn render_options(args: &Args, shading: Shading) -> RenderOptions {
     RenderOptions {
         engine: match args.engine {
             Engine::Model => KEngine::Model,
@@ -478,7 +573,6 @@ fn render_options(args: &Args, projection: Projection, shading: Shading) -> Rend
         },
         front: FrontOptions {
             size: args.size,
-            projection,
             shading,
             subpixel_bits: args.subpixel_bits,
             ..FrontOptions::default()

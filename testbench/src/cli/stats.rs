@@ -4,6 +4,8 @@
 use super::{parse_strategies, write_output, CliError};
 use kernels::studies::stats::{run_stats, table, StatsOptions};
 
+/// The source's results table next to the kernel's (fps, triangles/s, fragments/cycle).
+///
 /// Compare the kernel with the source's table: fps and triangles/s at --clock-mhz, plus
 /// fragments/cycle and cycles/triangle, for strategies 1 and 2.
 ///
@@ -47,7 +49,10 @@ pub struct Args {
     #[arg(long)]
     cell_planes: bool,
 
-    /// Write the rows as JSON to FILE
+    #[command(flatten)]
+    scene_opts: super::scene_opts::SceneOpts,
+
+    /// Write the rows as JSON to FILE (`-`: stdout, the table then on stderr)
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
 }
@@ -62,7 +67,10 @@ pub fn run(args: Args) -> Result<(), CliError> {
         return Err(CliError::Usage(format!("icosphere level {l}: at most 8")));
     }
     let strategies = parse_strategies(&args.strategies)?;
+    let mut front = kernels::render::FrontOptions::default();
+    args.scene_opts.apply(&mut front)?;
     let opts = StatsOptions {
+        front,
         size: args.size,
         clock_mhz: args.clock_mhz,
         levels,
@@ -88,5 +96,6 @@ pub fn run(args: Args) -> Result<(), CliError> {
             serde_json::to_string_pretty(&rows).map_err(|e| CliError::Internal(e.to_string()))?;
         write_output(Some(p), (j + "\n").as_bytes())?;
     }
-    write_output(None, table(&rows, &opts).as_bytes())
+    let stdout_taken = args.json.as_deref().is_some_and(super::is_stdout);
+    super::write_summary(stdout_taken, &table(&rows, &opts))
 }

@@ -4,6 +4,8 @@
 use super::{write_output, CliError};
 use kernels::KernelError;
 
+/// The stiff and extreme cases on the model against the reference; exit 1 if one fails.
+///
 /// Render the stiff and extreme cases (zero-area, collinear, one-pixel and sub-pixel
 /// triangles, 1 × 2000 slivers, near-horizontal/vertical edges, the largest coordinate,
 /// partly and wholly off-screen, coincident triangles, depth extremes, specular exponent
@@ -15,7 +17,7 @@ use kernels::KernelError;
   morpho stiff
   morpho stiff --json build/stiff.json")]
 pub struct Args {
-    /// Write the rows as JSON to FILE
+    /// Write the rows as JSON to FILE (`-`: stdout, the table then on stderr)
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
     /// Let the cells set up the attribute planes too (docs/kernels.md §3.3)
@@ -34,7 +36,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
             serde_json::to_string_pretty(&rows).map_err(|e| CliError::Internal(e.to_string()))?;
         write_output(Some(p), (j + "\n").as_bytes())?;
     }
-    write_output(None, kernels::studies::stiff::table(&rows).as_bytes())?;
+    let stdout_taken = args.json.as_deref().is_some_and(super::is_stdout);
+    super::write_summary(stdout_taken, &kernels::studies::stiff::table(&rows))?;
     let failed: Vec<String> = rows
         .iter()
         .filter(|r| !r.pass)
