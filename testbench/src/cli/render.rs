@@ -17,8 +17,8 @@ use testbench::render_rtl::{BothEngine, RtlEngine};
 pub enum Engine {
     /// The kernel on the behavioural model
     Model,
-    /// The kernel on the RTL (the model's TinyRISC driving hdl's RtlModule; see the
-    /// README for its measured speed)
+    /// The kernel on the RTL (the model's TinyRISC driving hdl's RtlModule; 6–9 k
+    /// cycles/s, measured in docs/performance.md)
     Rtl,
     /// The model and the RTL on the same data; fails unless image, Z-buffer and cycles match
     Both,
