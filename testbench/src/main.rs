@@ -20,6 +20,7 @@ cli::commands! {
     Accuracy => accuracy,
     Stiff => stiff,
     WaveDiff => wave_diff,
+    Merge => merge,
 }
 
 fn main() -> std::process::ExitCode {

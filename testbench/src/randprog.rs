@@ -894,6 +894,9 @@ pub struct CampaignOptions {
     /// Shrinking steps at most (each one is a lockstep run).
     pub max_shrink_iters: u32,
     pub focus: Focus,
+    /// Check only the cases (numbered from 0) `i` with `i % count == index` of (index,
+    /// count); the others are drawn, so each case is the same program as unsharded.
+    pub shard: Option<(usize, usize)>,
 }
 
 impl Default for CampaignOptions {
@@ -907,6 +910,7 @@ impl Default for CampaignOptions {
             out: PathBuf::from("waves"),
             max_shrink_iters: 256,
             focus: Focus::Mixed,
+            shard: None,
         }
     }
 }
@@ -956,7 +960,15 @@ pub fn campaign(
     let (programs, cycles, stopped) = (Cell::new(0u64), Cell::new(0u64), Cell::new(false));
     let coverage = Cell::new(Coverage::default());
     let max_cycles = opts.max_cycles;
+    let case = Cell::new(0usize);
     let result = runner.run(&focused_program(opts.focus, opts.ops.clone()), |p| {
+        case.set(case.get() + 1);
+        if opts
+            .shard
+            .is_some_and(|(index, count)| (case.get() - 1) % count != index)
+        {
+            return Ok(());
+        }
         if should_stop() {
             stopped.set(true);
             return Ok(());

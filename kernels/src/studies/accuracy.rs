@@ -107,6 +107,11 @@ pub struct Report {
     pub rows: Vec<Row>,
     /// Per scene and shading, at strategy 2, the finest S, F = 10.
     pub specialisation: Vec<Savings>,
+    /// The case number of each row and of each specialisation entry (see [`run_shard`]).
+    #[serde(skip)]
+    pub row_cases: Vec<usize>,
+    #[serde(skip)]
+    pub specialisation_cases: Vec<usize>,
 }
 
 fn shading_name(s: Shading) -> &'static str {
@@ -147,6 +152,19 @@ pub fn run(
     scenes: &[String],
     base: &RenderOptions,
     grid: &Grid,
+    progress: impl FnMut(usize, usize),
+) -> Result<Report, KernelError> {
+    run_shard(scenes, base, grid, None, progress)
+}
+
+/// [`run`] for the cases (each configuration, then each specialisation measurement, scene
+/// by scene, numbered from 0) `i` with `i % count == index` of `shard` = (index, count)
+/// only (`morpho accuracy --shard`); all of them for `None`.
+pub fn run_shard(
+    scenes: &[String],
+    base: &RenderOptions,
+    grid: &Grid,
+    shard: Option<(usize, usize)>,
     mut progress: impl FnMut(usize, usize),
 ) -> Result<Report, KernelError> {
     let total = scenes.len()
@@ -158,6 +176,15 @@ pub fn run(
     let mut rows = Vec::new();
     let mut savings = Vec::new();
     let mut size = (0, 0);
+    let (mut case, mut row_cases, mut specialisation_cases) = (0, Vec::new(), Vec::new());
+    let mut take = |cases: &mut Vec<usize>| {
+        case += 1;
+        let mine = shard.is_none_or(|(index, count)| (case - 1) % count == index);
+        if mine {
+            cases.push(case - 1);
+        }
+        mine
+    };
     for spec in scenes {
         // The size the kernel would use (viewport or --size), from one reference run.
         let probe = render(
@@ -185,6 +212,9 @@ pub fn run(
                         .iter()
                         .flat_map(|f| grid.planes.iter().map(move |p| (f, p)))
                     {
+                        if !take(&mut row_cases) {
+                            continue;
+                        }
                         let mut o = base.clone();
                         o.setup.cell_planes = cells;
                         o.front.size = Some((w, h));
@@ -224,6 +254,9 @@ pub fn run(
         }
         mark_pareto(&mut rows[first..]);
         for &shading in &grid.shadings {
+            if !take(&mut specialisation_cases) {
+                continue;
+            }
             let mut o = base.clone();
             o.front.shading = shading;
             savings.push(specialisation(spec, &o, (w, h))?);
@@ -234,6 +267,8 @@ pub fn run(
         height: size.1,
         rows,
         specialisation: savings,
+        row_cases,
+        specialisation_cases,
     })
 }
 

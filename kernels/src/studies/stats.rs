@@ -173,6 +173,9 @@ pub struct StatsOptions {
     pub cell_planes: bool,
     /// Camera and light (`size` is the one above).
     pub front: FrontOptions,
+    /// Measure only the cases (scene × strategy, in order, numbered from 0) `i` with
+    /// `i % count == index` (`morpho stats --shard`).
+    pub shard: Option<(usize, usize)>,
 }
 
 impl Default for StatsOptions {
@@ -188,6 +191,7 @@ impl Default for StatsOptions {
             max_cycles: 20_000_000_000,
             cell_planes: false,
             front: FrontOptions::default(),
+            shard: None,
         }
     }
 }
@@ -235,8 +239,15 @@ pub fn run_stats(
         .iter()
         .map(|l| format!("builtin:icosphere:{l}"))
         .chain(o.meshes.iter().cloned());
+    let mut case = 0;
     for spec in scenes {
         for &strategy in &o.strategies {
+            case += 1;
+            if o.shard
+                .is_some_and(|(index, count)| (case - 1) % count != index)
+            {
+                continue;
+            }
             let d = RenderOptions::default();
             let opts = RenderOptions {
                 engine: Engine::Model,

@@ -2,7 +2,7 @@
 //! time, over strategy × sub-pixel bits × fraction bits × shading (docs/kernels.md §11).
 
 use super::{parse_strategies, write_output, CliError};
-use kernels::studies::accuracy::{run as run_grid, Grid};
+use kernels::studies::accuracy::{run_shard as run_grid, Grid};
 use kernels::{KernelError, RenderOptions};
 use scene::Shading;
 use std::path::PathBuf;
@@ -72,6 +72,12 @@ pub struct Args {
     #[command(flatten)]
     scene_opts: super::scene_opts::SceneOpts,
 
+    /// Run only the cases i (each configuration, then each specialisation measurement,
+    /// scene by scene, from 0) with i % N == K−1; merge the shards' --json with `morpho
+    /// merge` (which also marks the Pareto front over all of them)
+    #[arg(long, value_name = "K/N", value_parser = super::merge::parse_shard)]
+    shard: Option<super::merge::Shard>,
+
     /// Write the rows as JSON to FILE (`-`: stdout, the table then on stderr)
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
@@ -134,14 +140,27 @@ pub fn run(args: Args) -> Result<(), CliError> {
         * grid.shadings.len()
         * grid.planes.len();
     let bar = testbench::progress::Progress::new(total as u64, "configurations", "accuracy");
-    let report = run_grid(&args.scenes, &base, &grid, |done, _| {
+    let shard = args.shard.map(|s| s.split());
+    let report = run_grid(&args.scenes, &base, &grid, shard, |done, _| {
         bar.set_position(done as u64);
     })
     .map_err(kernel_error)?;
     bar.finish();
     if let Some(p) = &args.json {
-        let j =
-            serde_json::to_string_pretty(&report).map_err(|e| CliError::Internal(e.to_string()))?;
+        let rep = serde_json::to_value(&report).map_err(|e| CliError::Internal(e.to_string()))?;
+        let v = match args.shard {
+            Some(sh) => super::merge::envelope(
+                "accuracy",
+                sh,
+                &[
+                    ("rows", &report.row_cases),
+                    ("specialisation", &report.specialisation_cases),
+                ],
+                rep,
+            ),
+            None => rep,
+        };
+        let j = serde_json::to_string_pretty(&v).map_err(|e| CliError::Internal(e.to_string()))?;
         write_output(Some(p), (j + "\n").as_bytes())?;
     }
     if let Some(p) = &args.svg {

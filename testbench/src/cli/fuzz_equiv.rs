@@ -40,6 +40,16 @@ pub struct Args {
     /// Folder for the minimal failing program and its waves
     #[arg(long, value_name = "DIR", default_value = "waves")]
     out: PathBuf,
+
+    /// Check only the cases i (from 0) with i % N == K−1, of the same programs as the
+    /// unsharded run; merge the shards' --json with `morpho merge`
+    #[arg(long, value_name = "K/N", value_parser = super::merge::parse_shard)]
+    shard: Option<super::merge::Shard>,
+
+    /// Write the counts, coverage and any failure as JSON to FILE (`-`: stdout, the text
+    /// then on stderr); with --shard, in the envelope `morpho merge` reads
+    #[arg(long, value_name = "FILE")]
+    json: Option<PathBuf>,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
@@ -62,6 +72,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             FocusArg::Mixed => Focus::Mixed,
             FocusArg::Zbuffer => Focus::Zbuffer,
         },
+        shard: args.shard.map(|s| s.split()),
         ..CampaignOptions::default()
     };
     let bar = Progress::new(args.cases as u64, "programs", "fuzz-equiv");
@@ -76,14 +87,25 @@ pub fn run(args: Args) -> Result<(), CliError> {
     );
     bar.finish();
     let divergences = c.failure.is_some() as u32;
-    println!(
-        "fuzz-equiv: {} programs, {} lockstep cycles, {divergences} divergences (seed {}){}",
+    let text = format!(
+        "fuzz-equiv: {} programs, {} lockstep cycles, {divergences} divergences (seed {}){}\n\
+         coverage: {}\n",
         c.programs,
         c.cycles,
         args.seed,
-        if c.stopped { ", interrupted" } else { "" }
+        if c.stopped { ", interrupted" } else { "" },
+        c.coverage
     );
-    println!("coverage: {}", c.coverage);
+    if let Some(p) = &args.json {
+        let result = report_json(&args, &c);
+        let v = match args.shard {
+            Some(sh) => super::merge::envelope("fuzz-equiv", sh, &[], result),
+            None => result,
+        };
+        let j = serde_json::to_string_pretty(&v).map_err(|e| CliError::Internal(e.to_string()))?;
+        super::write_output(Some(p), (j + "\n").as_bytes())?;
+    }
+    super::write_summary(args.json.as_deref().is_some_and(super::is_stdout), &text)?;
     match c.failure {
         None => Ok(()),
         Some(f) => {
@@ -94,4 +116,28 @@ pub fn run(args: Args) -> Result<(), CliError> {
             Err(CliError::input(msg))
         }
     }
+}
+
+/// The campaign as JSON: counts, the coverage counters, the failures' reports.
+fn report_json(args: &Args, c: &testbench::randprog::Campaign) -> serde_json::Value {
+    let v = &c.coverage;
+    serde_json::json!({
+        "seed": args.seed,
+        "programs": c.programs,
+        "cycles": c.cycles,
+        "divergences": c.failure.is_some() as u32,
+        "stopped": c.stopped,
+        "coverage": {
+            "broadcasts": v.broadcasts, "fb_broadcasts": v.fb_broadcasts,
+            "fb_line_writes": v.fb_line_writes, "executed": v.executed,
+            "predicated_off": v.predicated_off, "slept": v.slept, "woken": v.woken,
+            "dma_words": v.dma_words, "z_writes": v.z_writes, "z_rejects": v.z_rejects,
+            "z_clears": v.z_clears, "z_same_pixel": v.z_same_pixel,
+            "z_forward_hits": v.z_forward_hits, "z_ties": v.z_ties,
+            "fb_interlock_stalls": v.fb_interlock_stalls,
+            "ops": v.ops.to_vec(), "a_sources": v.a_sources.to_vec(),
+            "b_sources": v.b_sources.to_vec(),
+        },
+        "failures": c.failure.iter().map(|f| f.report.clone()).collect::<Vec<_>>(),
+    })
 }

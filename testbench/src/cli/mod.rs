@@ -10,6 +10,7 @@ pub mod disasm;
 pub mod export_verilog;
 pub mod fuzz_equiv;
 pub mod info;
+pub mod merge;
 pub mod render;
 pub mod run;
 pub mod scene_opts;

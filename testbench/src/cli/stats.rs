@@ -52,6 +52,11 @@ pub struct Args {
     #[command(flatten)]
     scene_opts: super::scene_opts::SceneOpts,
 
+    /// Measure only the cases i (scene × strategy in order, from 0) with i % N == K−1;
+    /// merge the shards' --json with `morpho merge`
+    #[arg(long, value_name = "K/N", value_parser = super::merge::parse_shard)]
+    shard: Option<super::merge::Shard>,
+
     /// Write the rows as JSON to FILE (`-`: stdout, the table then on stderr)
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
@@ -71,6 +76,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     args.scene_opts.apply(&mut front)?;
     let opts = StatsOptions {
         front,
+        shard: args.shard.map(|s| s.split()),
         size: args.size,
         clock_mhz: args.clock_mhz,
         levels,
@@ -92,8 +98,17 @@ pub fn run(args: Args) -> Result<(), CliError> {
     })
     .map_err(|e| CliError::input(e.to_string()))?;
     if let Some(p) = &args.json {
-        let j =
-            serde_json::to_string_pretty(&rows).map_err(|e| CliError::Internal(e.to_string()))?;
+        let rows_json =
+            serde_json::to_value(&rows).map_err(|e| CliError::Internal(e.to_string()))?;
+        let v = match args.shard {
+            Some(sh) => {
+                let total = (opts.levels.len() + opts.meshes.len()) * opts.strategies.len();
+                let cases: Vec<usize> = (0..total).filter(|&i| sh.takes(i)).collect();
+                super::merge::envelope("stats", sh, &[("", &cases)], rows_json)
+            }
+            None => rows_json,
+        };
+        let j = serde_json::to_string_pretty(&v).map_err(|e| CliError::Internal(e.to_string()))?;
         write_output(Some(p), (j + "\n").as_bytes())?;
     }
     let stdout_taken = args.json.as_deref().is_some_and(super::is_stdout);
