@@ -78,9 +78,9 @@ pub fn envelope(command: &str, shard: Shard, cases: &[(&str, &[usize])], result:
     })
 }
 
-/// Combine the JSON of every shard of one `fuzz-equiv`, `accuracy` or `stats` campaign
-/// into the JSON the unsharded run writes.
+/// Merge the JSON of a campaign's `--shard K/N` runs into the unsharded run's JSON.
 ///
+/// Combines every shard of one `fuzz-equiv`, `accuracy` or `stats` campaign.
 /// Fails (exit 1) when a shard is missing or given twice, or when the files are of
 /// different campaigns (command, shard count or options).
 #[derive(clap::Args, Debug)]
