@@ -185,6 +185,21 @@ struct Started {
     planes_batches: u64,
 }
 
+impl Started {
+    /// The engine's Z-buffer and counters, with the kernel that ran.
+    fn output(mut self) -> Result<MachineOutput, KernelError> {
+        Ok(MachineOutput {
+            engine: self.engine.finish()?,
+            kernel: self.kernel,
+            specialisation: self.specialisation,
+            chunks: self.chunks,
+            batches: self.batches,
+            host_batches: self.host_batches,
+            planes_batches: self.planes_batches,
+        })
+    }
+}
+
 /// The machine run: chunks of batches in, one engine run each; the engine is built at
 /// the first chunk.
 pub struct Runner<'a, 'f> {
@@ -232,7 +247,7 @@ impl<'a, 'f> Runner<'a, 'f> {
     /// Runs the last batches (the whole scene if no chunk ran: the kernel is specialised
     /// to `analysis` if they fit one run) and reads the machine out.
     pub fn finish(
-        mut self,
+        &mut self,
         last: Vec<Box<Batch>>,
         analysis: &Analysis,
     ) -> Result<MachineOutput, KernelError> {
@@ -244,18 +259,19 @@ impl<'a, 'f> Runner<'a, 'f> {
             }
         };
         if !last.is_empty() || s.chunks == 0 {
-            self.run_on(&mut s, &last)?;
+            if let Err(e) = self.run_on(&mut s, &last) {
+                self.started = Some(s); // for `partial`
+                return Err(e);
+            }
         }
         drop(last);
-        Ok(MachineOutput {
-            engine: s.engine.finish()?,
-            kernel: s.kernel,
-            specialisation: s.specialisation,
-            chunks: s.chunks,
-            batches: s.batches,
-            host_batches: s.host_batches,
-            planes_batches: s.planes_batches,
-        })
+        s.output()
+    }
+
+    /// After a run stopped (the cycle limit): the machine read out as it stands, its
+    /// Z-buffer holding what the kernel drew so far; `None` if no engine was started.
+    pub fn partial(&mut self) -> Option<Result<MachineOutput, KernelError>> {
+        self.started.take().map(Started::output)
     }
 
     /// Builds the kernel and the engine for runs of at most `max_batches` batches.

@@ -262,7 +262,7 @@ fn kernel_render(
     let mut runner = Runner::new(plan, factory, progress);
     let mut batcher = Batcher::new(opts.batch, opts.setup, size);
     let (mut rstats, mut ref_seconds) = (RenderStats::default(), 0.0);
-    renderer.prepare_source(&mut stream, &mut rstats, |t, screen| {
+    let fed = renderer.prepare_source(&mut stream, &mut rstats, |t, screen| {
         if let Some(r) = reference.as_mut() {
             let t0 = Instant::now();
             r.draw(t);
@@ -273,16 +273,33 @@ fn kernel_render(
             batcher.add(st, &mut |b| runner.run(b))?;
         }
         Ok::<(), KernelError>(())
-    })?;
-    let (last, analysis) = batcher.finish(&mut |b| runner.run(b))?;
-    let pieces = last.pieces;
-    let machine = runner.finish(last.batches, &analysis)?;
+    });
+    let mut pieces = 0;
+    let ran = fed
+        .and_then(|()| batcher.finish(&mut |b| runner.run(b)))
+        .and_then(|(last, analysis)| {
+            pieces = last.pieces;
+            runner.finish(last.batches, &analysis)
+        });
+    // At the cycle limit: the image and counts as they stand, marked partial.
+    let (machine, partial) = match ran {
+        Err(KernelError::CycleLimit(c)) => match runner.partial() {
+            Some(m) => (m?, Some(c)),
+            None => return Err(KernelError::CycleLimit(c)),
+        },
+        r => (r?, None),
+    };
     let reference = reference.map(|r| {
         let (fb, mut stats) = r.finish();
         stats.render_seconds = ref_seconds;
         (fb, stats)
     });
-    kernel_output(spec, opts, (size, bits), rstats, pieces, machine, reference)
+    let mut out = kernel_output(spec, opts, (size, bits), rstats, pieces, machine, reference)?;
+    out.report.partial = partial.map(|cycles| report::Partial {
+        cycle_limit: cycles,
+        triangles_read: out.report.triangles,
+    });
+    Ok(out)
 }
 
 /// The front end, opened: the scene stream with its camera and lighting, the image size
@@ -368,6 +385,7 @@ fn base_report(
         setup: None,
         skipped: report::Skipped::of(stats),
         warnings: Vec::new(),
+        partial: None,
     }
 }
 

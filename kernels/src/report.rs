@@ -114,6 +114,19 @@ pub struct RenderReport {
     /// What the user should know about this render: nothing drawn, a stretched image.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+    /// Set when the kernel stopped at the cycle limit: the image and counts are the
+    /// machine's at that cycle, not a finished frame.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub partial: Option<Partial>,
+}
+
+/// Where a partial render stopped.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Partial {
+    /// The cycle limit it hit (`--max-cycles`).
+    pub cycle_limit: u64,
+    /// Triangles read from the scene by then (the kernel had drawn fewer).
+    pub triangles_read: u64,
 }
 
 /// Triangles the front end did not send, by reason (`RenderStats`' counters).
@@ -307,6 +320,14 @@ impl RenderReport {
     /// Human-readable summary (what `morpho render` prints).
     pub fn summary(&self) -> String {
         let mut s = String::new();
+        if let Some(p) = &self.partial {
+            let _ = writeln!(
+                s,
+                "PARTIAL: the kernel stopped at the cycle limit ({} cycles) with {} triangles \
+                 read; image and counts are as they stood then",
+                p.cycle_limit, p.triangles_read
+            );
+        }
         let _ = writeln!(
             s,
             "{}: {}x{} (1/{} px grid), {} triangles ({} on screen{}), engine {:?}, strategy {}",

@@ -591,3 +591,56 @@ fn help_version_completions_and_man_page() {
         .stdout
         .contains("phong (per-pixel lighting) with --engine reference only"));
 }
+
+#[test]
+fn a_render_stopped_at_the_cycle_limit_writes_its_partial_image_and_report() {
+    let d = scratch("opt-partial");
+    let (png, j) = (d.join("p.png"), d.join("p.json"));
+    let r = morpho(&[
+        "render",
+        "builtin:icosphere:2",
+        "--size",
+        "48x48",
+        "--max-cycles",
+        "9000",
+        "--png",
+        s(&png),
+        "--json",
+        s(&j),
+    ]);
+    assert_eq!(r.code, 1, "{}", r.stderr);
+    assert!(
+        r.stderr.contains("error: the kernel did not halt within 9000 cycles (raise --max-cycles): the image and the report written are partial"),
+        "{}",
+        r.stderr
+    );
+    assert!(
+        r.stdout
+            .starts_with("PARTIAL: the kernel stopped at the cycle limit (9000 cycles)"),
+        "{}",
+        r.stdout
+    );
+    assert!(png.exists(), "the partial image");
+    let rep = json(&std::fs::read_to_string(&j).unwrap());
+    assert_eq!(rep["partial"]["cycle_limit"], 9000, "{}", rep["partial"]);
+    let k = &rep["kernel"];
+    assert!(k["cycles"].as_u64().unwrap() >= 9000, "{k}");
+    let full = json(
+        &ok(&[
+            "render",
+            "builtin:icosphere:2",
+            "--size",
+            "48x48",
+            "--json",
+            "-",
+        ])
+        .stdout,
+    );
+    assert!(full.get("partial").is_none());
+    assert!(
+        k["fragments"].as_u64().unwrap() < full["kernel"]["fragments"].as_u64().unwrap(),
+        "part of the frame: {} of {}",
+        k["fragments"],
+        full["kernel"]["fragments"]
+    );
+}

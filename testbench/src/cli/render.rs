@@ -142,7 +142,8 @@ pub struct Args {
     #[arg(long, default_value = "sync", value_parser = parse_refill)]
     refill: Refill,
 
-    /// Stop the kernel after this many cycles (over all chunks)
+    /// Stop the kernel after this many cycles (over all chunks); the image and report are
+    /// then written as they stand, marked partial, and the exit status is 1
     #[arg(long, value_name = "N", default_value_t = 4_000_000_000)]
     max_cycles: u64,
 
@@ -531,6 +532,13 @@ fn write_results(
         } else {
             write_output(None, format!("{msg}\n").as_bytes())?;
         }
+    }
+    if let Some(p) = &out.report.partial {
+        return Err(CliError::input(format!(
+            "the kernel did not halt within {} cycles (raise --max-cycles): the image and \
+             the report written are partial",
+            p.cycle_limit
+        )));
     }
     let nothing = out.report.warnings.iter().any(|w| w.starts_with("nothing"));
     if args.strict && nothing {
