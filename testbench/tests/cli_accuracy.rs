@@ -110,7 +110,8 @@ fn render_formats_and_full_kernel() {
         "--subpixel-bits",
         "5",
     ]);
-    assert_eq!(r.code, 1, "{}", r.stderr);
+    // An option out of range for the size is a usage error (issue: exit codes).
+    assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("safe range 1..=4"), "{}", r.stderr);
 }
 

@@ -75,6 +75,28 @@ fn usage_errors_exit_2_and_name_the_option_and_range() {
             r.stderr
         );
     }
+    for (args, want) in [
+        (
+            &["convert", "builtin:cube", "x.tri", "--width", "-5"][..],
+            "'--width <PIXELS>': -5 is not in 1..=32768",
+        ),
+        (
+            &["fuzz-equiv", "--cases", "0"],
+            "'--cases <N>': 0 is not in 1..",
+        ),
+        (
+            &["stats", "--shard", "0/4"],
+            "'--shard <K/N>': expected K/N with 1 ≤ K ≤ N",
+        ),
+    ] {
+        let r = morpho(args);
+        assert_eq!(r.code, 2, "{args:?}: {}", r.stderr);
+        assert!(
+            r.stderr.contains(want),
+            "{args:?}: want {want:?}:\n{}",
+            r.stderr
+        );
+    }
     // Phong is the reference engine's, and negative values reach the parsers that take them.
     let r = ball(&["--shading", "phong", "--engine", "reference"]);
     assert_eq!(r.code, 0, "{}", r.stderr);

@@ -46,12 +46,13 @@ pub struct Args {
     #[arg(long, value_enum, value_name = "ENCODING")]
     ply_format: Option<Encoding>,
 
-    /// .tri output: image width on the Coordenadas line
-    #[arg(long, value_name = "PIXELS", default_value_t = 1024)]
+    /// .tri output: image width on the Coordenadas line (1..=32768)
+    #[arg(long, value_name = "PIXELS", default_value_t = 1024,
+          value_parser = clap::value_parser!(u32).range(1..=32768))]
     width: u32,
 
-    /// .tri output: image height (default: from the scene's aspect ratio)
-    #[arg(long, value_name = "PIXELS")]
+    /// .tri output: image height, 1..=32768 (default: from the scene's aspect ratio)
+    #[arg(long, value_name = "PIXELS", value_parser = clap::value_parser!(u32).range(1..=32768))]
     height: Option<u32>,
 
     /// Print the report as JSON

@@ -22,7 +22,8 @@ use testbench::randprog::{campaign, CampaignOptions, Focus};
   morpho fuzz-equiv --cases 50 --max-cycles 5000 --out build/fuzz")]
 pub struct Args {
     /// Number of random programs
-    #[arg(long, value_name = "N", default_value_t = 200)]
+    #[arg(long, value_name = "N", default_value_t = 200,
+          value_parser = clap::value_parser!(u32).range(1..))]
     cases: u32,
 
     /// Seed of the generator (same seed, same programs)
@@ -59,9 +60,6 @@ enum FocusArg {
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    if args.cases == 0 {
-        return Err(CliError::Usage("--cases must be at least 1".into()));
-    }
     install_interrupt_handler();
     let opts = CampaignOptions {
         cases: args.cases,

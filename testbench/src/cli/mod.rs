@@ -71,7 +71,8 @@ Exit status:
   0    success
   1    bad input: assembly errors (printed as `error: FILE:LINE:COL: message`), unreadable or
        malformed files (binary ones: `error: FILE: byte N: message`), a run that hits
-       --max-cycles or faults
+       --max-cycles (render: its partial image and report are written) or faults, a
+       render that draws nothing with --strict
   2    bad usage (unknown option, missing argument, value out of range, …)
   3    internal error (a bug in morpho) or a failing external tool
   130  interrupted by Ctrl-C: the run stopped at a cycle boundary, VCD closed, report
