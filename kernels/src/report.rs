@@ -109,6 +109,66 @@ pub struct RenderReport {
     /// How triangle halves were cut into pieces (tiles, docs/kernels.md §3.2; kernel
     /// engines only).
     pub setup: Option<SetupOptions>,
+    /// Triangles the front end did not send, by reason.
+    pub skipped: Skipped,
+    /// What the user should know about this render: nothing drawn, a stretched image.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
+    /// Set when the kernel stopped at the cycle limit: the image and counts are the
+    /// machine's at that cycle, not a finished frame.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub partial: Option<Partial>,
+}
+
+/// Where a partial render stopped.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Partial {
+    /// The cycle limit it hit (`--max-cycles`).
+    pub cycle_limit: u64,
+    /// Triangles read from the scene by then (the kernel had drawn fewer).
+    pub triangles_read: u64,
+}
+
+/// Triangles the front end did not send, by reason (`RenderStats`' counters).
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct Skipped {
+    /// Zero area after snapping (a point cloud's, a sliver's).
+    pub zero_area: u64,
+    /// Wholly outside the image.
+    pub off_screen: u64,
+    /// Back faces (`--cull-backfaces`).
+    pub culled: u64,
+    /// Wholly behind a perspective eye's near plane.
+    pub behind: u64,
+    /// Non-finite or absurdly large coordinates.
+    pub rejected: u64,
+}
+
+impl Skipped {
+    pub fn of(s: &RenderStats) -> Skipped {
+        Skipped {
+            zero_area: s.triangles_degenerate,
+            off_screen: s.triangles_offscreen,
+            culled: s.triangles_culled,
+            behind: s.triangles_behind,
+            rejected: s.triangles_rejected,
+        }
+    }
+
+    /// `, 3 zero-area, 12 off screen` (the non-zero counts).
+    pub fn text(&self) -> String {
+        [
+            (self.zero_area, "zero-area"),
+            (self.off_screen, "off screen"),
+            (self.culled, "culled"),
+            (self.behind, "behind the eye"),
+            (self.rejected, "rejected"),
+        ]
+        .iter()
+        .filter(|(n, _)| *n > 0)
+        .map(|(n, what)| format!(", {n} {what}"))
+        .collect()
+    }
 }
 
 /// The run's measurements: the machine's counters over all chunks, the kernel that ran and
@@ -260,15 +320,24 @@ impl RenderReport {
     /// Human-readable summary (what `morpho render` prints).
     pub fn summary(&self) -> String {
         let mut s = String::new();
+        if let Some(p) = &self.partial {
+            let _ = writeln!(
+                s,
+                "PARTIAL: the kernel stopped at the cycle limit ({} cycles) with {} triangles \
+                 read; image and counts are as they stood then",
+                p.cycle_limit, p.triangles_read
+            );
+        }
         let _ = writeln!(
             s,
-            "{}: {}x{} (1/{} px grid), {} triangles ({} on screen), engine {:?}, strategy {}",
+            "{}: {}x{} (1/{} px grid), {} triangles ({} on screen{}), engine {:?}, strategy {}",
             self.scene,
             self.width,
             self.height,
             1u32 << self.subpixel_bits,
             self.triangles,
             self.triangles_rasterized,
+            self.skipped.text(),
             self.engine,
             self.strategy.number()
         );

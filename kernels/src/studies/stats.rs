@@ -171,6 +171,11 @@ pub struct StatsOptions {
     pub max_cycles: u64,
     /// Let the cells set up the attribute planes too (docs/kernels.md §3.3).
     pub cell_planes: bool,
+    /// Camera and light (`size` is the one above).
+    pub front: FrontOptions,
+    /// Measure only the cases (scene × strategy, in order, numbered from 0) `i` with
+    /// `i % count == index` (`morpho stats --shard`).
+    pub shard: Option<(usize, usize)>,
 }
 
 impl Default for StatsOptions {
@@ -185,6 +190,8 @@ impl Default for StatsOptions {
             refill: Refill::Sync,
             max_cycles: 20_000_000_000,
             cell_planes: false,
+            front: FrontOptions::default(),
+            shard: None,
         }
     }
 }
@@ -232,14 +239,21 @@ pub fn run_stats(
         .iter()
         .map(|l| format!("builtin:icosphere:{l}"))
         .chain(o.meshes.iter().cloned());
+    let mut case = 0;
     for spec in scenes {
         for &strategy in &o.strategies {
+            case += 1;
+            if o.shard
+                .is_some_and(|(index, count)| (case - 1) % count != index)
+            {
+                continue;
+            }
             let d = RenderOptions::default();
             let opts = RenderOptions {
                 engine: Engine::Model,
                 front: FrontOptions {
                     size: Some(o.size),
-                    ..d.front
+                    ..o.front.clone()
                 },
                 setup: crate::setup::SetupOptions {
                     cell_planes: o.cell_planes,

@@ -2,11 +2,13 @@
 //! time, over strategy × sub-pixel bits × fraction bits × shading (docs/kernels.md §11).
 
 use super::{parse_strategies, write_output, CliError};
-use kernels::studies::accuracy::{run as run_grid, Grid};
+use kernels::studies::accuracy::{run_shard as run_grid, Grid};
 use kernels::{KernelError, RenderOptions};
 use scene::Shading;
 use std::path::PathBuf;
 
+/// The kernel's error against the f64 reference set against its cycles, Pareto front.
+///
 /// Error against run time: for each configuration (strategy 1/2 × S = finest, −1, −2 ×
 /// F = 10, 7, 4 × Gouraud/flat), the PSNR, max abs error per channel, % pixels differing,
 /// depth error (max / mean, depth units), coverage mismatches against the f64 reference
@@ -67,11 +69,20 @@ pub struct Args {
     )]
     planes: Vec<String>,
 
-    /// Write the rows as JSON to FILE
+    #[command(flatten)]
+    scene_opts: super::scene_opts::SceneOpts,
+
+    /// Run only the cases i (each configuration, then each specialisation measurement,
+    /// scene by scene, from 0) with i % N == K−1; merge the shards' --json with `morpho
+    /// merge` (which also marks the Pareto front over all of them)
+    #[arg(long, value_name = "K/N", value_parser = super::merge::parse_shard)]
+    shard: Option<super::merge::Shard>,
+
+    /// Write the rows as JSON to FILE (`-`: stdout, the table then on stderr)
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
 
-    /// Write the error-vs-cycles plot (Pareto front marked) as SVG to FILE
+    /// Write the error-vs-cycles plot (Pareto front marked) as SVG to FILE (`-`: stdout)
     #[arg(long, value_name = "FILE")]
     svg: Option<PathBuf>,
 }
@@ -115,7 +126,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
         shadings,
         planes,
     };
+    super::check_stdout_outputs(&[
+        ("--json", args.json.as_deref()),
+        ("--svg", args.svg.as_deref()),
+    ])?;
     let mut base = RenderOptions::default();
+    args.scene_opts.apply(&mut base.front)?;
     base.front.size = Some(args.size);
     let total = args.scenes.len()
         * grid.strategies.len()
@@ -124,18 +140,34 @@ pub fn run(args: Args) -> Result<(), CliError> {
         * grid.shadings.len()
         * grid.planes.len();
     let bar = testbench::progress::Progress::new(total as u64, "configurations", "accuracy");
-    let report = run_grid(&args.scenes, &base, &grid, |done, _| {
+    let shard = args.shard.map(|s| s.split());
+    let report = run_grid(&args.scenes, &base, &grid, shard, |done, _| {
         bar.set_position(done as u64);
     })
     .map_err(kernel_error)?;
     bar.finish();
     if let Some(p) = &args.json {
-        let j =
-            serde_json::to_string_pretty(&report).map_err(|e| CliError::Internal(e.to_string()))?;
+        let rep = serde_json::to_value(&report).map_err(|e| CliError::Internal(e.to_string()))?;
+        let v = match args.shard {
+            Some(sh) => super::merge::envelope(
+                "accuracy",
+                sh,
+                &[
+                    ("rows", &report.row_cases),
+                    ("specialisation", &report.specialisation_cases),
+                ],
+                rep,
+            ),
+            None => rep,
+        };
+        let j = serde_json::to_string_pretty(&v).map_err(|e| CliError::Internal(e.to_string()))?;
         write_output(Some(p), (j + "\n").as_bytes())?;
     }
     if let Some(p) = &args.svg {
         write_output(Some(p), report.svg().as_bytes())?;
     }
-    write_output(None, report.table().as_bytes())
+    let stdout_taken = [&args.json, &args.svg]
+        .into_iter()
+        .any(|p| p.as_deref().is_some_and(super::is_stdout));
+    super::write_summary(stdout_taken, &report.table())
 }

@@ -4,6 +4,8 @@
 use super::{parse_strategies, write_output, CliError};
 use kernels::studies::stats::{run_stats, table, StatsOptions};
 
+/// The source's results table next to the kernel's (fps, triangles/s, fragments/cycle).
+///
 /// Compare the kernel with the source's table: fps and triangles/s at --clock-mhz, plus
 /// fragments/cycle and cycles/triangle, for strategies 1 and 2.
 ///
@@ -47,7 +49,15 @@ pub struct Args {
     #[arg(long)]
     cell_planes: bool,
 
-    /// Write the rows as JSON to FILE
+    #[command(flatten)]
+    scene_opts: super::scene_opts::SceneOpts,
+
+    /// Measure only the cases i (scene × strategy in order, from 0) with i % N == K−1;
+    /// merge the shards' --json with `morpho merge`
+    #[arg(long, value_name = "K/N", value_parser = super::merge::parse_shard)]
+    shard: Option<super::merge::Shard>,
+
+    /// Write the rows as JSON to FILE (`-`: stdout, the table then on stderr)
     #[arg(long, value_name = "FILE")]
     json: Option<std::path::PathBuf>,
 }
@@ -62,7 +72,11 @@ pub fn run(args: Args) -> Result<(), CliError> {
         return Err(CliError::Usage(format!("icosphere level {l}: at most 8")));
     }
     let strategies = parse_strategies(&args.strategies)?;
+    let mut front = kernels::render::FrontOptions::default();
+    args.scene_opts.apply(&mut front)?;
     let opts = StatsOptions {
+        front,
+        shard: args.shard.map(|s| s.split()),
         size: args.size,
         clock_mhz: args.clock_mhz,
         levels,
@@ -84,9 +98,19 @@ pub fn run(args: Args) -> Result<(), CliError> {
     })
     .map_err(|e| CliError::input(e.to_string()))?;
     if let Some(p) = &args.json {
-        let j =
-            serde_json::to_string_pretty(&rows).map_err(|e| CliError::Internal(e.to_string()))?;
+        let rows_json =
+            serde_json::to_value(&rows).map_err(|e| CliError::Internal(e.to_string()))?;
+        let v = match args.shard {
+            Some(sh) => {
+                let total = (opts.levels.len() + opts.meshes.len()) * opts.strategies.len();
+                let cases: Vec<usize> = (0..total).filter(|&i| sh.takes(i)).collect();
+                super::merge::envelope("stats", sh, &[("", &cases)], rows_json)
+            }
+            None => rows_json,
+        };
+        let j = serde_json::to_string_pretty(&v).map_err(|e| CliError::Internal(e.to_string()))?;
         write_output(Some(p), (j + "\n").as_bytes())?;
     }
-    write_output(None, table(&rows, &opts).as_bytes())
+    let stdout_taken = args.json.as_deref().is_some_and(super::is_stdout);
+    super::write_summary(stdout_taken, &table(&rows, &opts))
 }
