@@ -12,6 +12,9 @@ use model::isa::risc as rv;
 use model::isa::{Cond, Dist, Mop, RcOp, SrcA, SrcB};
 use std::fmt::Write as _;
 
+#[path = "build_risc.rs"]
+mod build_risc;
+
 fn main() {
     let out = std::env::var("OUT_DIR").expect("cargo sets OUT_DIR");
     let mut code = String::new();
@@ -19,8 +22,11 @@ fn main() {
     emit_enums(&mut code);
     emit_context_decoder(&mut code);
     emit_command_decoder(&mut code);
+    code.push('\n');
+    build_risc::emit_risc_decoder(&mut code);
     std::fs::write(format!("{out}/isa_decode.rs"), code).expect("write isa_decode.rs");
     println!("cargo:rerun-if-changed=build.rs");
+    println!("cargo:rerun-if-changed=build_risc.rs");
 }
 
 /// Variant name of a model enum value: its `Debug` text without any payload (`Reg(3)` -> `Reg`).

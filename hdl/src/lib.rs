@@ -4,7 +4,9 @@
 //! [`context_memory::ContextMemory`], [`frame_buffer::FrameBuffer`], [`dma::Dma`],
 //! [`zbuffer::ZBuffer`] and the top [`reconfigurable_module::ReconfigurableModule`].
 //! [`harness::RtlModule`] steps the top directly and snapshots its state as the model's
-//! `model::sim::state` types for lockstep comparison.
+//! `model::sim::state` types for lockstep comparison. [`tiny_risc::TinyRisc`] and the module
+//! make the whole system, [`morpho_system::MorphoSystem`], which
+//! [`system_harness::RtlSystem`] steps with a simulation memory.
 pub mod bits_ext;
 pub mod context_memory;
 pub mod decode;
@@ -14,10 +16,14 @@ pub mod export;
 pub mod fault;
 pub mod frame_buffer;
 pub mod harness;
+pub mod module_state;
+pub mod morpho_system;
 pub mod ram;
 pub mod rc_array;
 pub mod rc_cell;
 pub mod reconfigurable_module;
+pub mod system_harness;
+pub mod tiny_risc;
 pub mod verilog_dedup;
 pub mod zbuffer;
 
