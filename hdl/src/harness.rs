@@ -23,7 +23,7 @@
 
 use crate::reconfigurable_module::ReconfigurableModule;
 use crate::{export, ConfigError, RtlConfig};
-use model::sim::state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest, ZWrite};
+use model::sim::state::{CellState, Command, DmaState, Status, ZCycle, ZRequest};
 use model::sim::wave::{Snapshot, Wave};
 use rust_hdl::core::vcd_probe::VCDProbe;
 use rust_hdl::prelude::*;
@@ -225,23 +225,7 @@ impl RtlModule {
 
     /// Cell `8 * row + col`.
     pub fn cell(&self, i: usize) -> CellState {
-        let c = &self.uut.array.cells[i % 64];
-        let mut regs = [0u16; 16];
-        for (r, d) in regs.iter_mut().zip(&c.regs) {
-            *r = d.q.val().to_u16();
-        }
-        CellState {
-            regs,
-            out: c.out_reg.q.val().to_u32(),
-            z: c.flag_z.q.val(),
-            n: c.flag_n.q.val(),
-            awake: !c.asleep.q.val(),
-            tag: c.tag.q.val().to_u8(),
-            ctx: c.ctx.q.val().to_u32(),
-            fba: c.fba.q.val().to_u16(),
-            fbb: c.fbb.q.val().to_u16(),
-            dir: c.dir.q.val(),
-        }
+        self.uut.cell_state(i)
     }
 
     /// All cells, row-major (`8 * row + col`).
@@ -250,37 +234,14 @@ impl RtlModule {
     }
 
     pub fn dma(&self) -> DmaState {
-        let d = &self.uut.dma;
-        let code = d.kind.q.val().to_u64();
-        let kind = [DmaKind::Ldctx, DmaKind::Ldfb, DmaKind::Stfb]
-            .into_iter()
-            .find(|k| crate::dma::kind_code(*k) == code)
-            .unwrap_or_default();
-        let remaining = d.remaining.q.val().to_u32();
-        DmaState {
-            busy: remaining != 0,
-            kind,
-            fb_set: d.set.q.val() as u8,
-            remaining,
-        }
+        self.uut.dma_state()
     }
 
     /// The module's outputs as they stand: at the start of the next cycle (after
     /// [`RtlModule::cycle`]) the registered ones are what the stall rules read
     /// (`state::REGISTERED_OUTPUTS`), as the model's `Module::status`.
     pub fn status(&self) -> Status {
-        let u = &*self.uut;
-        Status {
-            dma_busy: u.dma_busy.val(),
-            dma_set: u.dma_set.val() as u8,
-            dma_is_fb: u.dma_is_fb.val(),
-            array_busy: u.array_busy.val(),
-            zclr_busy: u.zclr_busy.val(),
-            rd_data: u.rd_data.val().to_u32(),
-            mem_addr: u.mem_addr.val().to_u32(),
-            mem_we: u.mem_we.val(),
-            mem_wdata: u.mem_wdata.val().to_u32(),
-        }
+        self.uut.status_outputs()
     }
 
     /// What the Z-buffer did in the last cycle run: the requests it had latched and the
@@ -291,51 +252,11 @@ impl RtlModule {
 
     /// The Z requests latched for commit in the current cycle.
     pub fn z_pending(&self) -> [Option<ZRequest>; 2] {
-        let z = &self.uut.zbuf;
-        let req = |v: bool, x: u16, y: u16, zz: u16, c: u32| {
-            v.then_some(ZRequest {
-                x,
-                y,
-                z: zz,
-                colour: c,
-            })
-        };
-        [
-            req(
-                z.req0_valid.q.val(),
-                z.req0_x.q.val().to_u16(),
-                z.req0_y.q.val().to_u16(),
-                z.req0_z.q.val().to_u16(),
-                z.req0_colour.q.val().to_u32(),
-            ),
-            req(
-                z.req1_valid.q.val(),
-                z.req1_x.q.val().to_u16(),
-                z.req1_y.q.val().to_u16(),
-                z.req1_z.q.val().to_u16(),
-                z.req1_colour.q.val().to_u32(),
-            ),
-        ]
+        self.uut.z_requests()
     }
 
     fn zbuf_activity(&self) -> ZCycle {
-        let z = &self.uut.zbuf;
-        let [r0, r1] = self.z_pending();
-        let w = |en: bool, addr: u32, r: Option<ZRequest>| match (en, r) {
-            (true, Some(r)) => Some(ZWrite {
-                addr,
-                depth: r.z,
-                colour: r.colour,
-            }),
-            _ => None,
-        };
-        ZCycle {
-            req: [r0, r1],
-            writes: [
-                w(z.we0.val(), z.req0_addr.q.val().to_u32(), r0),
-                w(z.we1.val(), z.req1_addr.q.val().to_u32(), r1),
-            ],
-        }
+        self.uut.z_activity()
     }
 
     /// `CM[block][set][ctx]`.
