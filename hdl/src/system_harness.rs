@@ -52,6 +52,8 @@ pub struct SystemCycle {
     pub cause: Option<StallCause>,
     /// The module's outputs in the cycle (with its DMA port).
     pub status: Status,
+    /// A `sw` issued: (address, value); made unless the DMA writes the same word.
+    pub store: Option<(u32, u32)>,
 }
 
 pub struct RtlSystem {
@@ -232,7 +234,8 @@ impl RtlSystem {
             let what = if we { "DMA write" } else { "DMA read" };
             return Err(self.out_of_range(self.dma_pc, addr, what));
         }
-        let out = self.outputs(addr, we, wdata);
+        let mut out = self.outputs(addr, we, wdata);
+        out.store = store.then(|| (st_addr, self.uut.risc.dmem_wdata.val().to_u32()));
         self.count(&out, word.unwrap_or(0));
         if out.issued && out.cmd.valid && is_dma_op(&self.uut.risc.dec.mop.val()) {
             self.dma_pc = pc;
@@ -287,6 +290,7 @@ impl RtlSystem {
                 mem_wdata: wdata,
                 ..self.uut.rm.status_outputs()
             },
+            store: None,
         }
     }
 

@@ -9,5 +9,6 @@ pub mod progress;
 pub mod randprog;
 pub mod render_lockstep;
 pub mod render_rtl;
+pub mod system_lockstep;
 pub mod threeway;
 pub mod wavediff;

@@ -16,9 +16,10 @@
 
 use crate::drive::{self, Driven, Driver, Fault, Port};
 use hdl::harness::{RtlError, RtlModule};
+use hdl::reconfigurable_module::ReconfigurableModule;
 use model::image::MemoryImage;
 use model::isa::{Instr, Mop};
-use model::sim::state::{self, Command, Signal, Status};
+use model::sim::state::{self, Command, Signal, Status, ZCycle};
 use model::sim::wave::Wave;
 use model::sim::{Config, Memory, Module, ModuleError, RiscError, RunReport, TinyRisc};
 use std::collections::VecDeque;
@@ -53,6 +54,12 @@ pub enum Block {
     Fb,
     /// Z-buffer contents.
     Zmem,
+    /// The TinyRISC (system lockstep): pc, registers, issue, stall counters, run errors.
+    Risc,
+    /// The command bus (system lockstep).
+    Cmd,
+    /// External memory (system lockstep).
+    Mem,
 }
 
 impl fmt::Display for Block {
@@ -65,6 +72,9 @@ impl fmt::Display for Block {
             Block::Cm => "cm",
             Block::Fb => "fb",
             Block::Zmem => "zbuf-contents",
+            Block::Risc => "risc",
+            Block::Cmd => "cmd",
+            Block::Mem => "memory",
         })
     }
 }
@@ -396,97 +406,10 @@ impl Lockstep {
         }))
     }
 
-    /// Compare after a cycle: the first difference, in a fixed order (status, cells, DMA,
-    /// Z, memories). Each state is compared whole; its table names the signal.
+    /// Compare after a cycle ([`compare_module`]).
     fn compare(&self, ms: &Status, rs: &Status, cm: bool, fb: bool, zfull: bool) -> Option<Diff> {
-        let d = |b: Block, s: &str, m: u64, r: u64| Some((b, None, s.to_string(), m, r));
-        if ms != rs {
-            return Some(table_diff(Block::Status, None, state::STATUS, ms, rs));
-        }
-        // The registered outputs at the start of the next cycle (the stall rules read them).
-        let (mn, rn) = (self.model.status(), self.rtl.status());
-        if let Some((n, m, r)) = state::first_diff(state::REGISTERED_OUTPUTS, &mn, &rn) {
-            return d(Block::Status, n, m, r);
-        }
-        for i in 0..64 {
-            let (m, r) = (self.model.cell(i), self.rtl.cell(i));
-            if m != r {
-                let at = Some(((i / 8) as u8, (i % 8) as u8));
-                return Some(table_diff(Block::Cell, at, state::CELL, &m, &r));
-            }
-        }
-        let (md, rd) = (self.model.dma(), self.rtl.dma());
-        if md != rd {
-            return Some(table_diff(Block::Dma, None, state::DMA, &md, &rd));
-        }
-        let (mz, rz) = (self.model.last_zcycle(), self.rtl.zcycle());
-        if mz != rz {
-            return Some(table_diff(Block::Zbuf, None, state::ZCYCLE, &mz, &rz));
-        }
-        let z = self.model.zbuf();
-        let zentry = |a: usize| -> Option<Diff> {
-            let (rd, rc) = self.rtl.zbuf_entry(a);
-            let (md, mc) = (z.depths()[a], z.colours()[a]);
-            if md != rd {
-                return d(Block::Zmem, &format!("depth[{a}]"), md as u64, rd as u64);
-            }
-            if mc != rc {
-                return d(Block::Zmem, &format!("colour[{a}]"), mc as u64, rc as u64);
-            }
-            None
-        };
-        if zfull {
-            for a in 0..z.len() {
-                if let Some(x) = zentry(a) {
-                    return Some(x);
-                }
-            }
-        } else {
-            for w in mz.writes.iter().chain(&rz.writes).flatten() {
-                if (w.addr as usize) < z.len() {
-                    if let Some(x) = zentry(w.addr as usize) {
-                        return Some(x);
-                    }
-                }
-            }
-        }
-        if cm {
-            let c = self.model.cm();
-            for block in 0..2 {
-                for set in 0..8 {
-                    for ctx in 0..c.depth() {
-                        let (m, r) = (c.word(block, set, ctx), self.rtl.cm_word(block, set, ctx));
-                        if m != r {
-                            return d(
-                                Block::Cm,
-                                &format!("cm[{block}][{set}][{ctx}]"),
-                                m as u64,
-                                r as u64,
-                            );
-                        }
-                    }
-                }
-            }
-        }
-        if fb {
-            let f = self.model.fb();
-            for set in 0..2 {
-                for bank in 0..2 {
-                    for (e, m) in f.bank(set, bank).iter().enumerate() {
-                        let r = self.rtl.fb_entry(set, bank, e);
-                        if *m != r {
-                            return d(
-                                Block::Fb,
-                                &format!("fb[{set}][{bank}][{e}]"),
-                                *m as u64,
-                                r as u64,
-                            );
-                        }
-                    }
-                }
-            }
-        }
-        None
+        let rtl = (self.rtl.design(), self.rtl.zcycle());
+        compare_module(&self.model, rtl, (ms, rs), cm, fb, zfull)
     }
 
     /// Run until halt, `max_cycles` or the first divergence.
@@ -517,12 +440,121 @@ impl Lockstep {
     }
 }
 
+/// Compare a model module with an RTL module (and what its Z-buffer did, `rtl.1`) after a
+/// cycle whose outputs were `st` (model, RTL): the first difference, in a fixed order
+/// (status, cells, DMA, Z, memories). Each state is compared whole; its table names the
+/// signal. `cm`, `fb`, `zfull`: compare those memories in full.
+pub(crate) fn compare_module(
+    model: &Module,
+    rtl: (&ReconfigurableModule, ZCycle),
+    (ms, rs): (&Status, &Status),
+    cm: bool,
+    fb: bool,
+    zfull: bool,
+) -> Option<Diff> {
+    let (rm, rz) = rtl;
+    let d = |b: Block, s: &str, m: u64, r: u64| Some((b, None, s.to_string(), m, r));
+    if ms != rs {
+        return Some(table_diff(Block::Status, None, state::STATUS, ms, rs));
+    }
+    // The registered outputs at the start of the next cycle (the stall rules read them).
+    let (mn, rn) = (model.status(), rm.status_outputs());
+    if let Some((n, m, r)) = state::first_diff(state::REGISTERED_OUTPUTS, &mn, &rn) {
+        return d(Block::Status, n, m, r);
+    }
+    for i in 0..64 {
+        let (m, r) = (model.cell(i), rm.cell_state(i));
+        if m != r {
+            let at = Some(((i / 8) as u8, (i % 8) as u8));
+            return Some(table_diff(Block::Cell, at, state::CELL, &m, &r));
+        }
+    }
+    let (md, rd) = (model.dma(), rm.dma_state());
+    if md != rd {
+        return Some(table_diff(Block::Dma, None, state::DMA, &md, &rd));
+    }
+    let mz = model.last_zcycle();
+    if mz != rz {
+        return Some(table_diff(Block::Zbuf, None, state::ZCYCLE, &mz, &rz));
+    }
+    let z = model.zbuf();
+    let zentry = |a: usize| -> Option<Diff> {
+        let (rd, rc) = rm.zbuf.peek(a);
+        let (md, mc) = (z.depths()[a], z.colours()[a]);
+        if md != rd {
+            return d(Block::Zmem, &format!("depth[{a}]"), md as u64, rd as u64);
+        }
+        if mc != rc {
+            return d(Block::Zmem, &format!("colour[{a}]"), mc as u64, rc as u64);
+        }
+        None
+    };
+    if zfull {
+        for a in 0..z.len() {
+            if let Some(x) = zentry(a) {
+                return Some(x);
+            }
+        }
+    } else {
+        for w in mz.writes.iter().chain(&rz.writes).flatten() {
+            if (w.addr as usize) < z.len() {
+                if let Some(x) = zentry(w.addr as usize) {
+                    return Some(x);
+                }
+            }
+        }
+    }
+    if cm {
+        let c = model.cm();
+        for block in 0..2 {
+            for set in 0..8 {
+                for ctx in 0..c.depth() {
+                    let (m, r) = (c.word(block, set, ctx), rm.cm.peek(block, set, ctx));
+                    if m != r {
+                        return d(
+                            Block::Cm,
+                            &format!("cm[{block}][{set}][{ctx}]"),
+                            m as u64,
+                            r as u64,
+                        );
+                    }
+                }
+            }
+        }
+    }
+    if fb {
+        let f = model.fb();
+        for set in 0..2 {
+            for bank in 0..2 {
+                for (e, m) in f.bank(set, bank).iter().enumerate() {
+                    let r = rm.fb.peek(set, bank, e);
+                    if *m != r {
+                        return d(
+                            Block::Fb,
+                            &format!("fb[{set}][{bank}][{e}]"),
+                            *m as u64,
+                            r as u64,
+                        );
+                    }
+                }
+            }
+        }
+    }
+    None
+}
+
 /// A difference: (block, cell, signal, model value, RTL value).
-type Diff = (Block, Option<(u8, u8)>, String, u64, u64);
+pub(crate) type Diff = (Block, Option<(u8, u8)>, String, u64, u64);
 
 /// The difference between two unequal states, named by the first signal of `table` that
 /// differs (`?` if none does: a field without a row).
-fn table_diff<S>(block: Block, cell: Option<(u8, u8)>, table: &[Signal<S>], m: &S, r: &S) -> Diff {
+pub(crate) fn table_diff<S>(
+    block: Block,
+    cell: Option<(u8, u8)>,
+    table: &[Signal<S>],
+    m: &S,
+    r: &S,
+) -> Diff {
     let (name, mv, rv) = state::first_diff(table, m, r).unwrap_or(("?", 0, 0));
     (block, cell, name.to_string(), mv, rv)
 }

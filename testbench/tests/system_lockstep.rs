@@ -1,0 +1,129 @@
+//! System lockstep: the model's machine against the all-RTL system (RTL TinyRISC + RTL
+//! module), every cycle: the sample kernel, random programs (the fuzz-equiv generators) and
+//! bad input (the model's errors, at the same cycle and pc, on the RTL system).
+
+use model::asm::{build_kernel, KernelOptions, Source};
+use model::image::MemoryImage;
+use model::isa::{Instr, Opc};
+use model::sim::testkit::ImageBuilder;
+use model::sim::Config;
+use proptest::strategy::{Strategy, ValueTree};
+use proptest::test_runner::{Config as PtConfig, RngAlgorithm, TestRng, TestRunner};
+use testbench::lockstep::{LockstepError, Verdict};
+use testbench::randprog;
+use testbench::system_lockstep::run_system_lockstep;
+
+fn agree(image: &MemoryImage, cfg: &Config) -> u64 {
+    match run_system_lockstep(image, cfg) {
+        Ok(Verdict::Agree(r)) => {
+            assert!(r.halted(), "{r}");
+            r.cycles
+        }
+        Ok(Verdict::Diverged(d)) => panic!("{d}"),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+#[test]
+fn sample_kernel_on_the_all_rtl_system() {
+    let k = build_kernel(
+        Some(Source::new(
+            "sample.s",
+            include_str!("../../kernels/asm/sample.s"),
+        )),
+        Some(Source::new(
+            "sample.ctx",
+            include_str!("../../kernels/asm/sample.ctx"),
+        )),
+        &KernelOptions::default(),
+    )
+    .unwrap();
+    let cfg = Config {
+        mem_words: 1 << 12,
+        ..randprog::config()
+    };
+    let cycles = agree(&k.image, &cfg);
+    assert!(cycles > 100, "{cycles}");
+}
+
+#[test]
+fn random_programs_on_the_all_rtl_system() {
+    let mut seed = [0u8; 32];
+    seed[0] = 23;
+    let mut runner = TestRunner::new_with_rng(
+        PtConfig::default(),
+        TestRng::from_seed(RngAlgorithm::ChaCha, &seed),
+    );
+    let strategy = randprog::focused_program(randprog::Focus::Mixed, 10..40);
+    let mut cycles = 0;
+    for _ in 0..6 {
+        let p = strategy.new_tree(&mut runner).unwrap().current();
+        let image = p.image().unwrap();
+        cycles += agree(&image, &randprog::config());
+    }
+    assert!(cycles > 1000, "{cycles}");
+}
+
+fn error_of(image: &MemoryImage) -> String {
+    let cfg = Config {
+        max_cycles: 2000,
+        ..randprog::config()
+    };
+    match run_system_lockstep(image, &cfg) {
+        Err(LockstepError::Input(e)) => e,
+        other => panic!("expected the same error on both engines, got {other:?}"),
+    }
+}
+
+#[test]
+fn bad_input_gives_the_models_errors() {
+    // An illegal word after a taken branch.
+    let mut p = ImageBuilder::new();
+    p.li(1, 7).op(Instr::Branch {
+        op: Opc::Beq,
+        rs: 0,
+        rt: 0,
+        off: 0,
+    });
+    p.word(0x7e00_0001);
+    let e = error_of(&p.build());
+    assert!(e.contains("invalid instruction word 0x7e000001"), "{e}");
+    // Running off the end of memory.
+    let mut p = ImageBuilder::at(4090);
+    p.li(1, 1);
+    let mut img = p.build();
+    img.entry = 4090;
+    let e = error_of(&img);
+    assert!(e.contains("fetch at address 0x1000 outside memory"), "{e}");
+    // lw and sw outside memory.
+    for op in [Opc::Lw, Opc::Sw] {
+        let mut p = ImageBuilder::new();
+        p.li(2, 0x7fff_0000);
+        p.op(if op == Opc::Lw {
+            Instr::Lw {
+                rt: 3,
+                rs: 2,
+                imm: 4,
+            }
+        } else {
+            Instr::Sw {
+                rt: 3,
+                rs: 2,
+                imm: 4,
+            }
+        });
+        let e = error_of(&p.build());
+        assert!(e.contains("at address 0x7fff0004 outside memory"), "{e}");
+    }
+    // A program that never halts reaches the cycle limit on both.
+    let mut p = ImageBuilder::new();
+    p.op(Instr::J { target: 0 });
+    let cfg = Config {
+        max_cycles: 500,
+        ..randprog::config()
+    };
+    match run_system_lockstep(&p.build(), &cfg) {
+        Ok(Verdict::Agree(r)) => assert_eq!((r.halted(), r.cycles), (false, 500)),
+        other => panic!("{other:?}"),
+    }
+}
