@@ -7,6 +7,7 @@ pub mod drive;
 pub mod lockstep;
 pub mod progress;
 pub mod randprog;
+pub mod randrisc;
 pub mod render_lockstep;
 pub mod render_rtl;
 pub mod system_lockstep;

@@ -125,6 +125,8 @@ pub enum Op {
         rt: u8,
         off: u16,
     },
+    /// A TinyRISC sequence ([`crate::randrisc`]).
+    Risc(crate::randrisc::RiscOp),
     /// The body `n` times (a counted loop on `$4`; bodies hold no loops).
     Loop {
         n: u8,
@@ -705,6 +707,7 @@ impl RandProgram {
                 rs: 2,
                 imm: off as i16,
             }),
+            Op::Risc(ref r) => r.emit(out),
             Op::Loop { .. } => {}
         }
     }
@@ -871,6 +874,8 @@ pub enum Focus {
     Mixed,
     /// Only [`z_program`].
     Zbuffer,
+    /// Only [`crate::randrisc::risc_program`] (TinyRISC sequences among the operations).
+    Risc,
 }
 
 /// The programs of a campaign with `focus`.
@@ -878,6 +883,7 @@ pub fn focused_program(focus: Focus, ops: std::ops::Range<usize>) -> BoxedStrate
     match focus {
         Focus::Mixed => prop_oneof![1 => program(ops.clone()), 1 => z_program(ops)].boxed(),
         Focus::Zbuffer => z_program(ops).boxed(),
+        Focus::Risc => crate::randrisc::risc_program(ops).boxed(),
     }
 }
 

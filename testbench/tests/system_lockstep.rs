@@ -64,6 +64,52 @@ fn random_programs_on_the_all_rtl_system() {
     assert!(cycles > 1000, "{cycles}");
 }
 
+/// The TinyRISC-focused programs (`Focus::Risc`): ALU chains, branches taken and not,
+/// calls, load-use and sw/lw beside the DMA, all on the RTL TinyRISC.
+#[test]
+fn tinyrisc_programs_on_the_all_rtl_system() {
+    let mut seed = [0u8; 32];
+    seed[0] = 5;
+    let mut runner = TestRunner::new_with_rng(
+        PtConfig::default(),
+        TestRng::from_seed(RngAlgorithm::ChaCha, &seed),
+    );
+    let strategy = randprog::focused_program(randprog::Focus::Risc, 20..60);
+    let mut sum = model::sim::RiscCounters::default();
+    let mut not_taken = 0;
+    for _ in 0..8 {
+        let p = strategy.new_tree(&mut runner).unwrap().current();
+        let image = p.image().unwrap();
+        match run_system_lockstep(&image, &randprog::config()) {
+            Ok(Verdict::Agree(r)) => {
+                assert!(r.halted(), "{r}");
+                let c = r.counters.risc;
+                let branches = p
+                    .instructions()
+                    .iter()
+                    .filter(|i| matches!(i, Instr::Branch { .. }))
+                    .count();
+                not_taken += (branches as u64).saturating_sub(c.taken_branches).min(1);
+                sum.loads += c.loads;
+                sum.stores += c.stores;
+                sum.taken_branches += c.taken_branches;
+                sum.stalls.load_use += c.stalls.load_use;
+                sum.stalls.branch += c.stalls.branch;
+                sum.stalls.dma_busy += c.stalls.dma_busy;
+            }
+            Ok(Verdict::Diverged(d)) => panic!("{d}"),
+            Err(e) => panic!("{e}"),
+        }
+    }
+    let s = &sum.stalls;
+    assert!(sum.loads > 0 && sum.stores > 0 && s.load_use > 0, "{sum:?}");
+    assert!(
+        sum.taken_branches > 0 && s.branch > sum.taken_branches,
+        "jumps: {sum:?}"
+    );
+    assert!(not_taken > 0 && s.dma_busy > 0, "{sum:?}");
+}
+
 fn error_of(image: &MemoryImage) -> String {
     let cfg = Config {
         max_cycles: 2000,
