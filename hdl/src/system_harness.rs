@@ -17,7 +17,7 @@
 use crate::decode::MopCode;
 use crate::harness::RtlError;
 use crate::morpho_system::MorphoSystem;
-use crate::tiny_risc::StallCause;
+use crate::tiny_risc::{StallCause, TinyRisc as RtlTinyRisc};
 use crate::RtlConfig;
 use model::image::MemoryImage;
 use model::isa::{Instr, Opc};
@@ -318,6 +318,19 @@ impl RtlSystem {
             Some(StallCause::HaltDrain) => c.halt_drain += 1,
             Some(StallCause::None) | None => {}
         }
+    }
+
+    /// A fresh TinyRISC at `entry` (the next kernel chunk); the module, the memory and the
+    /// cycle count carry on. Returns the old TinyRISC's counters.
+    pub fn restart(&mut self, entry: u32) -> Result<RiscCounters, RtlError> {
+        // With the clock low, so the new registers see no edge before the next cycle's.
+        self.uut.clock.next = false.into();
+        self.settle("restart")?;
+        self.uut.risc = RtlTinyRisc::default();
+        self.uut.connect_all();
+        self.uut.risc.pc.q.next = (entry as u64).into();
+        self.settle("restart")?;
+        Ok(std::mem::take(&mut self.stats))
     }
 
     /// Steps until halt or until `max_cycles` cycles have run in total.

@@ -10,6 +10,7 @@ pub mod randprog;
 pub mod randrisc;
 pub mod render_lockstep;
 pub mod render_rtl;
+pub mod render_system;
 pub mod system_lockstep;
 pub mod threeway;
 pub mod wavediff;

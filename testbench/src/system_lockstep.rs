@@ -91,6 +91,25 @@ impl SystemLockstep {
         &self.rtl
     }
 
+    /// Restarts both TinyRISCs at the image's entry (the next kernel chunk); the modules,
+    /// memories and cycle count carry on. Returns the model's old counters.
+    pub fn restart(&mut self, entry: u32) -> Result<RiscCounters, LockstepError> {
+        let old = *self.model.risc().stats();
+        self.model.risc_mut().reset(entry);
+        self.rtl.restart(entry)?;
+        Ok(old)
+    }
+
+    /// Writes `words` at `base` into both memories; false if they do not fit.
+    pub fn load(&mut self, base: u32, words: &[u32]) -> bool {
+        let mut ok = true;
+        for (k, w) in (0u32..).zip(words) {
+            ok &= self.model.memory_mut().set(base.wrapping_add(k), *w);
+            ok &= self.rtl.memory_mut().set(base.wrapping_add(k), *w);
+        }
+        ok
+    }
+
     /// One cycle on both engines, compared. Does nothing once the program has halted.
     /// A run error both engines give alike is `Err(Input)` (the model's message).
     pub fn step(&mut self) -> Result<Option<Divergence>, LockstepError> {
