@@ -2,6 +2,7 @@
 //! module), every cycle: the sample kernel, random programs (the fuzz-equiv generators) and
 //! bad input (the model's errors, at the same cycle and pc, on the RTL system).
 
+use hdl::system_harness::RtlSystem;
 use model::asm::{build_kernel, KernelOptions, Source};
 use model::image::MemoryImage;
 use model::isa::{Instr, Opc};
@@ -10,8 +11,8 @@ use model::sim::Config;
 use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::{Config as PtConfig, RngAlgorithm, TestRng, TestRunner};
 use testbench::lockstep::{LockstepError, Verdict};
-use testbench::randprog;
 use testbench::system_lockstep::run_system_lockstep;
+use testbench::{drive, randprog, wavediff};
 
 fn agree(image: &MemoryImage, cfg: &Config) -> u64 {
     match run_system_lockstep(image, cfg) {
@@ -24,26 +25,57 @@ fn agree(image: &MemoryImage, cfg: &Config) -> u64 {
     }
 }
 
-#[test]
-fn sample_kernel_on_the_all_rtl_system() {
-    let k = build_kernel(
-        Some(Source::new(
-            "sample.s",
-            include_str!("../../kernels/asm/sample.s"),
-        )),
-        Some(Source::new(
-            "sample.ctx",
-            include_str!("../../kernels/asm/sample.ctx"),
-        )),
+fn sample_kernel() -> MemoryImage {
+    let src = |n, t| Some(Source::new(n, t));
+    build_kernel(
+        src("sample.s", include_str!("../../kernels/asm/sample.s")),
+        src("sample.ctx", include_str!("../../kernels/asm/sample.ctx")),
         &KernelOptions::default(),
     )
-    .unwrap();
-    let cfg = Config {
+    .unwrap()
+    .image
+}
+
+fn sample_cfg() -> Config {
+    Config {
         mem_words: 1 << 12,
         ..randprog::config()
-    };
-    let cycles = agree(&k.image, &cfg);
+    }
+}
+
+#[test]
+fn sample_kernel_on_the_all_rtl_system() {
+    let cycles = agree(&sample_kernel(), &sample_cfg());
     assert!(cycles > 100, "{cycles}");
+}
+
+/// The model's VCD and the all-RTL system's diff clean on every §6 signal, the TinyRISC's
+/// (`morpho.risc.*`) included: no exclusion.
+#[test]
+fn model_and_system_waves_diff_clean() {
+    let d = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("system-waves");
+    std::fs::create_dir_all(&d).unwrap();
+    let (mp, rp) = (d.join("model.vcd"), d.join("system.vcd"));
+    let (image, cfg) = (sample_kernel(), sample_cfg());
+    let mut m = model::sim::Machine::with_image(&cfg, &image).unwrap();
+    m.open_vcd(&mp).unwrap();
+    let r = m.run(cfg.max_cycles).unwrap();
+    assert!(r.halted());
+    let rcfg = drive::rtl_config(&cfg).unwrap();
+    let mut sys = RtlSystem::new(rcfg, &image, cfg.mem_words).unwrap();
+    sys.trace_to(&rp).unwrap();
+    sys.run(cfg.max_cycles).unwrap();
+    sys.finish().unwrap();
+    assert_eq!(sys.cycles(), r.cycles);
+    let rep = wavediff::diff_files(&mp, &rp, &wavediff::DiffOptions::default()).unwrap();
+    let all = 1 + 16 + 1 + 4 + 64 * 25 + 4 + 18 + 6;
+    assert_eq!(
+        (rep.compared, rep.equal),
+        (all, all),
+        "{:?}",
+        rep.differences
+    );
+    assert!(rep.is_clean());
 }
 
 #[test]
