@@ -172,7 +172,7 @@ pub fn emit_risc_decoder(code: &mut String) {
         "OpcCode",
         &opcs,
     );
-    let plain: [(&str, Field); 12] = [
+    let plain: [(&str, Field); 11] = [
         ("rs", rv::RS),
         ("rt", rv::RT),
         ("rd", rv::RD),
@@ -183,7 +183,6 @@ pub fn emit_risc_decoder(code: &mut String) {
         ("m_reg2", rv::M_REG2),
         ("dma_rfb", rv::DMA_RFB),
         ("bc_areg", rv::BC_AREG),
-        ("dma_fbset", rv::DMA_FBSET),
         ("bc_fbset", rv::BC_FBSET),
     ];
     let mut ports: Vec<(String, String, String)> = vec![

@@ -76,15 +76,26 @@ pub struct CheckReport {
 pub fn block_of(module: &str) -> &'static str {
     let parts: Vec<&str> = module.split('$').collect();
     match parts.as_slice() {
-        ["top"] => "ReconfigurableModule",
-        ["top", "dec", ..] => "CommandDecoder",
-        ["top", "cm", ..] => "ContextMemory",
-        ["top", "fb", ..] => "FrameBuffer",
-        ["top", "dma", ..] => "Dma",
-        ["top", "zbuf", ..] => "ZBuffer",
-        ["top", "array"] => "RcArray",
-        ["top", "array", "cells", _, "dec", ..] => "ContextDecoder",
-        ["top", "array", "cells", ..] => "RcCell",
+        // The whole system (`MorphoSystem`): the TinyRISC, and the module under `rm`.
+        ["top", "risc", "dec", ..] => "RiscDecoder",
+        ["top", "risc", ..] => "TinyRisc",
+        ["top", "rm", rest @ ..] => block_of_module(rest),
+        _ => block_of_module(&parts[1.min(parts.len())..]),
+    }
+}
+
+/// [`block_of`] for a path inside the module (`top`'s children, without `top`).
+fn block_of_module(parts: &[&str]) -> &'static str {
+    match parts {
+        [] => "ReconfigurableModule",
+        ["dec", ..] => "CommandDecoder",
+        ["cm", ..] => "ContextMemory",
+        ["fb", ..] => "FrameBuffer",
+        ["dma", ..] => "Dma",
+        ["zbuf", ..] => "ZBuffer",
+        ["array"] => "RcArray",
+        ["array", "cells", _, "dec", ..] => "ContextDecoder",
+        ["array", "cells", ..] => "RcCell",
         _ => "ReconfigurableModule",
     }
 }
@@ -146,19 +157,24 @@ impl CheckReport {
 /// Writes the Verilog for `cfg` to `path` and runs Yosys, Verilator lint and Icarus on it.
 /// A missing tool is an error naming `scripts/install-tools.sh`.
 pub fn export_and_check(path: &Path, cfg: &RtlConfig) -> Result<CheckReport, ExportError> {
-    let v = export_verilog(cfg)?;
+    check_verilog(path, &export_verilog(cfg)?, LINT_WAIVERS)
+}
+
+/// Writes the Verilog `v` (top module `top`) to `path` and runs the three tools on it,
+/// Verilator with the waivers `lint` (a `` `verilator_config `` text).
+pub fn check_verilog(path: &Path, v: &str, lint: &str) -> Result<CheckReport, ExportError> {
     if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|source| ExportError::Write {
             path: dir.to_path_buf(),
             source,
         })?;
     }
-    std::fs::write(path, &v).map_err(|source| ExportError::Write {
+    std::fs::write(path, v).map_err(|source| ExportError::Write {
         path: path.to_path_buf(),
         source,
     })?;
     let yosys = eda::run_yosys(path, "top")?;
-    let lint = eda::run_verilator_lint(path, "top")?.into_result()?;
+    let lint = eda::run_verilator_lint_with(path, "top", lint)?.into_result()?;
     let out = path.with_extension("vvp");
     let iverilog_warnings = eda::run_iverilog_compile(&[path], "top", &out)?;
     let _ = std::fs::remove_file(&out);

@@ -22,6 +22,7 @@ pub mod ram;
 pub mod rc_array;
 pub mod rc_cell;
 pub mod reconfigurable_module;
+pub mod system_export;
 pub mod system_harness;
 pub mod tiny_risc;
 pub mod verilog_dedup;

@@ -18,6 +18,8 @@ pub struct MorphoSystem {
     pub clock: Signal<In, Clock>,
     // ---- instruction fetch ----
     pub imem_addr: Signal<Out, Bits<32>>,
+    /// The instruction at `imem_addr` is read this cycle (else the word is not used).
+    pub imem_re: Signal<Out, Bit>,
     pub imem_rdata: Signal<In, Bits<32>>,
     // ---- lw / sw ----
     pub dmem_addr: Signal<Out, Bits<32>>,
@@ -25,6 +27,8 @@ pub struct MorphoSystem {
     pub dmem_we: Signal<Out, Bit>,
     pub dmem_wdata: Signal<Out, Bits<32>>,
     pub dmem_rdata: Signal<In, Bits<32>>,
+    /// A `sw` issues (`dmem_we` before the DMA-wins rule: what a bounds check looks at).
+    pub dmem_store: Signal<Out, Bit>,
     // ---- DMA ----
     pub mem_addr: Signal<Out, Bits<32>>,
     pub mem_re: Signal<Out, Bit>,
@@ -35,6 +39,11 @@ pub struct MorphoSystem {
     /// `halt` issued (or an illegal instruction stopped the processor: `trap`).
     pub halted: Signal<Out, Bit>,
     pub trap: Signal<Out, Bit>,
+    /// The word at pc is not a legal instruction (the processor stops at the edge).
+    pub illegal: Signal<Out, Bit>,
+    /// Per cycle: an instruction issues, or why not (`tiny_risc::StallCause` code).
+    pub issued: Signal<Out, Bit>,
+    pub stall_cause: Signal<Out, Bits<4>>,
 
     pub risc: TinyRisc,
     /// The reconfigurable module (`module` is a Verilog keyword).
@@ -60,6 +69,11 @@ impl MorphoSystem {
             mem_rdata: Default::default(),
             halted: Default::default(),
             trap: Default::default(),
+            illegal: Default::default(),
+            issued: Default::default(),
+            stall_cause: Default::default(),
+            imem_re: Default::default(),
+            dmem_store: Default::default(),
             risc: Default::default(),
             rm: ReconfigurableModule::new(cfg),
         }
@@ -105,7 +119,12 @@ impl Logic for MorphoSystem {
         self.mem_we.next = self.rm.mem_we.val();
         self.mem_wdata.next = self.rm.mem_wdata.val();
         self.rm.mem_rdata.next = self.mem_rdata.val();
-        self.halted.next = self.risc.halted.q.val();
-        self.trap.next = self.risc.trap.q.val();
+        self.halted.next = self.risc.is_halted.val();
+        self.trap.next = self.risc.is_trapped.val();
+        self.illegal.next = self.risc.illegal.val();
+        self.issued.next = self.risc.issued.val();
+        self.stall_cause.next = self.risc.stall_cause.val();
+        self.imem_re.next = self.risc.fetch.val();
+        self.dmem_store.next = self.risc.store.val();
     }
 }

@@ -67,7 +67,28 @@ pub struct RtlSystem {
     dma_pc: u32,
     stats: RiscCounters,
     trace: Option<Wave>,
+    /// Per cycle: the memory inputs served and the ports before the edge ([`PORTS_IN`],
+    /// [`PORTS_OUT`]), for replaying the exported Verilog.
+    ports: Option<Vec<(Vec<u128>, Vec<u128>)>>,
 }
+
+/// The system's inputs besides the clock, as [`RtlSystem::record_ports`] records them.
+pub const PORTS_IN: [(&str, usize); 3] =
+    [("imem_rdata", 32), ("dmem_rdata", 32), ("mem_rdata", 32)];
+/// The system's outputs.
+pub const PORTS_OUT: [(&str, usize); 11] = [
+    ("imem_addr", 32),
+    ("dmem_addr", 32),
+    ("dmem_re", 1),
+    ("dmem_we", 1),
+    ("dmem_wdata", 32),
+    ("mem_addr", 32),
+    ("mem_re", 1),
+    ("mem_we", 1),
+    ("mem_wdata", 32),
+    ("halted", 1),
+    ("trap", 1),
+];
 
 fn sim_cycle(e: RtlError) -> SystemError {
     SystemError::Rtl(e)
@@ -86,8 +107,7 @@ impl RtlSystem {
             }
             .to_string()
         })?;
-        let mut uut = Box::new(MorphoSystem::new(&cfg));
-        uut.connect_all();
+        let mut uut = crate::system_export::build_system(&cfg).map_err(|e| e.to_string())?;
         // The reset pc is the image's entry point (the register's initial value).
         uut.risc.pc.q.next = (image.entry as u64).into();
         let mut s = RtlSystem {
@@ -100,6 +120,7 @@ impl RtlSystem {
             dma_pc: 0,
             stats: RiscCounters::default(),
             trace: None,
+            ports: None,
         };
         s.settle("reset").map_err(|e| e.to_string())?;
         Ok(s)
@@ -210,6 +231,9 @@ impl RtlSystem {
                 self.settle("low").map_err(sim_cycle)?;
             }
         }
+        if let Some(p) = self.ports.as_mut() {
+            p.push(port_values(&self.uut));
+        }
         // 3. The program's faults, in the model's order (TinyRISC, then the DMA).
         let r = &self.uut.risc;
         if r.fetch.val() && word.is_none() {
@@ -274,7 +298,7 @@ impl RtlSystem {
     /// The cycle's outputs (clock low, settled).
     fn outputs(&self, addr: u32, we: bool, wdata: u32) -> SystemCycle {
         let r = &self.uut.risc;
-        let cause = r.stall_cause.val();
+        let cause = StallCause::from_code(r.stall_cause.val().to_u64());
         SystemCycle {
             cmd: Command {
                 valid: r.cmd_valid.val(),
@@ -320,6 +344,14 @@ impl RtlSystem {
         }
     }
 
+    /// Record every cycle's ports (see [`PORTS_IN`]) from now on.
+    pub fn record_ports(&mut self) {
+        self.ports = Some(Vec::new());
+    }
+    pub fn take_ports(&mut self) -> Vec<(Vec<u128>, Vec<u128>)> {
+        self.ports.take().unwrap_or_default()
+    }
+
     /// A fresh TinyRISC at `entry` (the next kernel chunk); the module, the memory and the
     /// cycle count carry on. Returns the old TinyRISC's counters.
     pub fn restart(&mut self, entry: u32) -> Result<RiscCounters, RtlError> {
@@ -362,6 +394,31 @@ impl Drop for RtlSystem {
     fn drop(&mut self) {
         let _ = self.finish();
     }
+}
+
+/// The values of [`PORTS_IN`] and [`PORTS_OUT`], in their order.
+fn port_values(u: &MorphoSystem) -> (Vec<u128>, Vec<u128>) {
+    let b = |v: bool| v as u128;
+    let w = |v: Bits<32>| v.to_u64() as u128;
+    let ins = vec![
+        w(u.imem_rdata.val()),
+        w(u.dmem_rdata.val()),
+        w(u.mem_rdata.val()),
+    ];
+    let outs = vec![
+        w(u.imem_addr.val()),
+        w(u.dmem_addr.val()),
+        b(u.dmem_re.val()),
+        b(u.dmem_we.val()),
+        w(u.dmem_wdata.val()),
+        w(u.mem_addr.val()),
+        b(u.mem_re.val()),
+        b(u.mem_we.val()),
+        w(u.mem_wdata.val()),
+        b(u.halted.val()),
+        b(u.trap.val()),
+    ];
+    (ins, outs)
 }
 
 fn is_dma_op(m: &MopCode) -> bool {

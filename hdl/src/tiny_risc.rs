@@ -13,7 +13,8 @@ use rust_hdl::prelude::*;
 
 /// Why no instruction issues in a cycle (`None`: one issues, or the processor has halted).
 /// The causes of `model::sim::StallCounters`, in its order of precedence.
-#[derive(Copy, Clone, Debug, PartialEq, Eq, LogicState)]
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+#[repr(u8)]
 pub enum StallCause {
     None,
     Branch,
@@ -24,6 +25,27 @@ pub enum StallCause {
     ArrayDrain,
     Zclr,
     HaltDrain,
+}
+
+impl StallCause {
+    pub const ALL: [StallCause; 9] = [
+        StallCause::None,
+        StallCause::Branch,
+        StallCause::LoadUse,
+        StallCause::TwoCycle,
+        StallCause::DmaBusy,
+        StallCause::FbInterlock,
+        StallCause::ArrayDrain,
+        StallCause::Zclr,
+        StallCause::HaltDrain,
+    ];
+    /// The cause of a `stall_cause` code.
+    pub fn from_code(c: u64) -> StallCause {
+        StallCause::ALL
+            .get(c as usize)
+            .copied()
+            .unwrap_or(StallCause::None)
+    }
 }
 
 #[derive(LogicBlock, Default)]
@@ -66,7 +88,11 @@ pub struct TinyRisc {
     pub illegal: Signal<Out, Bit>,
     /// An instruction issues this cycle.
     pub issued: Signal<Out, Bit>,
-    pub stall_cause: Signal<Out, StallCause>,
+    /// Why no instruction issues: the [`StallCause`] as its position in that enum.
+    pub stall_cause: Signal<Out, Bits<4>>,
+    /// The `halted` and `trap` registers.
+    pub is_halted: Signal<Out, Bit>,
+    pub is_trapped: Signal<Out, Bit>,
 
     // ---- blocks and registers ----
     pub dec: RiscDecoder,
@@ -116,7 +142,9 @@ pub struct TinyRisc {
     is_halt: Signal<Local, Bit>,
     // this cycle
     looks: Signal<Local, Bit>,
-    cause: Signal<Local, StallCause>,
+    /// The [`StallCause`] code (a plain code: an enum's Verilog localparams would be
+    /// declared, unused, in every parent).
+    cause: Signal<Local, Bits<4>>,
     go: Signal<Local, Bit>,
     taken: Signal<Local, Bit>,
     target: Signal<Local, Bits<32>>,
@@ -221,7 +249,8 @@ impl Logic for TinyRisc {
         self.imm_z.next = bit_cast::<32, 16>(self.dec.imm16.val());
         self.imm_s.next = self.imm_z.val();
         if self.dec.imm16.val().get_bit(15) {
-            self.imm_s.next = !bit_cast::<32, 16>(!self.dec.imm16.val());
+            // imm - 0x10000 (a bit_cast exports as a mask of the target width: no narrowing).
+            self.imm_s.next = self.imm_z.val() - 0x10000;
         }
         // The second operand: rt, or the immediate of an I-form ALU op (branches compare rt).
         self.alu_b.next = self.b_val.val();
@@ -308,44 +337,44 @@ impl Logic for TinyRisc {
                 MopCode::Zrdz => self.is_drain_op.next = true,
                 MopCode::Zrdc => self.is_drain_op.next = true,
                 MopCode::Zclr => self.is_drain_op.next = true,
-                _ => {}
+                MopCode::Cbcast => {}
+                MopCode::Invalid => {}
             }
         }
         self.is_halt.next = !self.dec.morpho.val() & (self.dec.opc.val() == OpcCode::Halt);
 
         // ---- stall or issue (§4.1, in the model's order) ----
         self.looks.next = false;
-        self.cause.next = StallCause::None;
+        self.cause.next = 0.into(); // None
         if self.halted.q.val() {
         } else if self.bubble.q.val() {
-            self.cause.next = StallCause::Branch;
+            self.cause.next = 1.into(); // Branch
         } else if self.second.q.val() {
-            self.cause.next = StallCause::TwoCycle;
+            self.cause.next = 3.into(); // TwoCycle
         } else if self.zclr_wait.q.val() & self.zclr_busy.val() {
-            self.cause.next = StallCause::Zclr;
+            self.cause.next = 7.into(); // Zclr
         } else {
             self.looks.next = true;
             if self.lw_valid.q.val()
                 & ((self.ra_use.val() & (self.ra_idx.val() == self.lw_rd.q.val()))
                     | (self.rb_use.val() & (self.rb_idx.val() == self.lw_rd.q.val())))
             {
-                self.cause.next = StallCause::LoadUse;
+                self.cause.next = 2.into(); // LoadUse
             } else if self.is_dma_op.val() & self.dma_busy.val() {
-                self.cause.next = StallCause::DmaBusy;
+                self.cause.next = 4.into(); // DmaBusy
             } else if self.is_fb_op.val()
                 & self.dma_busy.val()
                 & self.dma_is_fb.val()
                 & (self.dma_set.val() == self.dec.bc_fbset.val())
             {
-                self.cause.next = StallCause::FbInterlock;
+                self.cause.next = 5.into(); // FbInterlock
             } else if self.is_drain_op.val() & self.array_busy.val() {
-                self.cause.next = StallCause::ArrayDrain;
+                self.cause.next = 6.into(); // ArrayDrain
             } else if self.is_halt.val() & (self.array_busy.val() | self.dma_busy.val()) {
-                self.cause.next = StallCause::HaltDrain;
+                self.cause.next = 8.into(); // HaltDrain
             }
         }
-        self.go.next =
-            self.looks.val() & self.dec.legal.val() & (self.cause.val() == StallCause::None);
+        self.go.next = self.looks.val() & self.dec.legal.val() & (self.cause.val() == 0);
 
         // ---- what an issuing instruction does ----
         self.taken.next = false;
@@ -502,5 +531,7 @@ impl Logic for TinyRisc {
         self.illegal.next = self.looks.val() & !self.dec.legal.val();
         self.issued.next = self.go.val();
         self.stall_cause.next = self.cause.val();
+        self.is_halted.next = self.halted.q.val();
+        self.is_trapped.next = self.trap.q.val();
     }
 }

@@ -175,3 +175,55 @@ fn alu_branches_and_loads() {
     let cycles = lockstep(&p.build(), 10_000).unwrap();
     assert!(cycles > 40);
 }
+
+/// The all-RTL system's speed on the sample kernel at the default sizes (Z-buffer 64×64,
+/// FB 1024), printed; the cycle count is the model's.
+#[test]
+fn all_rtl_system_speed_on_the_sample_kernel() {
+    let src = |n, t| Some(model::asm::Source::new(n, t));
+    let k = model::asm::build_kernel(
+        src("sample.s", include_str!("../../kernels/asm/sample.s")),
+        src("sample.ctx", include_str!("../../kernels/asm/sample.ctx")),
+        &model::asm::KernelOptions::default(),
+    )
+    .unwrap();
+    let c = Config::default();
+    let mut m = Machine::with_image(&c, &k.image).unwrap();
+    let want = m.run(100_000).unwrap().cycles;
+    let mut r = RtlSystem::new(RtlConfig::default(), &k.image, 1 << 16).unwrap();
+    let t = std::time::Instant::now();
+    r.run(100_000).unwrap();
+    let s = t.elapsed().as_secs_f64();
+    assert!(r.halted());
+    assert_eq!(r.cycles(), want);
+    // The module alone, driven by the model's TinyRISC, on the same run.
+    let mut mem = model::sim::Memory::new(1 << 16);
+    mem.load(&k.image).unwrap();
+    let mut risc = model::sim::TinyRisc::new(k.image.entry);
+    let mut rtl = hdl::harness::RtlModule::new(RtlConfig::default()).unwrap();
+    let t = std::time::Instant::now();
+    while !risc.halted() {
+        let pre = rtl.status();
+        let issue = risc.begin_cycle(&pre, &mem).unwrap();
+        // The TinyRISC has read the memory (fetch, lw): the DMA's access comes next.
+        let st = rtl
+            .cycle(&issue.cmd, &mut |a, we, v| {
+                if we {
+                    mem.set(a, v);
+                    0
+                } else {
+                    mem.get(a).unwrap_or(0)
+                }
+            })
+            .unwrap();
+        risc.end_cycle(&issue, &st, &mut mem);
+    }
+    let s2 = t.elapsed().as_secs_f64();
+    assert_eq!(rtl.cycles(), want);
+    println!(
+        "sample kernel, {want} cycles: all-RTL system {:.0} cycles/s, module driven by the \
+         model's TinyRISC {:.0} cycles/s",
+        want as f64 / s,
+        want as f64 / s2
+    );
+}
