@@ -86,14 +86,26 @@ pub fn add_risc_counters(sum: &mut RiscCounters, c: &RiscCounters) {
     sum.taken_branches += taken_branches;
     sum.loads += loads;
     sum.stores += stores;
+    // Destructured whole, so a new counter cannot be left out of the sum.
+    let model::sim::StallCounters {
+        branch,
+        load_use,
+        two_cycle,
+        dma_busy,
+        fb_interlock,
+        array_drain,
+        zclr,
+        halt_drain,
+    } = stalls;
     let s = &mut sum.stalls;
-    s.branch += stalls.branch;
-    s.load_use += stalls.load_use;
-    s.two_cycle += stalls.two_cycle;
-    s.dma_busy += stalls.dma_busy;
-    s.fb_interlock += stalls.fb_interlock;
-    s.array_drain += stalls.array_drain;
-    s.zclr += stalls.zclr;
+    s.branch += branch;
+    s.load_use += load_use;
+    s.two_cycle += two_cycle;
+    s.dma_busy += dma_busy;
+    s.fb_interlock += fb_interlock;
+    s.array_drain += array_drain;
+    s.zclr += zclr;
+    s.halt_drain += halt_drain;
 }
 
 /// Program labels by address and the cycles counted at each.
