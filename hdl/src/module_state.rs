@@ -4,6 +4,7 @@
 //! [`crate::system_harness::RtlSystem`]. Reads the current values: after a rising edge, the
 //! state at the start of the next cycle.
 
+use crate::rc_cell::RcCell;
 use crate::reconfigurable_module::ReconfigurableModule;
 use model::sim::state::{CellState, DmaKind, DmaState, Status, ZCycle, ZRequest, ZWrite};
 use model::sim::wave::Snapshot;
@@ -11,23 +12,7 @@ use model::sim::wave::Snapshot;
 impl ReconfigurableModule {
     /// Cell `8 * row + col`.
     pub fn cell_state(&self, i: usize) -> CellState {
-        let c = &self.array.cells[i % 64];
-        let mut regs = [0u16; 16];
-        for (r, d) in regs.iter_mut().zip(&c.regs) {
-            *r = d.q.val().to_u16();
-        }
-        CellState {
-            regs,
-            out: c.out_reg.q.val().to_u32(),
-            z: c.flag_z.q.val(),
-            n: c.flag_n.q.val(),
-            awake: !c.asleep.q.val(),
-            tag: c.tag.q.val().to_u8(),
-            ctx: c.ctx.q.val().to_u32(),
-            fba: c.fba.q.val().to_u16(),
-            fbb: c.fbb.q.val().to_u16(),
-            dir: c.dir.q.val(),
-        }
+        self.array.cells[i % 64].cell_state()
     }
 
     pub fn dma_state(&self) -> DmaState {
@@ -125,5 +110,27 @@ impl Snapshot for ReconfigurableModule {
     }
     fn status(&self) -> Status {
         self.status_outputs()
+    }
+}
+
+impl RcCell {
+    /// The cell's architectural state.
+    pub fn cell_state(&self) -> CellState {
+        let mut regs = [0u16; 16];
+        for (r, d) in regs.iter_mut().zip(&self.regs) {
+            *r = d.q.val().to_u16();
+        }
+        CellState {
+            regs,
+            out: self.out_reg.q.val().to_u32(),
+            z: self.flag_z.q.val(),
+            n: self.flag_n.q.val(),
+            awake: !self.asleep.q.val(),
+            tag: self.tag.q.val().to_u8(),
+            ctx: self.ctx.q.val().to_u32(),
+            fba: self.fba.q.val().to_u16(),
+            fbb: self.fbb.q.val().to_u16(),
+            dir: self.dir.q.val(),
+        }
     }
 }

@@ -99,23 +99,7 @@ impl Bench {
     }
 
     fn state(&self) -> CellState {
-        let c = &self.c;
-        let mut regs = [0u16; 16];
-        for (r, d) in regs.iter_mut().zip(&c.regs) {
-            *r = d.q.val().to_u16();
-        }
-        CellState {
-            regs,
-            out: c.out_reg.q.val().to_u32(),
-            z: c.flag_z.q.val(),
-            n: c.flag_n.q.val(),
-            awake: !c.asleep.q.val(),
-            tag: c.tag.q.val().to_u8(),
-            ctx: c.ctx.q.val().to_u32(),
-            fba: c.fba.q.val().to_u16(),
-            fbb: c.fbb.q.val().to_u16(),
-            dir: c.dir.q.val(),
-        }
+        self.c.cell_state()
     }
 }
 

@@ -280,11 +280,47 @@ pub struct Lockstep {
     failed: bool,
 }
 
-fn mop(cmd: &Command) -> Option<Mop> {
+pub(crate) fn mop(cmd: &Command) -> Option<Mop> {
     if cmd.valid && cmd.instr >> 31 == 1 {
         Mop::from_code(model::isa::risc::MOP.get(cmd.instr))
     } else {
         None
+    }
+}
+
+/// Which memories a cycle compares in full, as (CM, FB, Z-buffer): the CM while a DMA was
+/// busy, the FB then and around a wfb/wfbi (`last` or `cmd`), the Z-buffer around a zclr;
+/// all of them when `full`.
+pub(crate) fn compare_extent(
+    full: bool,
+    dma_active: bool,
+    zclr_busy: bool,
+    last: &Command,
+    cmd: &Command,
+) -> (bool, bool, bool) {
+    let wfb = |c: &Command| matches!(mop(c), Some(Mop::Wfb | Mop::Wfbi));
+    let cm = full || dma_active;
+    let fb = cm || wfb(last) || wfb(cmd);
+    let zfull = full || zclr_busy || matches!(mop(cmd), Some(Mop::Zclr));
+    (cm, fb, zfull)
+}
+
+impl Divergence {
+    /// The divergence of `diff` in `cycle`, with the recent commands.
+    pub(crate) fn found(diff: Diff, cycle: u64, pc: u32, history: &VecDeque<HistoryEntry>) -> Self {
+        let (block, cell, signal, model, rtl) = diff;
+        Divergence {
+            cycle,
+            pc,
+            block,
+            cell,
+            signal,
+            model,
+            rtl,
+            history: history.iter().copied().collect(),
+            waves: vec![],
+            failure: None,
+        }
     }
 }
 
@@ -453,27 +489,12 @@ impl Lockstep {
         if compare {
             let full = cycle % FULL_EVERY == FULL_EVERY - 1 || self.drv.risc.halted();
             let dma_active = dma_before.0.busy || dma_before.1.busy;
-            let cm = full || dma_active;
-            let fb = full
-                || dma_active
-                || matches!(mop(&self.last_cmd), Some(Mop::Wfb | Mop::Wfbi))
-                || matches!(mop(&cmd), Some(Mop::Wfb | Mop::Wfbi));
-            let zfull = full || pre.zclr_busy || matches!(mop(&cmd), Some(Mop::Zclr));
+            let (cm, fb, zfull) =
+                compare_extent(full, dma_active, pre.zclr_busy, &self.last_cmd, &cmd);
             div = self.compare(&mst, &rst, cm, fb, zfull);
         }
         self.last_cmd = cmd;
-        Ok(div.map(|(block, cell, signal, model, rtl)| Divergence {
-            cycle,
-            pc,
-            block,
-            cell,
-            signal,
-            model,
-            rtl,
-            history: self.history.iter().copied().collect(),
-            waves: vec![],
-            failure: None,
-        }))
+        Ok(div.map(|d| Divergence::found(d, cycle, pc, &self.history)))
     }
 
     /// A cycle that did not complete: an engine's failure is a finding, a TinyRISC fault (the

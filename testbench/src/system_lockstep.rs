@@ -8,11 +8,13 @@
 //! (`state::COMMAND`), everything [`crate::lockstep`] compares on the module, and the
 //! memory words either engine wrote; the whole memory when the program halts.
 
-use crate::lockstep::{compare_module, table_diff, Block, Divergence, HistoryEntry, Verdict};
+use crate::lockstep::Verdict;
+use crate::lockstep::{
+    compare_extent, compare_module, table_diff, Block, Divergence, HistoryEntry,
+};
 use crate::lockstep::{Diff, LockstepError, FULL_EVERY};
 use hdl::system_harness::{RtlSystem, SystemError};
 use model::image::MemoryImage;
-use model::isa::Mop;
 use model::sim::state::{self, Command};
 use model::sim::{Config, Machine, RiscCounters};
 use std::collections::VecDeque;
@@ -25,14 +27,6 @@ pub struct SystemLockstep {
     rtl: RtlSystem,
     history: VecDeque<HistoryEntry>,
     last_cmd: Command,
-}
-
-fn mop(cmd: &Command) -> Option<Mop> {
-    if cmd.valid && cmd.instr >> 31 == 1 {
-        Mop::from_code(model::isa::risc::MOP.get(cmd.instr))
-    } else {
-        None
-    }
 }
 
 /// The first differing stall counter, named as in `StallCounters` (`stalls.load_use`).
@@ -145,24 +139,10 @@ impl SystemLockstep {
         }
         let full = cycle % FULL_EVERY == FULL_EVERY - 1 || self.model.halted();
         let dma_active = dma_before.0.busy || dma_before.1.busy;
-        let wfb = |c: &Command| matches!(mop(c), Some(Mop::Wfb | Mop::Wfbi));
-        let cm = full || dma_active;
-        let fb = full || dma_active || wfb(&self.last_cmd) || wfb(&cmd);
-        let zfull = full || pre_zclr || matches!(mop(&cmd), Some(Mop::Zclr));
+        let (cm, fb, zfull) = compare_extent(full, dma_active, pre_zclr, &self.last_cmd, &cmd);
         let diff = diff.or_else(|| self.compare(cm, fb, zfull));
         self.last_cmd = cmd;
-        Ok(diff.map(|(block, cell, signal, model, rtl)| Divergence {
-            cycle,
-            pc,
-            block,
-            cell,
-            signal,
-            model,
-            rtl,
-            history: self.history.iter().copied().collect(),
-            waves: vec![],
-            failure: None,
-        }))
+        Ok(diff.map(|d| Divergence::found(d, cycle, pc, &self.history)))
     }
 
     fn compare(&self, cm: bool, fb: bool, zfull: bool) -> Option<Diff> {
