@@ -3,16 +3,19 @@
 #   yosys      -> yosys
 #   iverilog   -> iverilog, vvp
 #   verilator  -> verilator
+#   nextpnr-ice40 -> nextpnr-ice40 (place and route: `morpho synth --pnr`, scripts/cell-fmax.sh)
+#   chromium   -> chromium (the studio's browser test, studio/tests/browser.rs)
 # cargo-fuzz (cargo install) for scripts/fuzz.sh, and cargo-mutants for scripts/mutants.sh
 # when MORPHO_MUTANTS=1 (that script sets it; CI does not run it).
 # Idempotent: only installs what is missing; runs `apt-get update` at most once.
 # Works as root (no sudo needed) or as a user with sudo.
 set -euo pipefail
 
-declare -A PKG_FOR=([yosys]=yosys [iverilog]=iverilog [vvp]=iverilog [verilator]=verilator)
+declare -A PKG_FOR=([yosys]=yosys [iverilog]=iverilog [vvp]=iverilog [verilator]=verilator
+    [nextpnr-ice40]=nextpnr-ice40 [chromium]=chromium)
 
 missing=()
-for cmd in yosys iverilog vvp verilator; do
+for cmd in yosys iverilog vvp verilator nextpnr-ice40 chromium; do
     if ! command -v "$cmd" >/dev/null 2>&1; then
         pkg="${PKG_FOR[$cmd]}"
         [[ " ${missing[*]-} " == *" $pkg "* ]] || missing+=("$pkg")
@@ -50,5 +53,7 @@ fi
 echo "yosys:     $(yosys -V 2>&1 | head -n1)"
 echo "iverilog:  $(iverilog -V 2>&1 | head -n1)"
 echo "verilator: $(verilator --version 2>&1 | head -n1)"
+echo "nextpnr-ice40: $(nextpnr-ice40 --version 2>&1 | head -n1)"
+echo "chromium:  $(chromium --version 2>/dev/null | head -n1)"
 if cargo fuzz --version >/dev/null 2>&1; then echo "cargo-fuzz: $(cargo fuzz --version 2>&1)"; fi
 if cargo mutants --version >/dev/null 2>&1; then echo "cargo-mutants: $(cargo mutants --version 2>&1)"; fi

@@ -7,6 +7,8 @@
 //! Failures are [`EdaError`] values carrying the tool's output, never panics; a missing tool
 //! names `scripts/install-tools.sh`. Tested with Debian 12's Yosys 0.23, Icarus Verilog 11.0
 //! and Verilator 5.006.
+pub mod synth;
+
 use bitvec::prelude::*;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -22,12 +24,16 @@ pub const INSTALL_SCRIPT: &str = "scripts/install-tools.sh";
 ///   already forces equal widths in hdl_gen code, so these are noise. (Hand-written
 ///   `Verilog::Custom` code is *not* width-checked by Rust: lint it on its own.)
 /// - `DECLFILENAME`: module names are instance paths (`top$cells$0`), never the file name.
+/// - `UNUSEDPARAM`: a module holding a signal of an enum type declares a `localparam` for
+///   every variant, and a flip-flop of an enum type (`DFF<OpKind>`) only copies d to q, so
+///   it uses none of them.
 ///
 /// A narrower form also works on 5.006:
 /// `lint_off -rule WIDTH -file "*" -match "*CONST '32'h*"` (only literal widths).
 pub const RUST_HDL_LINT_WAIVERS: &str = "`verilator_config\n\
 lint_off -rule WIDTH -file \"*\"\n\
-lint_off -rule DECLFILENAME -file \"*\"\n";
+lint_off -rule DECLFILENAME -file \"*\"\n\
+lint_off -rule UNUSEDPARAM -file \"*\"\n";
 
 #[derive(Debug, thiserror::Error)]
 pub enum EdaError {

@@ -20,8 +20,9 @@ use std::path::{Path, PathBuf};
 
 /// Verilator waivers: `WIDTH` (rust-hdl writes every literal as 32 bits and every
 /// `bit_cast` as a mask, so widths differ on most assignments; Rust's type checker already
-/// forces equal widths in the hdl_gen code) and `DECLFILENAME` (module names are instance
-/// paths). Nothing else is waived.
+/// forces equal widths in the hdl_gen code), `DECLFILENAME` (module names are instance
+/// paths) and `UNUSEDPARAM` (the enum-variant localparams of a flip-flop of an enum type).
+/// Nothing else is waived.
 pub const LINT_WAIVERS: &str = eda::RUST_HDL_LINT_WAIVERS;
 
 #[derive(Debug, thiserror::Error)]

@@ -1,6 +1,7 @@
 //! Test-only design bugs (feature `fault-injection`): one realistic one-line bug per kind,
-//! in the block it names, armed per [`crate::harness::RtlModule`] from a cycle on
-//! ([`crate::harness::RtlModule::inject`]) to check that lockstep catches it.
+//! in the block it names, armed per [`crate::harness::RtlModule`] or
+//! [`crate::system_harness::RtlSystem`] from a cycle on (`inject`) to check that lockstep
+//! catches it.
 //!
 //! Each block applies its armed faults on the Rust side right after its `#[hdl_gen]` logic,
 //! by rewriting what the buggy line would have driven (a flip-flop input, a RAM port, a
@@ -33,9 +34,17 @@ pub enum Fault {
     WakeTagThreeBits,
     /// ContextMemory: the read address is the context index + 1.
     CmReadCtxPlusOne,
+    /// TinyRisc: the `beq` condition `a == b` written `a != b`.
+    BeqInverted,
+    /// TinyRisc: the load-use register is never set after a `lw` (no load-use stall).
+    LoadUseDropped,
+    /// TinyRisc: the register file's write loop starts at r0 (a write to r0 is kept).
+    R0Written,
 }
 
 impl Fault {
+    /// The faults of the reconfigurable module (armed on [`crate::harness::RtlModule`] or
+    /// the module inside [`crate::system_harness::RtlSystem`]).
     pub const ALL: [Fault; 12] = [
         Fault::ZCompareGe,
         Fault::ZForwardPort1Dropped,
@@ -51,6 +60,10 @@ impl Fault {
         Fault::CmReadCtxPlusOne,
     ];
 
+    /// The TinyRISC's faults (armed on [`crate::system_harness::RtlSystem`] only: the
+    /// module alone has no TinyRISC).
+    pub const RISC: [Fault; 3] = [Fault::BeqInverted, Fault::LoadUseDropped, Fault::R0Written];
+
     /// The RTL block (its docs/architecture.md name) the bug is in.
     pub fn block(self) -> &'static str {
         match self {
@@ -62,6 +75,7 @@ impl Fault {
             | Fault::FlagNFromBit15
             | Fault::WakeTagThreeBits => "RcCell",
             Fault::CmReadCtxPlusOne => "ContextMemory",
+            Fault::BeqInverted | Fault::LoadUseDropped | Fault::R0Written => "TinyRisc",
         }
     }
 
@@ -80,6 +94,9 @@ impl Fault {
             Fault::FlagNFromBit15 => "N flag from bit 15 instead of 31",
             Fault::WakeTagThreeBits => "PTARG tag compare on 3 of 4 bits",
             Fault::CmReadCtxPlusOne => "context-memory read address + 1",
+            Fault::BeqInverted => "beq condition `==` -> `!=`",
+            Fault::LoadUseDropped => "load-use register never set (no load-use stall)",
+            Fault::R0Written => "register write to r0 not suppressed",
         }
     }
 }

@@ -3,7 +3,9 @@
 //! entries of a broadcast read or a `wfb` write sit in 8 different one-port RAMs at any
 //! alignment; the outputs come out rotated by `a % 8`, undone after the read. The depth is
 //! a power of two (8 ..= 2048) so that "mod depth" is a mask; if a command stream breaks
-//! the FB set interlock, the array's access wins that set's ports.
+//! the FB set interlock, the array's access wins that set's ports. The rotations are
+//! 3-stage barrel rotators (by 1, 2, 4) and the DMA read a 5-level tree on the RAM index,
+//! not compare-and-mux chains over every (offset, sub-bank) pair (docs/synthesis.md).
 
 use crate::bits_ext::FbRow;
 use crate::ram::SyncRam;
@@ -68,8 +70,24 @@ pub struct FrameBuffer {
     dma_e: Signal<Local, Bits<11>>,
     dma_row: Signal<Local, Bits<8>>,
     dma_s: Signal<Local, Bits<5>>,
+    /// wfb data rotated by the offset: `wr_rot[s]` goes to sub-bank s (stages of 1, 2, 4).
+    wr_rot1: [Signal<Local, Bits<16>>; 8],
+    wr_rot2: [Signal<Local, Bits<16>>; 8],
+    wr_rot: [Signal<Local, Bits<16>>; 8],
+    /// Broadcast output: the read set's sub-banks, rotated back by `a % 8` (stages 1, 2, 4).
+    set_a: [Signal<Local, Bits<16>>; 8],
+    set_b: [Signal<Local, Bits<16>>; 8],
+    rot_a1: [Signal<Local, Bits<16>>; 8],
+    rot_b1: [Signal<Local, Bits<16>>; 8],
+    rot_a2: [Signal<Local, Bits<16>>; 8],
+    rot_b2: [Signal<Local, Bits<16>>; 8],
     out_a: [Signal<Local, Bits<16>>; 8],
     out_b: [Signal<Local, Bits<16>>; 8],
+    /// DMA output: a binary tree over the 32 RAMs on the bits of `dma_sel`.
+    dma_t1: [Signal<Local, Bits<16>>; 16],
+    dma_t2: [Signal<Local, Bits<16>>; 8],
+    dma_t3: [Signal<Local, Bits<16>>; 4],
+    dma_t4: [Signal<Local, Bits<16>>; 2],
     out_dma: Signal<Local, Bits<16>>,
     /// Simulation only: armed test faults (crate::fault).
     #[cfg(feature = "fault-injection")]
@@ -119,8 +137,21 @@ impl FrameBuffer {
             dma_e: Default::default(),
             dma_row: Default::default(),
             dma_s: Default::default(),
+            wr_rot1: Default::default(),
+            wr_rot2: Default::default(),
+            wr_rot: Default::default(),
+            set_a: Default::default(),
+            set_b: Default::default(),
+            rot_a1: Default::default(),
+            rot_b1: Default::default(),
+            rot_a2: Default::default(),
+            rot_b2: Default::default(),
             out_a: Default::default(),
             out_b: Default::default(),
+            dma_t1: Default::default(),
+            dma_t2: Default::default(),
+            dma_t3: Default::default(),
+            dma_t4: Default::default(),
             out_dma: Default::default(),
             #[cfg(feature = "fault-injection")]
             _faults: Default::default(),
@@ -192,6 +223,26 @@ impl FrameBuffer {
             self.dma_s.next = self.dma_s.val() + 16;
         }
 
+        // Sub-bank s holds wfb entry a + p with p = (s - a) mod 8: rotate the data by a % 8.
+        for s in 0..8 {
+            self.wr_rot1[s].next = self.wr_data[s].val();
+            if self.wr_o.val().get_bit(0) {
+                self.wr_rot1[s].next = self.wr_data[(s + 7) % 8].val();
+            }
+        }
+        for s in 0..8 {
+            self.wr_rot2[s].next = self.wr_rot1[s].val();
+            if self.wr_o.val().get_bit(1) {
+                self.wr_rot2[s].next = self.wr_rot1[(s + 6) % 8].val();
+            }
+        }
+        for s in 0..8 {
+            self.wr_rot[s].next = self.wr_rot2[s].val();
+            if self.wr_o.val().get_bit(2) {
+                self.wr_rot[s].next = self.wr_rot2[(s + 4) % 8].val();
+            }
+        }
+
         for set in 0..2 {
             for bank in 0..2 {
                 for s in 0..8 {
@@ -223,13 +274,7 @@ impl FrameBuffer {
                             self.subs[16 * set + 8 * bank + s].write_address.next =
                                 self.wr_row.val();
                         }
-                        // Sub-bank s holds entry a + p with p = (s - a) mod 8.
-                        for p in 0..8 {
-                            if ((self.wr_o.val().index() + p) & 7) == s {
-                                self.subs[16 * set + 8 * bank + s].write_data.next =
-                                    self.wr_data[p].val();
-                            }
-                        }
+                        self.subs[16 * set + 8 * bank + s].write_data.next = self.wr_rot[s].val();
                     } else if self.dma_write.val()
                         & (self.dma_s.val().index() == 16 * set + 8 * bank + s)
                     {
@@ -246,23 +291,42 @@ impl FrameBuffer {
         self.dma_valid.d.next = self.dma_read.val();
         self.dma_sel.d.next = self.dma_s.val();
 
-        // Broadcast output: entry a + k is in sub-bank (a + k) mod 8 of the set read.
+        // Broadcast output: entry a + k is in sub-bank (a + k) mod 8 of the set read: pick
+        // the set, rotate by a % 8, zero unless a read was registered.
         // (Outputs are written once per evaluation, from locals: see RcCell's docs.)
+        for s in 0..8 {
+            self.set_a[s].next = self.subs[s].read_data.val();
+            self.set_b[s].next = self.subs[8 + s].read_data.val();
+            if self.bc_set_q.q.val() {
+                self.set_a[s].next = self.subs[16 + s].read_data.val();
+                self.set_b[s].next = self.subs[24 + s].read_data.val();
+            }
+        }
+        for k in 0..8 {
+            self.rot_a1[k].next = self.set_a[k].val();
+            self.rot_b1[k].next = self.set_b[k].val();
+            if self.bc_rot.q.val().get_bit(0) {
+                self.rot_a1[k].next = self.set_a[(k + 1) % 8].val();
+                self.rot_b1[k].next = self.set_b[(k + 1) % 8].val();
+            }
+        }
+        for k in 0..8 {
+            self.rot_a2[k].next = self.rot_a1[k].val();
+            self.rot_b2[k].next = self.rot_b1[k].val();
+            if self.bc_rot.q.val().get_bit(1) {
+                self.rot_a2[k].next = self.rot_a1[(k + 2) % 8].val();
+                self.rot_b2[k].next = self.rot_b1[(k + 2) % 8].val();
+            }
+        }
         for k in 0..8 {
             self.out_a[k].next = 0.into();
             self.out_b[k].next = 0.into();
-        }
-        if self.bc_valid.q.val() {
-            for set in 0..2 {
-                for k in 0..8 {
-                    for s in 0..8 {
-                        if (self.bc_set_q.q.val() == (set == 1))
-                            & (((self.bc_rot.q.val().index() + k) & 7) == s)
-                        {
-                            self.out_a[k].next = self.subs[16 * set + s].read_data.val();
-                            self.out_b[k].next = self.subs[16 * set + 8 + s].read_data.val();
-                        }
-                    }
+            if self.bc_valid.q.val() {
+                self.out_a[k].next = self.rot_a2[k].val();
+                self.out_b[k].next = self.rot_b2[k].val();
+                if self.bc_rot.q.val().get_bit(2) {
+                    self.out_a[k].next = self.rot_a2[(k + 4) % 8].val();
+                    self.out_b[k].next = self.rot_b2[(k + 4) % 8].val();
                 }
             }
         }
@@ -271,12 +335,36 @@ impl FrameBuffer {
             self.bus_b[k].next = self.out_b[k].val();
         }
 
+        // DMA output: RAM dma_sel, a tree on its bits (bit 0 first), zero without a read.
+        for j in 0..16 {
+            self.dma_t1[j].next = self.subs[2 * j].read_data.val();
+            if self.dma_sel.q.val().get_bit(0) {
+                self.dma_t1[j].next = self.subs[2 * j + 1].read_data.val();
+            }
+        }
+        for j in 0..8 {
+            self.dma_t2[j].next = self.dma_t1[2 * j].val();
+            if self.dma_sel.q.val().get_bit(1) {
+                self.dma_t2[j].next = self.dma_t1[2 * j + 1].val();
+            }
+        }
+        for j in 0..4 {
+            self.dma_t3[j].next = self.dma_t2[2 * j].val();
+            if self.dma_sel.q.val().get_bit(2) {
+                self.dma_t3[j].next = self.dma_t2[2 * j + 1].val();
+            }
+        }
+        for j in 0..2 {
+            self.dma_t4[j].next = self.dma_t3[2 * j].val();
+            if self.dma_sel.q.val().get_bit(3) {
+                self.dma_t4[j].next = self.dma_t3[2 * j + 1].val();
+            }
+        }
         self.out_dma.next = 0.into();
         if self.dma_valid.q.val() {
-            for i in 0..32 {
-                if self.dma_sel.q.val().index() == i {
-                    self.out_dma.next = self.subs[i].read_data.val();
-                }
+            self.out_dma.next = self.dma_t4[0].val();
+            if self.dma_sel.q.val().get_bit(4) {
+                self.out_dma.next = self.dma_t4[1].val();
             }
         }
         self.dma_rdata.next = self.out_dma.val();

@@ -55,6 +55,23 @@ pub enum RtlError {
 #[cfg(feature = "fault-injection")]
 pub const PANIC_AT_VAR: &str = "MORPHO_FAULT_RTL_PANIC_AT";
 
+/// Test-only: the cycle [`PANIC_AT_VAR`] names, if any.
+#[cfg(feature = "fault-injection")]
+pub(crate) fn panic_at_from_env() -> Option<u64> {
+    std::env::var(PANIC_AT_VAR)
+        .ok()
+        .and_then(|v| v.parse().ok())
+}
+
+/// Test-only: the injected panic of the RTL engines ([`RtlModule`] and
+/// [`crate::system_harness::RtlSystem`]) at the start of cycle `panic_at`.
+#[cfg(feature = "fault-injection")]
+pub(crate) fn panic_if_due(panic_at: Option<u64>, cycle: u64) {
+    if panic_at == Some(cycle) {
+        panic!("injected test panic in RTL cycle {cycle}");
+    }
+}
+
 pub struct RtlModule {
     cfg: RtlConfig,
     uut: Box<ReconfigurableModule>,
@@ -89,9 +106,7 @@ impl RtlModule {
             #[cfg(feature = "fault-injection")]
             faults: Vec::new(),
             #[cfg(feature = "fault-injection")]
-            panic_at: std::env::var(PANIC_AT_VAR)
-                .ok()
-                .and_then(|v| v.parse().ok()),
+            panic_at: panic_at_from_env(),
         };
         m.settle("reset")?;
         Ok(m)
@@ -166,9 +181,7 @@ impl RtlModule {
         #[cfg(feature = "fault-injection")]
         arm_due(&mut self.faults, self.cycle, &mut self.uut);
         #[cfg(feature = "fault-injection")]
-        if self.panic_at == Some(self.cycle) {
-            panic!("injected test panic in RTL cycle {}", self.cycle);
-        }
+        panic_if_due(self.panic_at, self.cycle);
         let u = &mut *self.uut;
         // 1. Memory port (registered state).
         let (addr, re, we, wdata) = (
@@ -387,9 +400,11 @@ impl Snapshot for RtlModule {
 }
 
 #[cfg(feature = "fault-injection")]
-/// Arm `f` in every instance of its block (a design bug is in every copy of the module).
-fn arm(m: &mut ReconfigurableModule, f: crate::fault::Fault) {
+/// Arm `f` in every instance of its block (a design bug is in every copy of the module);
+/// the module has no TinyRISC (see [`crate::system_harness::RtlSystem::inject`]).
+pub(crate) fn arm(m: &mut ReconfigurableModule, f: crate::fault::Fault) {
     match f.block() {
+        "TinyRisc" => {}
         "ZBuffer" => m.zbuf._faults.insert(f),
         "FrameBuffer" => m.fb._faults.insert(f),
         "Dma" => m.dma._faults.insert(f),

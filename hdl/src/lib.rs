@@ -8,6 +8,7 @@
 //! make the whole system, [`morpho_system::MorphoSystem`], which
 //! [`system_harness::RtlSystem`] steps with a simulation memory.
 pub mod bits_ext;
+pub mod cell_fpga;
 pub mod context_memory;
 pub mod decode;
 pub mod dma;

@@ -4,7 +4,10 @@
 //! arbitration onto the two Z ports (position parity, lowest index wins), and the read
 //! paths of `rcrisc`, `wfb` and `rcawk`. Cell `i = 8 * row + col`; index arithmetic is
 //! evaluated per unrolled loop iteration by rust-hdl's generator, so the row of cell `i` is
-//! written `(i - i % 8) / 8`.
+//! written `(i - i % 8) / 8`. The wide selections are trees, not compare-and-mux chains:
+//! `rcrisc` is a binary tree on the bits of the cell index and each Z port a priority tree
+//! (a node takes its lower half when that half requests), so their depth is 6, not 64, and
+//! the context is masked once per line rather than once per cell (docs/synthesis.md).
 
 use crate::rc_cell::{CellSnapshot, RcCell};
 use rust_hdl::prelude::*;
@@ -65,6 +68,68 @@ pub struct RcArray {
     ctx_sel: [Signal<Local, Bits<32>>; CELLS],
     fba_sel: [Signal<Local, Bits<16>>; CELLS],
     fbb_sel: [Signal<Local, Bits<16>>; CELLS],
+    /// Each line's context, zero on a line that receives none.
+    ctx_line: [Signal<Local, Bits<32>>; 8],
+    /// rcrisc: a binary tree over the 64 OUTs on the bits of `sel_cell` (bit 0 first).
+    sel_t1: [Signal<Local, Bits<32>>; 32],
+    sel_t2: [Signal<Local, Bits<32>>; 16],
+    sel_t3: [Signal<Local, Bits<32>>; 8],
+    sel_t4: [Signal<Local, Bits<32>>; 4],
+    sel_t5: [Signal<Local, Bits<32>>; 2],
+    /// ZSTOR arbitration as a priority tree per port (`p`): leaf i requests port p; a node
+    /// takes its lower half when that half has a request (valid `v`, x, y, z, colour `c`).
+    zr0: [Signal<Local, Bit>; CELLS],
+    zr1: [Signal<Local, Bit>; CELLS],
+    z0v1: [Signal<Local, Bit>; 32],
+    z0x1: [Signal<Local, Bits<16>>; 32],
+    z0y1: [Signal<Local, Bits<16>>; 32],
+    z0z1: [Signal<Local, Bits<16>>; 32],
+    z0c1: [Signal<Local, Bits<24>>; 32],
+    z1v1: [Signal<Local, Bit>; 32],
+    z1x1: [Signal<Local, Bits<16>>; 32],
+    z1y1: [Signal<Local, Bits<16>>; 32],
+    z1z1: [Signal<Local, Bits<16>>; 32],
+    z1c1: [Signal<Local, Bits<24>>; 32],
+    z0v2: [Signal<Local, Bit>; 16],
+    z0x2: [Signal<Local, Bits<16>>; 16],
+    z0y2: [Signal<Local, Bits<16>>; 16],
+    z0z2: [Signal<Local, Bits<16>>; 16],
+    z0c2: [Signal<Local, Bits<24>>; 16],
+    z1v2: [Signal<Local, Bit>; 16],
+    z1x2: [Signal<Local, Bits<16>>; 16],
+    z1y2: [Signal<Local, Bits<16>>; 16],
+    z1z2: [Signal<Local, Bits<16>>; 16],
+    z1c2: [Signal<Local, Bits<24>>; 16],
+    z0v3: [Signal<Local, Bit>; 8],
+    z0x3: [Signal<Local, Bits<16>>; 8],
+    z0y3: [Signal<Local, Bits<16>>; 8],
+    z0z3: [Signal<Local, Bits<16>>; 8],
+    z0c3: [Signal<Local, Bits<24>>; 8],
+    z1v3: [Signal<Local, Bit>; 8],
+    z1x3: [Signal<Local, Bits<16>>; 8],
+    z1y3: [Signal<Local, Bits<16>>; 8],
+    z1z3: [Signal<Local, Bits<16>>; 8],
+    z1c3: [Signal<Local, Bits<24>>; 8],
+    z0v4: [Signal<Local, Bit>; 4],
+    z0x4: [Signal<Local, Bits<16>>; 4],
+    z0y4: [Signal<Local, Bits<16>>; 4],
+    z0z4: [Signal<Local, Bits<16>>; 4],
+    z0c4: [Signal<Local, Bits<24>>; 4],
+    z1v4: [Signal<Local, Bit>; 4],
+    z1x4: [Signal<Local, Bits<16>>; 4],
+    z1y4: [Signal<Local, Bits<16>>; 4],
+    z1z4: [Signal<Local, Bits<16>>; 4],
+    z1c4: [Signal<Local, Bits<24>>; 4],
+    z0v5: [Signal<Local, Bit>; 2],
+    z0x5: [Signal<Local, Bits<16>>; 2],
+    z0y5: [Signal<Local, Bits<16>>; 2],
+    z0z5: [Signal<Local, Bits<16>>; 2],
+    z0c5: [Signal<Local, Bits<24>>; 2],
+    z1v5: [Signal<Local, Bit>; 2],
+    z1x5: [Signal<Local, Bits<16>>; 2],
+    z1y5: [Signal<Local, Bits<16>>; 2],
+    z1z5: [Signal<Local, Bits<16>>; 2],
+    z1c5: [Signal<Local, Bits<24>>; 2],
     /// Read paths and arbitration winners before they go to the outputs.
     sel: Signal<Local, Bits<32>>,
     line: [Signal<Local, Bits<16>>; 8],
@@ -129,6 +194,64 @@ impl Default for RcArray {
             ctx_sel: std::array::from_fn(|_| Default::default()),
             fba_sel: std::array::from_fn(|_| Default::default()),
             fbb_sel: std::array::from_fn(|_| Default::default()),
+            ctx_line: Default::default(),
+            sel_t1: Default::default(),
+            sel_t2: Default::default(),
+            sel_t3: Default::default(),
+            sel_t4: Default::default(),
+            sel_t5: Default::default(),
+            zr0: std::array::from_fn(|_| Default::default()),
+            zr1: std::array::from_fn(|_| Default::default()),
+            z0v1: Default::default(),
+            z0x1: Default::default(),
+            z0y1: Default::default(),
+            z0z1: Default::default(),
+            z0c1: Default::default(),
+            z1v1: Default::default(),
+            z1x1: Default::default(),
+            z1y1: Default::default(),
+            z1z1: Default::default(),
+            z1c1: Default::default(),
+            z0v2: Default::default(),
+            z0x2: Default::default(),
+            z0y2: Default::default(),
+            z0z2: Default::default(),
+            z0c2: Default::default(),
+            z1v2: Default::default(),
+            z1x2: Default::default(),
+            z1y2: Default::default(),
+            z1z2: Default::default(),
+            z1c2: Default::default(),
+            z0v3: Default::default(),
+            z0x3: Default::default(),
+            z0y3: Default::default(),
+            z0z3: Default::default(),
+            z0c3: Default::default(),
+            z1v3: Default::default(),
+            z1x3: Default::default(),
+            z1y3: Default::default(),
+            z1z3: Default::default(),
+            z1c3: Default::default(),
+            z0v4: Default::default(),
+            z0x4: Default::default(),
+            z0y4: Default::default(),
+            z0z4: Default::default(),
+            z0c4: Default::default(),
+            z1v4: Default::default(),
+            z1x4: Default::default(),
+            z1y4: Default::default(),
+            z1z4: Default::default(),
+            z1c4: Default::default(),
+            z0v5: Default::default(),
+            z0x5: Default::default(),
+            z0y5: Default::default(),
+            z0z5: Default::default(),
+            z0c5: Default::default(),
+            z1v5: Default::default(),
+            z1x5: Default::default(),
+            z1y5: Default::default(),
+            z1z5: Default::default(),
+            z1c5: Default::default(),
             sel: Default::default(),
             line: Default::default(),
             w0: Default::default(),
@@ -324,6 +447,14 @@ impl RcArray {
         self.by_col.next = (self.bc_per_line.val() & self.bc_dir.val())
             | (self.bc_per_pos.val() & !self.bc_dir.val());
 
+        // Untargeted cells latch KEEPP (0): the context is masked once per line.
+        for l in 0..8 {
+            self.ctx_line[l].next = 0.into();
+            if self.bc_line_en[l].val() {
+                self.ctx_line[l].next = self.bc_ctx[l].val();
+            }
+        }
+
         for i in 0..64 {
             self.cells[i].clock.next = self.clock.val();
             self.cells[i].row.next = self.row_of[i].val();
@@ -349,10 +480,10 @@ impl RcArray {
             // Each cell input is written once (see RcCell's docs on glitches).
             if self.bc_dir.val() {
                 self.tgt[i].next = self.bc_line_en[i % 8].val();
-                self.ctx_sel[i].next = self.bc_ctx[i % 8].val();
+                self.ctx_sel[i].next = self.ctx_line[i % 8].val();
             } else {
                 self.tgt[i].next = self.bc_line_en[(i - i % 8) / 8].val();
-                self.ctx_sel[i].next = self.bc_ctx[(i - i % 8) / 8].val();
+                self.ctx_sel[i].next = self.ctx_line[(i - i % 8) / 8].val();
             }
             if self.by_row.val() {
                 self.fba_sel[i].next = self.bc_fba[(i - i % 8) / 8].val();
@@ -366,11 +497,7 @@ impl RcArray {
             }
             // Untargeted cells latch KEEPP, direction 0; undriven buses latch 0.
             self.cells[i].dir_in.next = self.tgt[i].val() & self.bc_dir.val();
-            if self.tgt[i].val() {
-                self.cells[i].ctx_in.next = self.ctx_sel[i].val();
-            } else {
-                self.cells[i].ctx_in.next = 0.into();
-            }
+            self.cells[i].ctx_in.next = self.ctx_sel[i].val();
             if self.tgt[i].val() & self.bc_fba_en.val() {
                 self.cells[i].fba_in.next = self.fba_sel[i].val();
             } else {
@@ -384,13 +511,43 @@ impl RcArray {
         }
 
         // ---- rcrisc / rcawk ----
-        self.sel.next = 0.into();
         self.count.next = 0.into();
         for i in 0..64 {
-            if self.sel_cell.val().index() == i {
-                self.sel.next = self.cells[i].out.val();
-            }
             self.count.next = self.count.val() + self.cells[i].awake.val();
+        }
+        for j in 0..32 {
+            self.sel_t1[j].next = self.cells[2 * j].out.val();
+            if self.sel_cell.val().get_bit(0) {
+                self.sel_t1[j].next = self.cells[2 * j + 1].out.val();
+            }
+        }
+        for j in 0..16 {
+            self.sel_t2[j].next = self.sel_t1[2 * j].val();
+            if self.sel_cell.val().get_bit(1) {
+                self.sel_t2[j].next = self.sel_t1[2 * j + 1].val();
+            }
+        }
+        for j in 0..8 {
+            self.sel_t3[j].next = self.sel_t2[2 * j].val();
+            if self.sel_cell.val().get_bit(2) {
+                self.sel_t3[j].next = self.sel_t2[2 * j + 1].val();
+            }
+        }
+        for j in 0..4 {
+            self.sel_t4[j].next = self.sel_t3[2 * j].val();
+            if self.sel_cell.val().get_bit(3) {
+                self.sel_t4[j].next = self.sel_t3[2 * j + 1].val();
+            }
+        }
+        for j in 0..2 {
+            self.sel_t5[j].next = self.sel_t4[2 * j].val();
+            if self.sel_cell.val().get_bit(4) {
+                self.sel_t5[j].next = self.sel_t4[2 * j + 1].val();
+            }
+        }
+        self.sel.next = self.sel_t5[0].val();
+        if self.sel_cell.val().get_bit(5) {
+            self.sel.next = self.sel_t5[1].val();
         }
         self.sel_out.next = self.sel.val();
         self.awake_count.next = self.count.val();
@@ -410,33 +567,162 @@ impl RcArray {
             self.line_out[p].next = self.line[p].val();
         }
 
-        // ---- ZSTOR arbitration: scan from the highest index so the lowest one wins ----
-        self.w0.next = false;
+        // ---- ZSTOR arbitration: per port a priority tree, so the lowest index wins ----
+        for i in 0..64 {
+            self.zr0[i].next = self.cells[i].zreq.val() & !self.cells[i].zport.val();
+            self.zr1[i].next = self.cells[i].zreq.val() & self.cells[i].zport.val();
+        }
+        for j in 0..32 {
+            self.z0v1[j].next = self.zr0[2 * j].val() | self.zr0[2 * j + 1].val();
+            self.z0x1[j].next = self.cells[2 * j + 1].zx.val();
+            self.z0y1[j].next = self.cells[2 * j + 1].zy.val();
+            self.z0z1[j].next = self.cells[2 * j + 1].zz.val();
+            self.z0c1[j].next = self.cells[2 * j + 1].zcolour.val();
+            if self.zr0[2 * j].val() {
+                self.z0x1[j].next = self.cells[2 * j].zx.val();
+                self.z0y1[j].next = self.cells[2 * j].zy.val();
+                self.z0z1[j].next = self.cells[2 * j].zz.val();
+                self.z0c1[j].next = self.cells[2 * j].zcolour.val();
+            }
+            self.z1v1[j].next = self.zr1[2 * j].val() | self.zr1[2 * j + 1].val();
+            self.z1x1[j].next = self.cells[2 * j + 1].zx.val();
+            self.z1y1[j].next = self.cells[2 * j + 1].zy.val();
+            self.z1z1[j].next = self.cells[2 * j + 1].zz.val();
+            self.z1c1[j].next = self.cells[2 * j + 1].zcolour.val();
+            if self.zr1[2 * j].val() {
+                self.z1x1[j].next = self.cells[2 * j].zx.val();
+                self.z1y1[j].next = self.cells[2 * j].zy.val();
+                self.z1z1[j].next = self.cells[2 * j].zz.val();
+                self.z1c1[j].next = self.cells[2 * j].zcolour.val();
+            }
+        }
+        for j in 0..16 {
+            self.z0v2[j].next = self.z0v1[2 * j].val() | self.z0v1[2 * j + 1].val();
+            self.z0x2[j].next = self.z0x1[2 * j + 1].val();
+            self.z0y2[j].next = self.z0y1[2 * j + 1].val();
+            self.z0z2[j].next = self.z0z1[2 * j + 1].val();
+            self.z0c2[j].next = self.z0c1[2 * j + 1].val();
+            if self.z0v1[2 * j].val() {
+                self.z0x2[j].next = self.z0x1[2 * j].val();
+                self.z0y2[j].next = self.z0y1[2 * j].val();
+                self.z0z2[j].next = self.z0z1[2 * j].val();
+                self.z0c2[j].next = self.z0c1[2 * j].val();
+            }
+            self.z1v2[j].next = self.z1v1[2 * j].val() | self.z1v1[2 * j + 1].val();
+            self.z1x2[j].next = self.z1x1[2 * j + 1].val();
+            self.z1y2[j].next = self.z1y1[2 * j + 1].val();
+            self.z1z2[j].next = self.z1z1[2 * j + 1].val();
+            self.z1c2[j].next = self.z1c1[2 * j + 1].val();
+            if self.z1v1[2 * j].val() {
+                self.z1x2[j].next = self.z1x1[2 * j].val();
+                self.z1y2[j].next = self.z1y1[2 * j].val();
+                self.z1z2[j].next = self.z1z1[2 * j].val();
+                self.z1c2[j].next = self.z1c1[2 * j].val();
+            }
+        }
+        for j in 0..8 {
+            self.z0v3[j].next = self.z0v2[2 * j].val() | self.z0v2[2 * j + 1].val();
+            self.z0x3[j].next = self.z0x2[2 * j + 1].val();
+            self.z0y3[j].next = self.z0y2[2 * j + 1].val();
+            self.z0z3[j].next = self.z0z2[2 * j + 1].val();
+            self.z0c3[j].next = self.z0c2[2 * j + 1].val();
+            if self.z0v2[2 * j].val() {
+                self.z0x3[j].next = self.z0x2[2 * j].val();
+                self.z0y3[j].next = self.z0y2[2 * j].val();
+                self.z0z3[j].next = self.z0z2[2 * j].val();
+                self.z0c3[j].next = self.z0c2[2 * j].val();
+            }
+            self.z1v3[j].next = self.z1v2[2 * j].val() | self.z1v2[2 * j + 1].val();
+            self.z1x3[j].next = self.z1x2[2 * j + 1].val();
+            self.z1y3[j].next = self.z1y2[2 * j + 1].val();
+            self.z1z3[j].next = self.z1z2[2 * j + 1].val();
+            self.z1c3[j].next = self.z1c2[2 * j + 1].val();
+            if self.z1v2[2 * j].val() {
+                self.z1x3[j].next = self.z1x2[2 * j].val();
+                self.z1y3[j].next = self.z1y2[2 * j].val();
+                self.z1z3[j].next = self.z1z2[2 * j].val();
+                self.z1c3[j].next = self.z1c2[2 * j].val();
+            }
+        }
+        for j in 0..4 {
+            self.z0v4[j].next = self.z0v3[2 * j].val() | self.z0v3[2 * j + 1].val();
+            self.z0x4[j].next = self.z0x3[2 * j + 1].val();
+            self.z0y4[j].next = self.z0y3[2 * j + 1].val();
+            self.z0z4[j].next = self.z0z3[2 * j + 1].val();
+            self.z0c4[j].next = self.z0c3[2 * j + 1].val();
+            if self.z0v3[2 * j].val() {
+                self.z0x4[j].next = self.z0x3[2 * j].val();
+                self.z0y4[j].next = self.z0y3[2 * j].val();
+                self.z0z4[j].next = self.z0z3[2 * j].val();
+                self.z0c4[j].next = self.z0c3[2 * j].val();
+            }
+            self.z1v4[j].next = self.z1v3[2 * j].val() | self.z1v3[2 * j + 1].val();
+            self.z1x4[j].next = self.z1x3[2 * j + 1].val();
+            self.z1y4[j].next = self.z1y3[2 * j + 1].val();
+            self.z1z4[j].next = self.z1z3[2 * j + 1].val();
+            self.z1c4[j].next = self.z1c3[2 * j + 1].val();
+            if self.z1v3[2 * j].val() {
+                self.z1x4[j].next = self.z1x3[2 * j].val();
+                self.z1y4[j].next = self.z1y3[2 * j].val();
+                self.z1z4[j].next = self.z1z3[2 * j].val();
+                self.z1c4[j].next = self.z1c3[2 * j].val();
+            }
+        }
+        for j in 0..2 {
+            self.z0v5[j].next = self.z0v4[2 * j].val() | self.z0v4[2 * j + 1].val();
+            self.z0x5[j].next = self.z0x4[2 * j + 1].val();
+            self.z0y5[j].next = self.z0y4[2 * j + 1].val();
+            self.z0z5[j].next = self.z0z4[2 * j + 1].val();
+            self.z0c5[j].next = self.z0c4[2 * j + 1].val();
+            if self.z0v4[2 * j].val() {
+                self.z0x5[j].next = self.z0x4[2 * j].val();
+                self.z0y5[j].next = self.z0y4[2 * j].val();
+                self.z0z5[j].next = self.z0z4[2 * j].val();
+                self.z0c5[j].next = self.z0c4[2 * j].val();
+            }
+            self.z1v5[j].next = self.z1v4[2 * j].val() | self.z1v4[2 * j + 1].val();
+            self.z1x5[j].next = self.z1x4[2 * j + 1].val();
+            self.z1y5[j].next = self.z1y4[2 * j + 1].val();
+            self.z1z5[j].next = self.z1z4[2 * j + 1].val();
+            self.z1c5[j].next = self.z1c4[2 * j + 1].val();
+            if self.z1v4[2 * j].val() {
+                self.z1x5[j].next = self.z1x4[2 * j].val();
+                self.z1y5[j].next = self.z1y4[2 * j].val();
+                self.z1z5[j].next = self.z1z4[2 * j].val();
+                self.z1c5[j].next = self.z1c4[2 * j].val();
+            }
+        }
+        self.w0.next = self.z0v5[0].val() | self.z0v5[1].val();
         self.w0_x.next = 0.into();
         self.w0_y.next = 0.into();
         self.w0_z.next = 0.into();
         self.w0_colour.next = 0.into();
-        self.w1.next = false;
+        if self.z0v5[0].val() {
+            self.w0_x.next = self.z0x5[0].val();
+            self.w0_y.next = self.z0y5[0].val();
+            self.w0_z.next = self.z0z5[0].val();
+            self.w0_colour.next = self.z0c5[0].val();
+        } else if self.z0v5[1].val() {
+            self.w0_x.next = self.z0x5[1].val();
+            self.w0_y.next = self.z0y5[1].val();
+            self.w0_z.next = self.z0z5[1].val();
+            self.w0_colour.next = self.z0c5[1].val();
+        }
+        self.w1.next = self.z1v5[0].val() | self.z1v5[1].val();
         self.w1_x.next = 0.into();
         self.w1_y.next = 0.into();
         self.w1_z.next = 0.into();
         self.w1_colour.next = 0.into();
-        for i in 0..64 {
-            if self.cells[63 - i].zreq.val() {
-                if self.cells[63 - i].zport.val() {
-                    self.w1.next = true;
-                    self.w1_x.next = self.cells[63 - i].zx.val();
-                    self.w1_y.next = self.cells[63 - i].zy.val();
-                    self.w1_z.next = self.cells[63 - i].zz.val();
-                    self.w1_colour.next = self.cells[63 - i].zcolour.val();
-                } else {
-                    self.w0.next = true;
-                    self.w0_x.next = self.cells[63 - i].zx.val();
-                    self.w0_y.next = self.cells[63 - i].zy.val();
-                    self.w0_z.next = self.cells[63 - i].zz.val();
-                    self.w0_colour.next = self.cells[63 - i].zcolour.val();
-                }
-            }
+        if self.z1v5[0].val() {
+            self.w1_x.next = self.z1x5[0].val();
+            self.w1_y.next = self.z1y5[0].val();
+            self.w1_z.next = self.z1z5[0].val();
+            self.w1_colour.next = self.z1c5[0].val();
+        } else if self.z1v5[1].val() {
+            self.w1_x.next = self.z1x5[1].val();
+            self.w1_y.next = self.z1y5[1].val();
+            self.w1_z.next = self.z1z5[1].val();
+            self.w1_colour.next = self.z1c5[1].val();
         }
         self.z0_valid.next = self.w0.val();
         self.z0_x.next = self.w0_x.val();

@@ -7,8 +7,41 @@
 //! The flip-flop holds `asleep` (reset value 0), since the reset state is awake.
 
 use crate::bits_ext::{Sl1, Sl2, Sl4, Sl8, Sr1, Sr2, Sr4, Sr8};
-use crate::decode::{ASrc, BSrc, CondCode, ContextDecoder, RcOpCode};
+use crate::decode::{ASrc, BSrc, CondCode, ContextDecoder, ContextFields, RcOpCode};
 use rust_hdl::prelude::*;
+
+/// What the latched op does to the state (decoded from `op` as the context is latched).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, LogicState)]
+pub enum OpKind {
+    /// KEEPP and unassigned codes.
+    Nop,
+    /// Ordinary ops: predicated writes of r[rd] / OUT and the flags.
+    Alu,
+    Cmp,
+    Pbran,
+    Ptarg,
+    Zstor,
+}
+
+/// Which result is R (decoded from `op` as the context is latched): the adder, the reverse
+/// subtractor, |.| of either (ABS, ABSD), A or B (BYPAS, BYPSB, MIN, MAX), the logic ops,
+/// the shifts, the multiplier (MUL, MAC), the DIVST step.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, LogicState)]
+pub enum RSel {
+    Add,
+    Rsb,
+    Abs,
+    Pick,
+    And,
+    Or,
+    Xor,
+    Not,
+    Shl,
+    Shr,
+    Sra,
+    Mul,
+    Div,
+}
 
 /// The values of a cell's flip-flops ([`RcCell::state`]).
 #[derive(Clone, Copy, Default, PartialEq)]
@@ -20,6 +53,12 @@ pub(crate) struct CellSnapshot {
     fbb: Bits<16>,
     tag: Bits<4>,
     flags: [bool; 4],
+    /// The control flip-flops.
+    src: (ASrc, BSrc, CondCode, OpKind, RSel),
+    idx: [Bits<4>; 2],
+    b_imm: bool,
+    bconst: Bits<16>,
+    ctl: Bits<16>,
 }
 
 #[derive(LogicBlock)]
@@ -76,6 +115,26 @@ pub struct RcCell {
     pub fbb: DFF<Bits<16>>,
     pub dir: DFF<Bit>,
 
+    // ---- the context decoded as it is latched (control flip-flops) --------------------
+    /// Mux A source kind and its index (register, or quadrant position k).
+    a_src: DFF<ASrc>,
+    a_idx: DFF<Bits<4>>,
+    /// Mux B source kind and register index; B is the constant (I = 1).
+    b_src: DFF<BSrc>,
+    b_idx: DFF<Bits<4>>,
+    b_imm: DFF<Bit>,
+    /// The sign-extended 12-bit constant.
+    bconst: DFF<Bits<16>>,
+    cond: DFF<CondCode>,
+    /// What the op does to the state, and which result R is.
+    kind: DFF<OpKind>,
+    rsel: DFF<RSel>,
+    /// Datapath controls, bit by bit: 0 Y = B (else 0), 1 invert Y, 2 carry-in, 3 X = OUT[31:15]
+    /// and Y = zext(B) (DIVST), 4 reverse subtractor from B (else from 0), 5 pick A, 6 pick
+    /// A when A < B (toggles bit 5), 7 MAC (OUT into the product sum), 8 WR, 9 WO, 10 output
+    /// shift on (I = 0, amount != 0), 11 shift left, 15..12 shift amount.
+    ctl: DFF<Bits<16>>,
+
     // ---- structure ----------------------------------------------------------------------
     /// This cell's row and column (its position in a column / row broadcast line), tied
     /// to constants by the array. Inputs rather than constants keep all 64 cells one
@@ -85,27 +144,64 @@ pub struct RcCell {
     pub dec: ContextDecoder,
 
     // ---- combinational locals -----------------------------------------------------------
+    /// `ctl`'s next value: its write-back and shifter part, and its per-op part.
+    ctl_d: Signal<Local, Bits<16>>,
+    ctl_op: Signal<Local, Bits<16>>,
+    /// The latched context's `rd` and `imm12`.
+    rd: Signal<Local, Bits<4>>,
+    imm: Signal<Local, Bits<12>>,
+    /// Register-file read ports (A, B, ZSTOR z and colour) and the quadrant inputs at k.
+    ra: Signal<Local, Bits<16>>,
+    rb: Signal<Local, Bits<16>>,
+    rz: Signal<Local, Bits<16>>,
+    qa: Signal<Local, Bits<16>>,
+    qb: Signal<Local, Bits<16>>,
     a: Signal<Local, Bits<16>>,
     b: Signal<Local, Bits<16>>,
-    /// sext(a), sext(b), sext(b[11:0]) (isa.md: `sa`, `sb`, `b12`).
+    /// sext(a), sext(b) to 18 bits, and sext(a) to 32 bits (SHL).
+    sa18: Signal<Local, Bits<18>>,
+    sb18: Signal<Local, Bits<18>>,
     sa: Signal<Local, Bits<32>>,
-    sb: Signal<Local, Bits<32>>,
-    b12: Signal<Local, Bits<32>>,
-    /// sa - sb: SUB, ABSD, MIN/MAX (its sign is sa < sb: no overflow on 17-bit values), CMP.
-    diff: Signal<Local, Bits<32>>,
-    /// Signed 16 x 12 product from the magnitudes |a|, |b12|.
-    mul_a: Signal<Local, Bits<16>>,
-    mul_b: Signal<Local, Bits<16>>,
+    /// !a and !n18 at their own widths (see the sign extensions in `logic`).
+    a_inv: Signal<Local, Bits<16>>,
+    n18_inv: Signal<Local, Bits<18>>,
+    /// The adder: sum = ax + ay + cin; the reverse subtractor rsb = ry - sa; sum < 0.
+    ax: Signal<Local, Bits<18>>,
+    ay: Signal<Local, Bits<18>>,
+    cin: Signal<Local, Bits<18>>,
+    sum: Signal<Local, Bits<18>>,
+    ry: Signal<Local, Bits<18>>,
+    rsb: Signal<Local, Bits<18>>,
+    lt: Signal<Local, Bit>,
+    /// Multiplier: B[11:0], the unsigned product, sign corrections, MAC's OUT, the result.
+    ub: Signal<Local, Bits<16>>,
     prod: Signal<Local, Bits<32>>,
-    /// DIVST: t[32:16] and the divisor, both 17 bits.
-    div_hi: Signal<Local, Bits<17>>,
-    div_b: Signal<Local, Bits<17>>,
-    div_lo: Signal<Local, Bits<16>>,
-    div_bit: Signal<Local, Bits<32>>,
+    corr_a: Signal<Local, Bits<32>>,
+    corr_b: Signal<Local, Bits<32>>,
+    corr_k: Signal<Local, Bits<32>>,
+    acc: Signal<Local, Bits<32>>,
+    mul: Signal<Local, Bits<32>>,
+    /// Right shifter (SHR, SRA): inverted around a logical shift for a negative SRA.
+    sr_neg: Signal<Local, Bit>,
+    sr_in: Signal<Local, Bits<16>>,
+    sr: Signal<Local, Bits<16>>,
+    /// Pick A (else B): BYPAS, BYPSB, MIN, MAX.
+    pick_a: Signal<Local, Bit>,
+    /// 16-bit results, the adder's result, and every narrow result as 18 signed bits.
+    l16: Signal<Local, Bits<16>>,
+    alu18: Signal<Local, Bits<18>>,
+    n18: Signal<Local, Bits<18>>,
+    /// DIVST: OUT[31:15], after the conditional subtraction, and the result.
+    hi: Signal<Local, Bits<17>>,
+    hi_n: Signal<Local, Bits<17>>,
+    div_r: Signal<Local, Bits<32>>,
     /// ALU result R and shifter output S.
     r: Signal<Local, Bits<32>>,
     s: Signal<Local, Bits<32>>,
-    /// Shifter stages: the value being shifted, a stage temporary, R is shifted >>> < 0.
+    /// Output shifter: direction and amount, the value being shifted, a stage temporary,
+    /// R is shifted >>> < 0.
+    sh_left: Signal<Local, Bit>,
+    sh_amt: Signal<Local, Bits<4>>,
     sh: Signal<Local, Bits<32>>,
     sh_t: Signal<Local, Bits<32>>,
     sh_neg: Signal<Local, Bit>,
@@ -115,8 +211,7 @@ pub struct RcCell {
     run: Signal<Local, Bit>,
     /// Position in the current line (column for a row broadcast, row for a column one).
     pos: Signal<Local, Bits<3>>,
-    /// ZSTOR: base register + 1 .. + 5 (mod 16).
-    zr1: Signal<Local, Bits<4>>,
+    /// ZSTOR: base register + 2 .. + 5 (mod 16) and the colour bytes.
     zr2: Signal<Local, Bits<4>>,
     zr3: Signal<Local, Bits<4>>,
     zr4: Signal<Local, Bits<4>>,
@@ -187,31 +282,69 @@ impl RcCell {
             fba: Default::default(),
             fbb: Default::default(),
             dir: Default::default(),
+            a_src: Default::default(),
+            a_idx: Default::default(),
+            b_src: Default::default(),
+            b_idx: Default::default(),
+            b_imm: Default::default(),
+            bconst: Default::default(),
+            cond: Default::default(),
+            kind: Default::default(),
+            rsel: Default::default(),
+            ctl: Default::default(),
             row: Default::default(),
             col: Default::default(),
             dec: Default::default(),
+            ctl_d: Default::default(),
+            ctl_op: Default::default(),
+            rd: Default::default(),
+            imm: Default::default(),
+            ra: Default::default(),
+            rb: Default::default(),
+            rz: Default::default(),
+            qa: Default::default(),
+            qb: Default::default(),
             a: Default::default(),
             b: Default::default(),
+            sa18: Default::default(),
+            sb18: Default::default(),
             sa: Default::default(),
-            sb: Default::default(),
-            b12: Default::default(),
-            diff: Default::default(),
-            mul_a: Default::default(),
-            mul_b: Default::default(),
+            a_inv: Default::default(),
+            n18_inv: Default::default(),
+            ax: Default::default(),
+            ay: Default::default(),
+            cin: Default::default(),
+            sum: Default::default(),
+            ry: Default::default(),
+            rsb: Default::default(),
+            lt: Default::default(),
+            ub: Default::default(),
             prod: Default::default(),
-            div_hi: Default::default(),
-            div_b: Default::default(),
-            div_lo: Default::default(),
-            div_bit: Default::default(),
+            corr_a: Default::default(),
+            corr_b: Default::default(),
+            corr_k: Default::default(),
+            acc: Default::default(),
+            mul: Default::default(),
+            sr_neg: Default::default(),
+            sr_in: Default::default(),
+            sr: Default::default(),
+            pick_a: Default::default(),
+            l16: Default::default(),
+            alu18: Default::default(),
+            n18: Default::default(),
+            hi: Default::default(),
+            hi_n: Default::default(),
+            div_r: Default::default(),
             r: Default::default(),
             s: Default::default(),
+            sh_left: Default::default(),
+            sh_amt: Default::default(),
             sh: Default::default(),
             sh_t: Default::default(),
             sh_neg: Default::default(),
             holds: Default::default(),
             run: Default::default(),
             pos: Default::default(),
-            zr1: Default::default(),
             zr2: Default::default(),
             zr3: Default::default(),
             zr4: Default::default(),
@@ -267,7 +400,7 @@ impl Logic for RcCell {
         if self._fault_mask != 0 {
             // Rust-side only: the exported Verilog is that of `logic`, without the fault.
             let mask: Bits<32> = (self._fault_mask as u64).into();
-            self.dec.word.next = self.ctx.q.val() ^ mask;
+            self.dec.word.next = self.ctx_in.val() ^ mask;
         }
         #[cfg(feature = "fault-injection")]
         self.apply_faults();
@@ -333,13 +466,13 @@ impl RcCell {
             }
         }
         self.dec.word.next = (w as u64).into();
-        if f.has(Fault::FlagNFromBit15) && self.run.val() & self.dec.wo.val() {
+        if f.has(Fault::FlagNFromBit15) && self.run.val() & self.ctl.q.val().get_bit(9) {
             self.flag_n.d.next = self.s.val().get_bit(15);
         }
         if f.has(Fault::WakeTagThreeBits)
-            && (self.dec.op.val() == RcOpCode::Ptarg)
+            && (self.kind.q.val() == OpKind::Ptarg)
             && self.asleep.q.val()
-            && (self.tag.q.val().get_bits::<3>(0) == self.dec.imm12.val().get_bits::<3>(0))
+            && (self.tag.q.val().get_bits::<3>(0) == self.imm.val().get_bits::<3>(0))
         {
             self.asleep.d.next = false;
         }
@@ -396,6 +529,16 @@ impl RcCell {
         f(&mut self.fba.clock);
         f(&mut self.fbb.clock);
         f(&mut self.dir.clock);
+        f(&mut self.a_src.clock);
+        f(&mut self.a_idx.clock);
+        f(&mut self.b_src.clock);
+        f(&mut self.b_idx.clock);
+        f(&mut self.b_imm.clock);
+        f(&mut self.bconst.clock);
+        f(&mut self.cond.clock);
+        f(&mut self.kind.clock);
+        f(&mut self.rsel.clock);
+        f(&mut self.ctl.clock);
     }
 
     /// What `logic` does with the clock (every flip-flop's clock input follows it), with
@@ -430,6 +573,17 @@ impl RcCell {
                 self.asleep.q.val(),
                 self.dir.q.val(),
             ],
+            src: (
+                self.a_src.q.val(),
+                self.b_src.q.val(),
+                self.cond.q.val(),
+                self.kind.q.val(),
+                self.rsel.q.val(),
+            ),
+            idx: [self.a_idx.q.val(), self.b_idx.q.val()],
+            b_imm: self.b_imm.q.val(),
+            bconst: self.bconst.q.val(),
+            ctl: self.ctl.q.val(),
         }
     }
 
@@ -468,6 +622,16 @@ impl RcCell {
             self.fba.q.changed,
             self.fbb.q.changed,
             self.dir.q.changed,
+            self.a_src.q.changed,
+            self.a_idx.q.changed,
+            self.b_src.q.changed,
+            self.b_idx.q.changed,
+            self.b_imm.q.changed,
+            self.bconst.q.changed,
+            self.cond.q.changed,
+            self.kind.q.changed,
+            self.rsel.q.changed,
+            self.ctl.q.changed,
         ];
         let d = &self.dec;
         let dec = [
@@ -482,9 +646,9 @@ impl RcCell {
             d.wr.changed,
             d.wo.changed,
             d.imm_sel.changed,
-            d.imm12.changed,
             d.shift_left.changed,
             d.shift_amount.changed,
+            d.imm12.changed,
         ];
         ins.iter().chain(&state).chain(&dec).any(|c| *c) || self.regs.iter().any(|r| r.q.changed)
     }
@@ -496,7 +660,10 @@ impl RcCell {
             self.regs[i].clock.next = self.clock.val();
             self.regs[i].d.next = self.regs[i].q.val();
         }
-        dff_setup!(self, clock, out_reg, flag_z, flag_n, asleep, tag, ctx, fba, fbb, dir);
+        dff_setup!(
+            self, clock, out_reg, flag_z, flag_n, asleep, tag, ctx, fba, fbb, dir, a_src, a_idx,
+            b_src, b_idx, b_imm, bconst, cond, kind, rsel, ctl
+        );
 
         // Next cycle's context, buses and direction: latched every cycle (the array zeroes
         // them for cells that are not targeted).
@@ -504,175 +671,416 @@ impl RcCell {
         self.fba.d.next = self.fba_in.val();
         self.fbb.d.next = self.fbb_in.val();
         self.dir.d.next = self.dir_in.val();
-        self.dec.word.next = self.ctx.q.val();
         self.out.next = self.out_reg.q.val();
         self.out16.next = bit_cast::<16, 32>(self.out_reg.q.val());
         self.awake.next = !self.asleep.q.val();
 
-        // ---- operand A ----
-        self.a.next = 0.into();
-        match self.dec.a_src.val() {
-            ASrc::Reg => {
-                for i in 0..16 {
-                    if self.dec.a_reg.val().index() == i {
-                        self.a.next = self.regs[i].q.val();
-                    }
-                }
+        // ==== decode: the incoming context, into the control flip-flops ====
+        self.dec.word.next = self.ctx_in.val();
+        self.a_src.d.next = self.dec.a_src.val();
+        self.a_idx.d.next = self.dec.a_reg.val() | bit_cast::<4, 2>(self.dec.a_k.val());
+        self.b_src.d.next = self.dec.b_src.val();
+        self.b_idx.d.next = self.dec.b_reg.val();
+        self.b_imm.d.next = self.dec.imm_sel.val();
+        self.bconst.d.next = bit_cast::<16, 12>(self.dec.imm12.val());
+        if self.dec.imm12.val().get_bit(11) {
+            self.bconst.d.next = bit_cast::<16, 12>(self.dec.imm12.val()) | 0xf000;
+        }
+        self.cond.d.next = self.dec.cond.val();
+        self.kind.d.next = OpKind::Alu;
+        self.rsel.d.next = RSel::Add;
+        // ctl: see `RcCell::ctl`. Write-back and output-shifter bits first.
+        self.ctl_d.next = 0.into();
+        if self.dec.wr.val() {
+            self.ctl_d.next = self.ctl_d.val() | 0x100;
+        }
+        if self.dec.wo.val() {
+            self.ctl_d.next = self.ctl_d.val() | 0x200;
+        }
+        if !self.dec.imm_sel.val() & (self.dec.shift_amount.val() != 0) {
+            self.ctl_d.next = self.ctl_d.val() | 0x400;
+        }
+        if self.dec.shift_left.val() {
+            self.ctl_d.next = self.ctl_d.val() | 0x800;
+        }
+        self.ctl_d.next = self.ctl_d.val() | (bit_cast::<16, 4>(self.dec.shift_amount.val()) << 12);
+        // Per op: the result mux, and the adder's operands (X = A or the DIVST remainder;
+        // Y = 0 or B, maybe inverted; carry-in), the reverse subtractor's B, the pick.
+        self.ctl_op.next = 0.into();
+        match self.dec.op.val() {
+            RcOpCode::Keepp => self.kind.d.next = OpKind::Nop,
+            RcOpCode::Invalid => self.kind.d.next = OpKind::Nop,
+            RcOpCode::Pbran => self.kind.d.next = OpKind::Pbran,
+            RcOpCode::Ptarg => self.kind.d.next = OpKind::Ptarg,
+            RcOpCode::Zstor => {
+                // x and y are read through the operand muxes: r[rd], r[rd + 1].
+                self.kind.d.next = OpKind::Zstor;
+                self.a_src.d.next = ASrc::Reg;
+                self.a_idx.d.next = self.dec.rd.val();
+                self.b_src.d.next = BSrc::Reg;
+                self.b_idx.d.next = self.dec.rd.val() + 1;
+                self.b_imm.d.next = false;
             }
+            RcOpCode::Cmpab => {
+                self.kind.d.next = OpKind::Cmp;
+                self.ctl_op.next = 0x07.into();
+            }
+            RcOpCode::Bypas => {
+                self.rsel.d.next = RSel::Pick;
+                self.ctl_op.next = 0x20.into();
+            }
+            RcOpCode::Bypsb => self.rsel.d.next = RSel::Pick,
+            RcOpCode::Incmt => self.ctl_op.next = 0x04.into(),
+            RcOpCode::Decmt => self.ctl_op.next = 0x02.into(),
+            RcOpCode::Addab => self.ctl_op.next = 0x01.into(),
+            RcOpCode::Subab => self.ctl_op.next = 0x07.into(),
+            RcOpCode::Subba => {
+                self.rsel.d.next = RSel::Rsb;
+                self.ctl_op.next = 0x10.into();
+            }
+            RcOpCode::Negaa => self.rsel.d.next = RSel::Rsb,
+            RcOpCode::Absaa => self.rsel.d.next = RSel::Abs,
+            RcOpCode::Absdf => {
+                self.rsel.d.next = RSel::Abs;
+                self.ctl_op.next = 0x17.into();
+            }
+            RcOpCode::Minab => {
+                self.rsel.d.next = RSel::Pick;
+                self.ctl_op.next = 0x47.into();
+            }
+            RcOpCode::Maxab => {
+                self.rsel.d.next = RSel::Pick;
+                self.ctl_op.next = 0x67.into();
+            }
+            RcOpCode::Andab => self.rsel.d.next = RSel::And,
+            RcOpCode::Orrab => self.rsel.d.next = RSel::Or,
+            RcOpCode::Xorab => self.rsel.d.next = RSel::Xor,
+            RcOpCode::Notaa => self.rsel.d.next = RSel::Not,
+            RcOpCode::Shlab => self.rsel.d.next = RSel::Shl,
+            RcOpCode::Shrab => self.rsel.d.next = RSel::Shr,
+            RcOpCode::Sraab => self.rsel.d.next = RSel::Sra,
+            RcOpCode::Mulab => self.rsel.d.next = RSel::Mul,
+            RcOpCode::Macab => {
+                self.rsel.d.next = RSel::Mul;
+                self.ctl_op.next = 0x80.into();
+            }
+            RcOpCode::Divst => {
+                self.rsel.d.next = RSel::Div;
+                self.ctl_op.next = 0x0f.into();
+            }
+        }
+        self.ctl.d.next = self.ctl_d.val() | self.ctl_op.val();
+
+        // ==== execute: the latched context on the state at the start of the cycle ====
+        self.rd.next = self.ctx.q.val().get_value_rd();
+        self.imm.next = self.ctx.q.val().get_value_imm12();
+        // Register-file read ports: operands A and B (ZSTOR's x, y), ZSTOR's z and colour.
+        self.zr2.next = self.rd.val() + 2;
+        self.zr3.next = self.rd.val() + 3;
+        self.zr4.next = self.rd.val() + 4;
+        self.zr5.next = self.rd.val() + 5;
+        match self.a_idx.q.val().index() {
+            0 => self.ra.next = self.regs[0].q.val(),
+            1 => self.ra.next = self.regs[1].q.val(),
+            2 => self.ra.next = self.regs[2].q.val(),
+            3 => self.ra.next = self.regs[3].q.val(),
+            4 => self.ra.next = self.regs[4].q.val(),
+            5 => self.ra.next = self.regs[5].q.val(),
+            6 => self.ra.next = self.regs[6].q.val(),
+            7 => self.ra.next = self.regs[7].q.val(),
+            8 => self.ra.next = self.regs[8].q.val(),
+            9 => self.ra.next = self.regs[9].q.val(),
+            10 => self.ra.next = self.regs[10].q.val(),
+            11 => self.ra.next = self.regs[11].q.val(),
+            12 => self.ra.next = self.regs[12].q.val(),
+            13 => self.ra.next = self.regs[13].q.val(),
+            14 => self.ra.next = self.regs[14].q.val(),
+            _ => self.ra.next = self.regs[15].q.val(),
+        }
+        match self.b_idx.q.val().index() {
+            0 => self.rb.next = self.regs[0].q.val(),
+            1 => self.rb.next = self.regs[1].q.val(),
+            2 => self.rb.next = self.regs[2].q.val(),
+            3 => self.rb.next = self.regs[3].q.val(),
+            4 => self.rb.next = self.regs[4].q.val(),
+            5 => self.rb.next = self.regs[5].q.val(),
+            6 => self.rb.next = self.regs[6].q.val(),
+            7 => self.rb.next = self.regs[7].q.val(),
+            8 => self.rb.next = self.regs[8].q.val(),
+            9 => self.rb.next = self.regs[9].q.val(),
+            10 => self.rb.next = self.regs[10].q.val(),
+            11 => self.rb.next = self.regs[11].q.val(),
+            12 => self.rb.next = self.regs[12].q.val(),
+            13 => self.rb.next = self.regs[13].q.val(),
+            14 => self.rb.next = self.regs[14].q.val(),
+            _ => self.rb.next = self.regs[15].q.val(),
+        }
+        match self.zr2.val().index() {
+            0 => self.rz.next = self.regs[0].q.val(),
+            1 => self.rz.next = self.regs[1].q.val(),
+            2 => self.rz.next = self.regs[2].q.val(),
+            3 => self.rz.next = self.regs[3].q.val(),
+            4 => self.rz.next = self.regs[4].q.val(),
+            5 => self.rz.next = self.regs[5].q.val(),
+            6 => self.rz.next = self.regs[6].q.val(),
+            7 => self.rz.next = self.regs[7].q.val(),
+            8 => self.rz.next = self.regs[8].q.val(),
+            9 => self.rz.next = self.regs[9].q.val(),
+            10 => self.rz.next = self.regs[10].q.val(),
+            11 => self.rz.next = self.regs[11].q.val(),
+            12 => self.rz.next = self.regs[12].q.val(),
+            13 => self.rz.next = self.regs[13].q.val(),
+            14 => self.rz.next = self.regs[14].q.val(),
+            _ => self.rz.next = self.regs[15].q.val(),
+        }
+        match self.zr3.val().index() {
+            0 => self.zc_r.next = bit_cast::<8, 16>(self.regs[0].q.val() >> 8),
+            1 => self.zc_r.next = bit_cast::<8, 16>(self.regs[1].q.val() >> 8),
+            2 => self.zc_r.next = bit_cast::<8, 16>(self.regs[2].q.val() >> 8),
+            3 => self.zc_r.next = bit_cast::<8, 16>(self.regs[3].q.val() >> 8),
+            4 => self.zc_r.next = bit_cast::<8, 16>(self.regs[4].q.val() >> 8),
+            5 => self.zc_r.next = bit_cast::<8, 16>(self.regs[5].q.val() >> 8),
+            6 => self.zc_r.next = bit_cast::<8, 16>(self.regs[6].q.val() >> 8),
+            7 => self.zc_r.next = bit_cast::<8, 16>(self.regs[7].q.val() >> 8),
+            8 => self.zc_r.next = bit_cast::<8, 16>(self.regs[8].q.val() >> 8),
+            9 => self.zc_r.next = bit_cast::<8, 16>(self.regs[9].q.val() >> 8),
+            10 => self.zc_r.next = bit_cast::<8, 16>(self.regs[10].q.val() >> 8),
+            11 => self.zc_r.next = bit_cast::<8, 16>(self.regs[11].q.val() >> 8),
+            12 => self.zc_r.next = bit_cast::<8, 16>(self.regs[12].q.val() >> 8),
+            13 => self.zc_r.next = bit_cast::<8, 16>(self.regs[13].q.val() >> 8),
+            14 => self.zc_r.next = bit_cast::<8, 16>(self.regs[14].q.val() >> 8),
+            _ => self.zc_r.next = bit_cast::<8, 16>(self.regs[15].q.val() >> 8),
+        }
+        match self.zr4.val().index() {
+            0 => self.zc_g.next = bit_cast::<8, 16>(self.regs[0].q.val() >> 8),
+            1 => self.zc_g.next = bit_cast::<8, 16>(self.regs[1].q.val() >> 8),
+            2 => self.zc_g.next = bit_cast::<8, 16>(self.regs[2].q.val() >> 8),
+            3 => self.zc_g.next = bit_cast::<8, 16>(self.regs[3].q.val() >> 8),
+            4 => self.zc_g.next = bit_cast::<8, 16>(self.regs[4].q.val() >> 8),
+            5 => self.zc_g.next = bit_cast::<8, 16>(self.regs[5].q.val() >> 8),
+            6 => self.zc_g.next = bit_cast::<8, 16>(self.regs[6].q.val() >> 8),
+            7 => self.zc_g.next = bit_cast::<8, 16>(self.regs[7].q.val() >> 8),
+            8 => self.zc_g.next = bit_cast::<8, 16>(self.regs[8].q.val() >> 8),
+            9 => self.zc_g.next = bit_cast::<8, 16>(self.regs[9].q.val() >> 8),
+            10 => self.zc_g.next = bit_cast::<8, 16>(self.regs[10].q.val() >> 8),
+            11 => self.zc_g.next = bit_cast::<8, 16>(self.regs[11].q.val() >> 8),
+            12 => self.zc_g.next = bit_cast::<8, 16>(self.regs[12].q.val() >> 8),
+            13 => self.zc_g.next = bit_cast::<8, 16>(self.regs[13].q.val() >> 8),
+            14 => self.zc_g.next = bit_cast::<8, 16>(self.regs[14].q.val() >> 8),
+            _ => self.zc_g.next = bit_cast::<8, 16>(self.regs[15].q.val() >> 8),
+        }
+        match self.zr5.val().index() {
+            0 => self.zc_b.next = bit_cast::<8, 16>(self.regs[0].q.val() >> 8),
+            1 => self.zc_b.next = bit_cast::<8, 16>(self.regs[1].q.val() >> 8),
+            2 => self.zc_b.next = bit_cast::<8, 16>(self.regs[2].q.val() >> 8),
+            3 => self.zc_b.next = bit_cast::<8, 16>(self.regs[3].q.val() >> 8),
+            4 => self.zc_b.next = bit_cast::<8, 16>(self.regs[4].q.val() >> 8),
+            5 => self.zc_b.next = bit_cast::<8, 16>(self.regs[5].q.val() >> 8),
+            6 => self.zc_b.next = bit_cast::<8, 16>(self.regs[6].q.val() >> 8),
+            7 => self.zc_b.next = bit_cast::<8, 16>(self.regs[7].q.val() >> 8),
+            8 => self.zc_b.next = bit_cast::<8, 16>(self.regs[8].q.val() >> 8),
+            9 => self.zc_b.next = bit_cast::<8, 16>(self.regs[9].q.val() >> 8),
+            10 => self.zc_b.next = bit_cast::<8, 16>(self.regs[10].q.val() >> 8),
+            11 => self.zc_b.next = bit_cast::<8, 16>(self.regs[11].q.val() >> 8),
+            12 => self.zc_b.next = bit_cast::<8, 16>(self.regs[12].q.val() >> 8),
+            13 => self.zc_b.next = bit_cast::<8, 16>(self.regs[13].q.val() >> 8),
+            14 => self.zc_b.next = bit_cast::<8, 16>(self.regs[14].q.val() >> 8),
+            _ => self.zc_b.next = bit_cast::<8, 16>(self.regs[15].q.val() >> 8),
+        }
+        match self.a_idx.q.val().index() {
+            0 => self.qa.next = self.qr0.val(),
+            1 => self.qa.next = self.qr1.val(),
+            2 => self.qa.next = self.qr2.val(),
+            _ => self.qa.next = self.qr3.val(),
+        }
+        match self.a_idx.q.val().index() {
+            0 => self.qb.next = self.qc0.val(),
+            1 => self.qb.next = self.qc1.val(),
+            2 => self.qb.next = self.qc2.val(),
+            _ => self.qb.next = self.qc3.val(),
+        }
+
+        // ---- operand A (the default covers the enum's unused codes: no latch) ----
+        self.a.next = self.ra.val();
+        match self.a_src.q.val() {
+            ASrc::Reg => self.a.next = self.ra.val(),
             ASrc::North => self.a.next = self.north.val(),
             ASrc::South => self.a.next = self.south.val(),
             ASrc::East => self.a.next = self.east.val(),
             ASrc::West => self.a.next = self.west.val(),
-            ASrc::QRow => match self.dec.a_k.val().index() {
-                0 => self.a.next = self.qr0.val(),
-                1 => self.a.next = self.qr1.val(),
-                2 => self.a.next = self.qr2.val(),
-                _ => self.a.next = self.qr3.val(),
-            },
-            ASrc::QCol => match self.dec.a_k.val().index() {
-                0 => self.a.next = self.qc0.val(),
-                1 => self.a.next = self.qc1.val(),
-                2 => self.a.next = self.qc2.val(),
-                _ => self.a.next = self.qc3.val(),
-            },
+            ASrc::QRow => self.a.next = self.qa.val(),
+            ASrc::QCol => self.a.next = self.qb.val(),
             ASrc::XRow => self.a.next = self.xr.val(),
             ASrc::XCol => self.a.next = self.xc.val(),
             ASrc::FbA => self.a.next = self.fba.q.val(),
             ASrc::Out => self.a.next = bit_cast::<16, 32>(self.out_reg.q.val()),
         }
 
-        // ---- operand B: the sign-extended constant (I = 1) or mux B ----
+        // ---- operand B: mux B, or the sign-extended constant (I = 1) ----
         self.b.next = 0.into();
-        if self.dec.imm_sel.val() {
-            self.b.next = (bit_cast::<16, 12>(self.dec.imm12.val()) ^ 0x800) - 0x800;
-        } else {
-            match self.dec.b_src.val() {
-                BSrc::Reg => {
-                    for i in 0..16 {
-                        if self.dec.b_reg.val().index() == i {
-                            self.b.next = self.regs[i].q.val();
-                        }
-                    }
-                }
-                BSrc::North => self.b.next = self.north.val(),
-                BSrc::South => self.b.next = self.south.val(),
-                BSrc::East => self.b.next = self.east.val(),
-                BSrc::West => self.b.next = self.west.val(),
-                BSrc::FbA => self.b.next = self.fba.q.val(),
-                BSrc::FbB => self.b.next = self.fbb.q.val(),
-                BSrc::Out => self.b.next = bit_cast::<16, 32>(self.out_reg.q.val()),
-                BSrc::Reserved => self.b.next = 0.into(),
-            }
+        match self.b_src.q.val() {
+            BSrc::Reg => self.b.next = self.rb.val(),
+            BSrc::North => self.b.next = self.north.val(),
+            BSrc::South => self.b.next = self.south.val(),
+            BSrc::East => self.b.next = self.east.val(),
+            BSrc::West => self.b.next = self.west.val(),
+            BSrc::FbA => self.b.next = self.fba.q.val(),
+            BSrc::FbB => self.b.next = self.fbb.q.val(),
+            BSrc::Out => self.b.next = bit_cast::<16, 32>(self.out_reg.q.val()),
+            BSrc::Reserved => self.b.next = 0.into(),
         }
-
-        // Sign extensions by (x ^ msb) - msb, which is exact in any expression width.
-        self.sa.next = (bit_cast::<32, 16>(self.a.val()) ^ 0x8000) - 0x8000;
-        self.sb.next = (bit_cast::<32, 16>(self.b.val()) ^ 0x8000) - 0x8000;
-        self.b12.next = (bit_cast::<32, 12>(bit_cast::<12, 16>(self.b.val())) ^ 0x800) - 0x800;
-        self.diff.next = self.sa.val() - self.sb.val();
-
-        // ---- 16 x 12 signed multiply: |a| * |b12| on the unsigned 16 x 16 multiplier,
-        // negated when the signs differ (|-32768| = 0x8000 still fits 16 unsigned bits).
-        self.mul_a.next = self.a.val();
+        if self.b_imm.q.val() {
+            self.b.next = self.bconst.q.val();
+        }
+        // 18-bit sign extensions (every adder result fits 18 signed bits).
+        self.sa18.next = bit_cast::<18, 16>(self.a.val());
         if self.a.val().get_bit(15) {
-            self.mul_a.next = 0 - self.a.val();
+            self.sa18.next = self.sa18.val() | 0x30000;
         }
-        self.mul_b.next = bit_cast::<16, 32>(self.b12.val());
-        if self.b12.val().get_bit(31) {
-            self.mul_b.next = 0 - bit_cast::<16, 32>(self.b12.val());
+        self.sb18.next = bit_cast::<18, 16>(self.b.val());
+        if self.b.val().get_bit(15) {
+            self.sb18.next = self.sb18.val() | 0x30000;
         }
-        self.prod.next = self.mul_a.val() * self.mul_b.val();
-        if self.a.val().get_bit(15) ^ self.b12.val().get_bit(31) {
-            self.prod.next = 0 - self.prod.val();
-        }
-        self.div_hi.next = 0.into();
-        self.div_b.next = 0.into();
-        self.div_lo.next = 0.into();
-        self.div_bit.next = 0.into();
 
-        // ---- ALU: R ----
-        self.r.next = 0.into();
-        match self.dec.op.val() {
-            RcOpCode::Bypas => self.r.next = self.sa.val(),
-            RcOpCode::Bypsb => self.r.next = self.sb.val(),
-            RcOpCode::Incmt => self.r.next = self.sa.val() + 1,
-            RcOpCode::Decmt => self.r.next = self.sa.val() - 1,
-            RcOpCode::Addab => self.r.next = self.sa.val() + self.sb.val(),
-            RcOpCode::Subab => self.r.next = self.diff.val(),
-            RcOpCode::Subba => self.r.next = self.sb.val() - self.sa.val(),
-            RcOpCode::Andab => self.r.next = self.sa.val() & self.sb.val(),
-            RcOpCode::Orrab => self.r.next = self.sa.val() | self.sb.val(),
-            RcOpCode::Xorab => self.r.next = self.sa.val() ^ self.sb.val(),
-            RcOpCode::Notaa => self.r.next = !self.sa.val(),
-            RcOpCode::Shlab => self.r.next = self.sa.val() << self.b.val().get_bits::<4>(0),
-            RcOpCode::Shrab => {
-                self.r.next = bit_cast::<32, 16>(self.a.val()) >> self.b.val().get_bits::<4>(0)
-            }
-            RcOpCode::Sraab => {
-                // Arithmetic shift: invert negatives around a logical shift.
-                if self.a.val().get_bit(15) {
-                    self.r.next = !((!self.sa.val()) >> self.b.val().get_bits::<4>(0));
-                } else {
-                    self.r.next = self.sa.val() >> self.b.val().get_bits::<4>(0);
+        // ---- the adder X + Y + cin, and the reverse subtractor (B or 0) - A ----
+        self.hi.next = bit_cast::<17, 32>(self.out_reg.q.val() >> 15);
+        self.ax.next = self.sa18.val();
+        self.ay.next = 0.into();
+        if self.ctl.q.val().get_bit(0) {
+            self.ay.next = self.sb18.val();
+        }
+        if self.ctl.q.val().get_bit(3) {
+            // DIVST: OUT[31:15] - zext(B).
+            self.ax.next = bit_cast::<18, 17>(self.hi.val());
+            self.ay.next = bit_cast::<18, 16>(self.b.val());
+        }
+        if self.ctl.q.val().get_bit(1) {
+            self.ay.next = !self.ay.val();
+        }
+        self.cin.next = 0.into();
+        if self.ctl.q.val().get_bit(2) {
+            self.cin.next = 1.into();
+        }
+        self.sum.next = self.ax.val() + self.ay.val() + self.cin.val();
+        self.ry.next = 0.into();
+        if self.ctl.q.val().get_bit(4) {
+            self.ry.next = self.sb18.val();
+        }
+        self.rsb.next = self.ry.val() - self.sa18.val();
+        // sa < sb when the adder subtracts (MIN, MAX, ABSD); ABS adds 0, so it is a < 0.
+        self.lt.next = self.sum.val().get_bit(17);
+
+        // ---- 16 x 12 signed multiply on the unsigned one (operands as bit patterns):
+        // sa * sb12 = ua * ub - a15 * ub << 16 - b11 * ua << 12 + a15 * b11 << 28, with
+        // MAC's OUT in the same sum (one adder tree).
+        self.ub.next = bit_cast::<16, 12>(bit_cast::<12, 16>(self.b.val()));
+        self.prod.next = self.a.val() * self.ub.val();
+        self.corr_a.next = 0.into();
+        if self.a.val().get_bit(15) {
+            self.corr_a.next = bit_cast::<32, 16>(self.ub.val()) << 16;
+        }
+        self.corr_b.next = 0.into();
+        if self.b.val().get_bit(11) {
+            self.corr_b.next = bit_cast::<32, 16>(self.a.val()) << 12;
+        }
+        self.corr_k.next = 0.into();
+        if self.a.val().get_bit(15) & self.b.val().get_bit(11) {
+            self.corr_k.next = 0x1000_0000.into();
+        }
+        self.acc.next = 0.into();
+        if self.ctl.q.val().get_bit(7) {
+            self.acc.next = self.out_reg.q.val();
+        }
+        self.mul.next = self.acc.val() + self.prod.val() - self.corr_a.val() - self.corr_b.val()
+            + self.corr_k.val();
+
+        // ---- ALU: R. 16-bit results, then sign-extended 18-bit ones, then the wide ones.
+        self.sr_neg.next = (self.rsel.q.val() == RSel::Sra) & self.a.val().get_bit(15);
+        self.sr_in.next = self.a.val();
+        if self.sr_neg.val() {
+            self.sr_in.next = !self.a.val();
+        }
+        self.sr.next = self.sr_in.val() >> bit_cast::<4, 16>(self.b.val());
+        if self.sr_neg.val() {
+            self.sr.next = !self.sr.val();
+        }
+        self.pick_a.next =
+            self.ctl.q.val().get_bit(5) ^ (self.ctl.q.val().get_bit(6) & self.lt.val());
+        self.l16.next = 0.into();
+        match self.rsel.q.val() {
+            RSel::Pick => {
+                self.l16.next = self.b.val();
+                if self.pick_a.val() {
+                    self.l16.next = self.a.val();
                 }
             }
-            RcOpCode::Mulab => self.r.next = self.prod.val(),
-            RcOpCode::Macab => self.r.next = self.out_reg.q.val() + self.prod.val(),
-            RcOpCode::Absaa => {
-                self.r.next = self.sa.val();
-                if self.a.val().get_bit(15) {
-                    self.r.next = 0 - self.sa.val();
-                }
-            }
-            RcOpCode::Absdf => {
-                self.r.next = self.diff.val();
-                if self.diff.val().get_bit(31) {
-                    self.r.next = 0 - self.diff.val();
-                }
-            }
-            RcOpCode::Minab => {
-                self.r.next = self.sb.val();
-                if self.diff.val().get_bit(31) {
-                    self.r.next = self.sa.val();
-                }
-            }
-            RcOpCode::Maxab => {
-                self.r.next = self.sa.val();
-                if self.diff.val().get_bit(31) {
-                    self.r.next = self.sb.val();
-                }
-            }
-            RcOpCode::Cmpab => self.r.next = self.diff.val(),
-            RcOpCode::Negaa => self.r.next = 0 - self.sa.val(),
-            RcOpCode::Divst => {
-                // t = OUT * 2 (33 bits); subtract zext(b) from t[32:16] = OUT[31:15] if it fits.
-                self.div_hi.next = self.out_reg.q.val().get_bits::<17>(15);
-                self.div_b.next = bit_cast::<17, 16>(self.b.val());
-                if self.div_hi.val() >= self.div_b.val() {
-                    self.div_hi.next = self.div_hi.val() - self.div_b.val();
-                    self.div_bit.next = 1.into();
-                }
-                self.div_lo.next = bit_cast::<16, 32>(self.out_reg.q.val() << 1);
-                self.r.next = (bit_cast::<32, 17>(self.div_hi.val()) << 16)
-                    | bit_cast::<32, 16>(self.div_lo.val())
-                    | self.div_bit.val();
-            }
+            RSel::And => self.l16.next = self.a.val() & self.b.val(),
+            RSel::Or => self.l16.next = self.a.val() | self.b.val(),
+            RSel::Xor => self.l16.next = self.a.val() ^ self.b.val(),
+            RSel::Not => self.l16.next = !self.a.val(),
+            RSel::Shr => self.l16.next = self.sr.val(),
+            RSel::Sra => self.l16.next = self.sr.val(),
+            _ => {}
+        }
+        self.alu18.next = self.sum.val();
+        if (self.rsel.q.val() == RSel::Rsb) | ((self.rsel.q.val() == RSel::Abs) & self.lt.val()) {
+            self.alu18.next = self.rsb.val();
+        }
+        self.n18.next = bit_cast::<18, 16>(self.l16.val());
+        if self.l16.val().get_bit(15) & (self.rsel.q.val() != RSel::Shr) {
+            self.n18.next = self.n18.val() | 0x30000;
+        }
+        match self.rsel.q.val() {
+            RSel::Add => self.n18.next = self.alu18.val(),
+            RSel::Rsb => self.n18.next = self.alu18.val(),
+            RSel::Abs => self.n18.next = self.alu18.val(),
+            _ => {}
+        }
+        // DIVST: subtract if it fits (no borrow), shift the quotient bit in.
+        self.hi_n.next = self.hi.val();
+        if !self.sum.val().get_bit(17) {
+            self.hi_n.next = bit_cast::<17, 18>(self.sum.val());
+        }
+        self.div_r.next = (bit_cast::<32, 17>(self.hi_n.val()) << 16)
+            | bit_cast::<32, 16>(bit_cast::<16, 32>(self.out_reg.q.val() << 1));
+        if !self.sum.val().get_bit(17) {
+            self.div_r.next = self.div_r.val() | 1;
+        }
+        // (Sign extensions as ones above the inverted value: no 32-bit literal.) The
+        // inverted value goes through a signal of its own width: inline, Verilog would
+        // widen the operand to 32 bits before `~` and the extension would be zeros.
+        self.n18_inv.next = !self.n18.val();
+        self.r.next = bit_cast::<32, 18>(self.n18.val());
+        if self.n18.val().get_bit(17) {
+            self.r.next = !bit_cast::<32, 18>(self.n18_inv.val());
+        }
+        self.a_inv.next = !self.a.val();
+        self.sa.next = bit_cast::<32, 16>(self.a.val());
+        if self.a.val().get_bit(15) {
+            self.sa.next = !bit_cast::<32, 16>(self.a_inv.val());
+        }
+        match self.rsel.q.val() {
+            RSel::Shl => self.r.next = self.sa.val() << bit_cast::<4, 16>(self.b.val()),
+            RSel::Mul => self.r.next = self.mul.val(),
+            RSel::Div => self.r.next = self.div_r.val(),
             _ => {}
         }
 
         // ---- output shifter: none with a constant B; else << n or >>> n ----
         // Four stages (1, 2, 4, 8) built from part-selects, which simulate fast (see
         // bits_ext); the arithmetic right shift inverts a negative R around a logical one.
+        self.sh_left.next = self.ctl.q.val().get_bit(11);
+        self.sh_amt.next = bit_cast::<4, 16>(self.ctl.q.val() >> 12);
         self.s.next = self.r.val();
         self.sh.next = self.r.val();
         self.sh_t.next = 0.into();
-        self.sh_neg.next = !self.dec.shift_left.val() & self.r.val().get_bit(31);
-        if !self.dec.imm_sel.val() & (self.dec.shift_amount.val() != 0) {
+        self.sh_neg.next = !self.sh_left.val() & self.r.val().get_bit(31);
+        if self.ctl.q.val().get_bit(10) {
             if self.sh_neg.val() {
                 self.sh.next = !self.r.val();
             }
-            if self.dec.shift_amount.val().get_bit(0) {
-                if self.dec.shift_left.val() {
+            if self.sh_amt.val().get_bit(0) {
+                if self.sh_left.val() {
                     self.sh_t.next = 0.into();
                     self.sh_t
                         .next
@@ -682,8 +1090,8 @@ impl RcCell {
                     self.sh.next = bit_cast::<32, 31>(self.sh.val().get_value_sr1());
                 }
             }
-            if self.dec.shift_amount.val().get_bit(1) {
-                if self.dec.shift_left.val() {
+            if self.sh_amt.val().get_bit(1) {
+                if self.sh_left.val() {
                     self.sh_t.next = 0.into();
                     self.sh_t
                         .next
@@ -693,8 +1101,8 @@ impl RcCell {
                     self.sh.next = bit_cast::<32, 30>(self.sh.val().get_value_sr2());
                 }
             }
-            if self.dec.shift_amount.val().get_bit(2) {
-                if self.dec.shift_left.val() {
+            if self.sh_amt.val().get_bit(2) {
+                if self.sh_left.val() {
                     self.sh_t.next = 0.into();
                     self.sh_t
                         .next
@@ -704,8 +1112,8 @@ impl RcCell {
                     self.sh.next = bit_cast::<32, 28>(self.sh.val().get_value_sr4());
                 }
             }
-            if self.dec.shift_amount.val().get_bit(3) {
-                if self.dec.shift_left.val() {
+            if self.sh_amt.val().get_bit(3) {
+                if self.sh_left.val() {
                     self.sh_t.next = 0.into();
                     self.sh_t
                         .next
@@ -723,7 +1131,7 @@ impl RcCell {
 
         // ---- predicate on the flags at the start of the cycle ----
         self.holds.next = true;
-        match self.dec.cond.val() {
+        match self.cond.q.val() {
             CondCode::Al => self.holds.next = true,
             CondCode::Eq => self.holds.next = self.flag_z.q.val(),
             CondCode::Ne => self.holds.next = !self.flag_z.q.val(),
@@ -746,81 +1154,53 @@ impl RcCell {
         self.zq_y.next = 0.into();
         self.zq_z.next = 0.into();
         self.zq_colour.next = 0.into();
-        self.zr1.next = self.dec.rd.val() + 1;
-        self.zr2.next = self.dec.rd.val() + 2;
-        self.zr3.next = self.dec.rd.val() + 3;
-        self.zr4.next = self.dec.rd.val() + 4;
-        self.zr5.next = self.dec.rd.val() + 5;
-        self.zc_r.next = 0.into();
-        self.zc_g.next = 0.into();
-        self.zc_b.next = 0.into();
-        match self.dec.op.val() {
-            RcOpCode::Keepp => {}
-            RcOpCode::Invalid => {}
-            RcOpCode::Pbran => {
+        match self.kind.q.val() {
+            OpKind::Nop => {}
+            OpKind::Pbran => {
                 if !self.asleep.q.val() & self.holds.val() {
                     self.asleep.d.next = true;
-                    self.tag.d.next = bit_cast::<4, 12>(self.dec.imm12.val());
+                    self.tag.d.next = bit_cast::<4, 12>(self.imm.val());
                 }
             }
-            RcOpCode::Ptarg => {
-                if self.asleep.q.val()
-                    & (self.tag.q.val() == bit_cast::<4, 12>(self.dec.imm12.val()))
-                {
+            OpKind::Ptarg => {
+                if self.asleep.q.val() & (self.tag.q.val() == bit_cast::<4, 12>(self.imm.val())) {
                     self.asleep.d.next = false;
                 }
             }
-            RcOpCode::Zstor => {
+            OpKind::Zstor => {
                 if !self.asleep.q.val()
                     & self.holds.val()
-                    & self.dec.imm12.val().get_bit(self.pos.val().index())
+                    & self.imm.val().get_bit(self.pos.val().index())
                 {
                     self.zq.next = true;
                 }
                 // (x, y, z, colour) = r[rb], r[rb+1], r[rb+2], {r[rb+3..rb+5][15:8]}.
-                for i in 0..16 {
-                    if self.dec.rd.val().index() == i {
-                        self.zq_x.next = self.regs[i].q.val();
-                    }
-                    if self.zr1.val().index() == i {
-                        self.zq_y.next = self.regs[i].q.val();
-                    }
-                    if self.zr2.val().index() == i {
-                        self.zq_z.next = self.regs[i].q.val();
-                    }
-                    if self.zr3.val().index() == i {
-                        self.zc_r.next = self.regs[i].q.val().get_bits::<8>(8);
-                    }
-                    if self.zr4.val().index() == i {
-                        self.zc_g.next = self.regs[i].q.val().get_bits::<8>(8);
-                    }
-                    if self.zr5.val().index() == i {
-                        self.zc_b.next = self.regs[i].q.val().get_bits::<8>(8);
-                    }
-                }
+                self.zq_x.next = self.a.val();
+                self.zq_y.next = self.b.val();
+                self.zq_z.next = self.rz.val();
                 self.zq_colour.next = (bit_cast::<24, 8>(self.zc_r.val()) << 16)
                     | (bit_cast::<24, 8>(self.zc_g.val()) << 8)
                     | bit_cast::<24, 8>(self.zc_b.val());
             }
-            RcOpCode::Cmpab => {
-                // Compare to flags only.
+            OpKind::Cmp => {
+                // Compare to flags only: A - B from the adder.
                 if !self.asleep.q.val() & self.holds.val() {
-                    self.flag_z.d.next = self.diff.val() == 0;
-                    self.flag_n.d.next = self.diff.val().get_bit(31);
+                    self.flag_z.d.next = self.sum.val() == 0;
+                    self.flag_n.d.next = self.sum.val().get_bit(17);
                 }
             }
-            _ => {
+            OpKind::Alu => {
                 // Ordinary ALU ops: predicated writes of r[rd] and OUT/flags.
                 self.run.next = !self.asleep.q.val() & self.holds.val();
             }
         }
-        if self.run.val() & self.dec.wo.val() {
+        if self.run.val() & self.ctl.q.val().get_bit(9) {
             self.out_reg.d.next = self.s.val();
             self.flag_z.d.next = self.s.val() == 0;
             self.flag_n.d.next = self.s.val().get_bit(31);
         }
         for i in 0..16 {
-            if self.run.val() & self.dec.wr.val() & (self.dec.rd.val().index() == i) {
+            if self.run.val() & self.ctl.q.val().get_bit(8) & (self.rd.val().index() == i) {
                 self.regs[i].d.next = bit_cast::<16, 32>(self.s.val());
             }
         }

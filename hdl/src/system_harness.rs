@@ -54,6 +54,8 @@ pub struct SystemCycle {
     pub status: Status,
     /// A `sw` issued: (address, value); made unless the DMA writes the same word.
     pub store: Option<(u32, u32)>,
+    /// The address the DMA read in the cycle.
+    pub read: Option<u32>,
 }
 
 pub struct RtlSystem {
@@ -70,6 +72,12 @@ pub struct RtlSystem {
     /// Per cycle: the memory inputs served and the ports before the edge ([`PORTS_IN`],
     /// [`PORTS_OUT`]), for replaying the exported Verilog.
     ports: Option<Vec<(Vec<u128>, Vec<u128>)>>,
+    /// Cycle at whose start the simulation panics (test-only, `PANIC_AT_VAR`).
+    #[cfg(feature = "fault-injection")]
+    panic_at: Option<u64>,
+    /// Faults to arm at the start of a cycle ([`RtlSystem::inject`]).
+    #[cfg(feature = "fault-injection")]
+    faults: Vec<(u64, crate::fault::Fault)>,
 }
 
 /// The system's inputs besides the clock, as [`RtlSystem::record_ports`] records them.
@@ -121,6 +129,10 @@ impl RtlSystem {
             stats: RiscCounters::default(),
             trace: None,
             ports: None,
+            #[cfg(feature = "fault-injection")]
+            panic_at: crate::harness::panic_at_from_env(),
+            #[cfg(feature = "fault-injection")]
+            faults: Vec::new(),
         };
         s.settle("reset").map_err(|e| e.to_string())?;
         Ok(s)
@@ -131,6 +143,11 @@ impl RtlSystem {
     }
     pub fn design(&self) -> &MorphoSystem {
         &self.uut
+    }
+    /// The module's exact evaluation shortcuts on or off (they must change nothing).
+    pub fn set_eval_shortcuts(&mut self, on: bool) {
+        self.cfg.eval_shortcuts = on;
+        self.uut.rm.set_eval_shortcuts(on);
     }
     pub fn memory(&self) -> &Memory {
         &self.mem
@@ -199,6 +216,8 @@ impl RtlSystem {
         if self.halted() {
             return Ok(false);
         }
+        #[cfg(feature = "fault-injection")]
+        self.arm_due();
         let u = &mut *self.uut;
         // 1. Registered ports: the DMA's access and the fetch.
         let m = &u.rm;
@@ -260,6 +279,7 @@ impl RtlSystem {
         }
         let mut out = self.outputs(addr, we, wdata);
         out.store = store.then(|| (st_addr, self.uut.risc.dmem_wdata.val().to_u32()));
+        out.read = (re && !we).then_some(addr);
         self.count(&out, word.unwrap_or(0));
         if out.issued && out.cmd.valid && is_dma_op(&self.uut.risc.dec.mop.val()) {
             self.dma_pc = pc;
@@ -315,6 +335,7 @@ impl RtlSystem {
                 ..self.uut.rm.status_outputs()
             },
             store: None,
+            read: None,
         }
     }
 
@@ -344,6 +365,30 @@ impl RtlSystem {
         }
     }
 
+    /// Test-only fault injection: from the start of cycle `at` on, the design has the bug
+    /// `fault` (the TinyRISC's or, in every instance of its block, the module's).
+    /// Simulation only: the exported Verilog is always the correct design.
+    #[cfg(feature = "fault-injection")]
+    pub fn inject(&mut self, fault: crate::fault::Fault, at: u64) {
+        self.faults.push((at, fault));
+    }
+
+    /// The faults due at this cycle armed, and the injected panic.
+    #[cfg(feature = "fault-injection")]
+    fn arm_due(&mut self) {
+        let (cycle, u) = (self.cycle, &mut *self.uut);
+        self.faults.retain(|&(at, f)| {
+            if cycle >= at {
+                match f.block() {
+                    "TinyRisc" => u.risc._faults.insert(f),
+                    _ => crate::harness::arm(&mut u.rm, f),
+                }
+            }
+            cycle < at
+        });
+        crate::harness::panic_if_due(self.panic_at, self.cycle);
+    }
+
     /// Record every cycle's ports (see [`PORTS_IN`]) from now on.
     pub fn record_ports(&mut self) {
         self.ports = Some(Vec::new());
@@ -358,7 +403,13 @@ impl RtlSystem {
         // With the clock low, so the new registers see no edge before the next cycle's.
         self.uut.clock.next = false.into();
         self.settle("restart")?;
+        #[cfg(feature = "fault-injection")]
+        let armed = self.uut.risc._faults;
         self.uut.risc = RtlTinyRisc::default();
+        #[cfg(feature = "fault-injection")]
+        {
+            self.uut.risc._faults = armed;
+        }
         self.uut.connect_all();
         self.uut.risc.pc.q.next = (entry as u64).into();
         self.settle("restart")?;

@@ -157,11 +157,28 @@ pub struct TinyRisc {
     c_rt: Signal<Local, Bits<32>>,
     ld: Signal<Local, Bit>,
     st: Signal<Local, Bit>,
+    /// Simulation only: armed test faults (crate::fault).
+    #[cfg(feature = "fault-injection")]
+    pub(crate) _faults: crate::fault::FaultSet,
 }
 
 impl Logic for TinyRisc {
-    #[hdl_gen]
     fn update(&mut self) {
+        self.logic();
+        #[cfg(feature = "fault-injection")]
+        self.apply_faults();
+    }
+    fn connect(&mut self) {
+        TinyRisc::connect(self);
+    }
+    fn hdl(&self) -> Verilog {
+        TinyRisc::hdl(self)
+    }
+}
+
+impl TinyRisc {
+    #[hdl_gen]
+    fn logic(&mut self) {
         dff_setup!(
             self, clock, pc, halted, trap, bubble, lw_valid, lw_rd, second, second_wr, second_rd,
             zclr_wait
@@ -533,5 +550,35 @@ impl Logic for TinyRisc {
         self.stall_cause.next = self.cause.val();
         self.is_halted.next = self.halted.q.val();
         self.is_trapped.next = self.trap.q.val();
+    }
+}
+
+#[cfg(feature = "fault-injection")]
+impl TinyRisc {
+    /// The armed [`crate::fault::Fault`]s, after `logic`: what the buggy line would drive.
+    fn apply_faults(&mut self) {
+        use crate::fault::Fault;
+        let issued_core = self.go.val() & !self.dec.morpho.val();
+        if self._faults.has(Fault::BeqInverted)
+            && issued_core
+            && (self.dec.opc.val() == OpcCode::Beq)
+        {
+            // `taken = a == b` written `a != b`.
+            let taken = self.a_val.val() != self.b_val.val();
+            self.pc.d.next = if taken {
+                self.target.val()
+            } else {
+                self.pc_plus1.val()
+            };
+            self.bubble.d.next = taken;
+        }
+        if self._faults.has(Fault::LoadUseDropped) {
+            // The load-use register's set (`lw_valid <= 1` after a lw) left out.
+            self.lw_valid.d.next = false;
+        }
+        if self._faults.has(Fault::R0Written) && self.wr_en.val() && (self.wr_idx.val() == 0) {
+            // The register file's write loop from 0 instead of 1.
+            self.regs[0].d.next = self.wr_val.val();
+        }
     }
 }

@@ -3,10 +3,12 @@
 //! runs the sample kernel like the rust-hdl design, every port every cycle (the memory's
 //! answers replayed as stimulus). Tools: scripts/install-tools.sh.
 
-use hdl::system_export::{export_system_and_check, export_system_verilog};
-use hdl::system_harness::{RtlSystem, PORTS_IN, PORTS_OUT};
+use hdl::system_export::{
+    export_system_and_check, export_system_verilog, replay_system, sample_image, Simulator,
+    RESET_PC,
+};
+use hdl::system_harness::RtlSystem;
 use hdl::RtlConfig;
-use model::asm::{build_kernel, KernelOptions, Source};
 
 fn small() -> RtlConfig {
     RtlConfig {
@@ -42,50 +44,52 @@ fn system_passes_yosys_verilator_and_icarus() {
 
 #[test]
 fn system_verilog_runs_the_sample_kernel_like_rust_hdl() {
-    let src = |n, t| Some(Source::new(n, t));
-    let k = build_kernel(
-        src("sample.s", include_str!("../../kernels/asm/sample.s")),
-        src("sample.ctx", include_str!("../../kernels/asm/sample.ctx")),
-        &KernelOptions::default(),
-    )
-    .unwrap();
-    assert_eq!(k.image.entry, 0, "the Verilog resets to pc 0");
-    let mut sys = RtlSystem::new(small(), &k.image, 1 << 12).unwrap();
+    let image = sample_image().unwrap();
+    assert_eq!(image.entry, RESET_PC, "the Verilog resets to pc 0");
+    // sw writes carry register state: the sample stores.
+    let mut sys = RtlSystem::new(small(), &image, 1 << 12).unwrap();
     sys.record_ports();
     sys.run(100_000).unwrap();
-    assert!(sys.halted());
-    let trace = sys.take_ports();
-    let (vectors, expected): (Vec<_>, Vec<_>) = trace.into_iter().unzip();
+    let stores = sys.take_ports().iter().filter(|(_, o)| o[3] == 1).count();
+    assert!(stores > 0, "the sample must store");
 
     let dir = scratch("replay");
     let path = dir.join("system.v");
-    std::fs::write(&path, export_system_verilog(&small()).unwrap()).unwrap();
-    let mut tb = eda::Testbench::new("top", "clock").without_vcd();
-    for (n, w) in PORTS_IN {
-        tb = tb.input(n, w);
-    }
-    for (n, w) in PORTS_OUT {
-        tb = tb.output(n, w);
-    }
-    tb.sample_before_edge = true;
+    let v = export_system_verilog(&small()).unwrap();
+    assert!(v.starts_with("// MorphoSys"), "header comment first");
+    assert!(v.contains("RESET PC: the TinyRISC starts at pc 0x0"));
+    std::fs::write(&path, v).unwrap();
     // The memory is loaded by the stimulus; the Verilog's memories start empty, as here.
-    let run = eda::run_icarus_sim(&[&path], &tb, &vectors, &dir)
-        .unwrap_or_else(|e| panic!("Icarus simulation failed ({}): {e}", eda::INSTALL_SCRIPT));
-    assert_eq!(run.outputs.len(), expected.len());
-    for (c, (got, want)) in run.outputs.iter().zip(&expected).enumerate() {
-        if got != want {
-            let diff: Vec<String> = PORTS_OUT
-                .iter()
-                .zip(got.iter().zip(want))
-                .filter(|(_, (g, w))| g != w)
-                .map(|((n, _), (g, w))| format!("{n}: verilog {g:#x}, rust-hdl {w:#x}"))
-                .collect();
-            panic!("cycle {c}: {}", diff.join(", "));
-        }
-    }
-    assert!(
-        expected.iter().any(|o| o[3] == 1),
-        "sw writes carry register state"
-    );
+    let r = replay_system(
+        &path,
+        &small(),
+        &image,
+        1 << 12,
+        100_000,
+        Simulator::Icarus,
+        &dir,
+    )
+    .unwrap_or_else(|e| panic!("Icarus replay failed ({}): {e}", eda::INSTALL_SCRIPT));
+    assert!(r.cycles > 100, "{} cycles", r.cycles);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn replay_refuses_an_entry_the_verilog_does_not_start_at() {
+    let mut image = sample_image().unwrap();
+    image.entry = 4;
+    let dir = scratch("entry");
+    let e = replay_system(
+        &dir.join("x.v"),
+        &small(),
+        &image,
+        1 << 12,
+        10,
+        Simulator::Icarus,
+        &dir,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("entry is 0x4"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -14,13 +14,21 @@ use std::path::PathBuf;
 pub enum Engine {
     /// The kernel on the behavioural model.
     Model,
-    /// The kernel on the RTL (model TinyRISC driving the RTL module).
+    /// The kernel on the all-RTL system (RTL TinyRISC driving the RTL module).
     Rtl,
-    /// Both run apart, compared at each kernel run's end (cycles, TinyRISC registers,
-    /// memory, context memory, frame buffer, Z-buffer).
+    /// The kernel on the RTL module driven by the model's TinyRISC (faster than `Rtl`).
+    #[serde(rename = "rtl-module")]
+    RtlModule,
+    /// The model and the all-RTL system run apart, compared at each kernel run's end
+    /// (cycles, TinyRISC registers, memory, context memory, frame buffer, Z-buffer).
     Both,
-    /// Both in per-cycle lockstep, every block compared every cycle.
+    /// The model's machine and the all-RTL system in per-cycle lockstep, every block
+    /// (TinyRISC included) compared every cycle.
     Lockstep,
+    /// The model's module and the RTL module, both driven by the model's TinyRISC, in
+    /// per-cycle lockstep (faster than `Lockstep`; the TinyRISC is not cross-checked).
+    #[serde(rename = "lockstep-module")]
+    LockstepModule,
     /// The scene crate's f64 renderer only.
     Reference,
 }

@@ -161,9 +161,9 @@ pub fn check_viewport(w: u32, h: u32) -> Result<(), KernelError> {
 /// Render `spec` with `opts` (the model or the reference; the RTL engines need the
 /// testbench crate's [`render_with`] factory, as `morpho render` does).
 pub fn render(spec: &str, opts: &RenderOptions) -> Result<RenderOutput, KernelError> {
-    if matches!(opts.engine, Engine::Rtl | Engine::Both | Engine::Lockstep) {
+    if !matches!(opts.engine, Engine::Model | Engine::Reference) {
         return Err(KernelError::NotAvailable(
-            "engine rtl/both/lockstep: the RTL is driven by the testbench crate (morpho render, \
+            "the RTL engines: the RTL is driven by the testbench crate (morpho render, \
              testbench::render_rtl); kernels::render runs the model or the reference"
                 .into(),
         ));

@@ -62,8 +62,12 @@ impl FrameKind {
 pub enum EngineKind {
     /// The behavioural model (the whole frame)
     Model,
-    /// The rust-hdl RTL, stepped with rust_hdl simulate
+    /// The rust-hdl RTL module, stepped with rust_hdl simulate (the stimulus replayed)
     Rtl,
+    /// The all-RTL system (rust-hdl TinyRISC + module) running the frame's image itself
+    #[value(name = "rtl-system")]
+    #[serde(rename = "rtl-system")]
+    RtlSystem,
     /// The exported Verilog under Verilator (-fno-gate)
     Verilator,
     /// The exported Verilog under Icarus (iverilog + vvp)
@@ -75,6 +79,7 @@ impl EngineKind {
         match self {
             EngineKind::Model => "model",
             EngineKind::Rtl => "rtl",
+            EngineKind::RtlSystem => "rtl-system",
             EngineKind::Verilator => "verilator",
             EngineKind::Icarus => "icarus",
         }
@@ -182,6 +187,9 @@ pub struct FrameResult {
     /// model ÷ Verilator and model ÷ RTL (frame cycles/s over window cycles/s).
     pub model_over_verilator: Option<f64>,
     pub model_over_rtl: Option<f64>,
+    /// model ÷ the all-RTL system, and the RTL module ÷ the all-RTL system.
+    pub model_over_rtl_system: Option<f64>,
+    pub rtl_over_rtl_system: Option<f64>,
     /// The reference renderer (scene crate, f64) on the same frame.
     pub reference_mpixels_per_second: f64,
     pub reference_fragments: u64,
@@ -378,6 +386,41 @@ pub fn time_rtl(
     Ok((stim.len() as u64, t0.elapsed().as_secs_f64()))
 }
 
+/// The all-RTL system on the frame's first `stim.len()` cycles from reset (its own TinyRISC
+/// fetching from its own memory), its command, status and DMA read checked against the
+/// model's every cycle.
+pub fn time_rtl_system(
+    frame: &Frame,
+    stim: &Stimulus,
+    progress: &crate::progress::Progress,
+) -> Result<(u64, f64), String> {
+    let cfg = drive::rtl_config(&frame.cfg)?;
+    let mut sys = hdl::system_harness::RtlSystem::new(cfg, &frame.image, frame.cfg.mem_words)
+        .map_err(|e| format!("RTL system: {e}"))?;
+    let t0 = Instant::now();
+    for (c, beat) in stim.beats.iter().enumerate() {
+        sys.step()
+            .map_err(|e| format!("RTL system, cycle {c}: {e}"))?;
+        let last = sys.last();
+        if last.cmd != beat.cmd {
+            return Err(format!(
+                "RTL system disagrees with the model at cycle {c}: command {:x?}, model {:x?}",
+                last.cmd, beat.cmd
+            ));
+        }
+        let got = |k: usize| state::STATUS_OUTPUTS[k].value(&last.status);
+        check_cycle("RTL system", c, got, last.read, stim)?;
+        if c % 256 == 255 {
+            progress.inc(256);
+            if crate::progress::interrupted() {
+                return Err("interrupted".into());
+            }
+        }
+    }
+    progress.inc(stim.len() as u64 % 256);
+    Ok((stim.len() as u64, t0.elapsed().as_secs_f64()))
+}
+
 // ---------------------------------------------------------------- Verilog engines -------
 
 /// Outputs the testbench prints every cycle: the model's status fields
@@ -496,7 +539,11 @@ pub fn run_bench(o: &BenchOptions) -> Result<BenchReport, String> {
     let has = |e| o.engines.contains(&e);
     let hw_cycles: u64 = frames.len() as u64 * o.cycles;
     let progress = crate::progress::Progress::new(
-        hw_cycles * o.engines.iter().filter(|&&e| e == EngineKind::Rtl).count() as u64,
+        hw_cycles
+            * o.engines
+                .iter()
+                .filter(|&&e| matches!(e, EngineKind::Rtl | EngineKind::RtlSystem))
+                .count() as u64,
         "RTL cycles",
         "bench",
     );
@@ -553,6 +600,11 @@ pub fn run_bench(o: &BenchOptions) -> Result<BenchReport, String> {
             let (c, s) = time_rtl(f, stim, &progress)?;
             engines.push(row(EngineKind::Rtl, "window", c, s, 1));
         }
+        if has(EngineKind::RtlSystem) {
+            progress.set_message(format!("{name}: rtl-system"));
+            let (c, s) = time_rtl_system(f, stim, &progress)?;
+            engines.push(row(EngineKind::RtlSystem, "window", c, s, 1));
+        }
         for sim in &sims {
             progress.set_message(format!("{name}: {}", sim.engine.name()));
             let (c, s, startup) = sim.time(stim, &work.join(sim.engine.name()).join(name))?;
@@ -579,6 +631,10 @@ pub fn run_bench(o: &BenchOptions) -> Result<BenchReport, String> {
             window_cycles: stim.len() as u64,
             model_over_verilator: ratio(EngineKind::Verilator),
             model_over_rtl: ratio(EngineKind::Rtl),
+            model_over_rtl_system: ratio(EngineKind::RtlSystem),
+            rtl_over_rtl_system: ratio(EngineKind::RtlSystem)
+                .zip(ratio(EngineKind::Rtl))
+                .map(|(sys, rtl)| sys / rtl),
             engines,
             reference_mpixels_per_second: mpix,
             reference_fragments: frags,
@@ -708,6 +764,13 @@ impl BenchReport {
                     "model/RTL = {r:.0}x (target >= {TARGET_VS_RTL}x: {})",
                     mark(Some(r >= TARGET_VS_RTL))
                 );
+            }
+            if let Some(r) = f.model_over_rtl_system {
+                let _ = write!(s, "model/RTL system = {r:.0}x");
+                if let Some(q) = f.rtl_over_rtl_system {
+                    let _ = write!(s, "; the RTL module driven by the model's TinyRISC is {q:.2}x the all-RTL system");
+                }
+                let _ = writeln!(s);
             }
             if let Some(m) = f
                 .engines

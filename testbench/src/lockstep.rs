@@ -772,6 +772,46 @@ impl Chunks {
     }
 }
 
+/// A lockstep pair that can be replayed from reset for a divergence's VCDs ([`Lockstep`],
+/// [`crate::system_lockstep::SystemLockstep`]).
+pub trait Replay {
+    fn cycle(&self) -> u64;
+    fn halted(&self) -> bool;
+    /// The next chunk: a fresh TinyRISC at the image's entry.
+    fn restart_chunk(&mut self) -> Result<(), LockstepError>;
+    /// Writes chunk `i`'s data into the memory (or memories); false if it does not fit.
+    fn load_chunk(&mut self, chunks: &Chunks, i: usize) -> bool;
+    fn trace_to(&mut self, model_vcd: &Path, rtl_vcd: &Path) -> Result<(), LockstepError>;
+    /// One cycle, not compared; true if an engine failed in it (the replay stops there).
+    fn replay_step(&mut self) -> Result<bool, LockstepError>;
+    fn finish(&mut self) -> Result<(), LockstepError>;
+}
+
+impl Replay for Lockstep {
+    fn cycle(&self) -> u64 {
+        Lockstep::cycle(self)
+    }
+    fn halted(&self) -> bool {
+        Lockstep::halted(self)
+    }
+    fn restart_chunk(&mut self) -> Result<(), LockstepError> {
+        self.restart();
+        Ok(())
+    }
+    fn load_chunk(&mut self, chunks: &Chunks, i: usize) -> bool {
+        chunks.load(i, self.memory_mut())
+    }
+    fn trace_to(&mut self, model_vcd: &Path, rtl_vcd: &Path) -> Result<(), LockstepError> {
+        Lockstep::trace_to(self, model_vcd, rtl_vcd)
+    }
+    fn replay_step(&mut self) -> Result<bool, LockstepError> {
+        Ok(self.step(false)?.is_some())
+    }
+    fn finish(&mut self) -> Result<(), LockstepError> {
+        Lockstep::finish(self)
+    }
+}
+
 /// [`write_divergence_waves`] for a run in `chunks`, replayed chunk by chunk.
 pub fn write_chunked_divergence_waves(
     image: &MemoryImage,
@@ -781,18 +821,29 @@ pub fn write_chunked_divergence_waves(
     cycle: u64,
     opts: &WaveOptions,
 ) -> Result<Vec<PathBuf>, LockstepError> {
+    let mut ls = Lockstep::new(image, cfg, setup)?;
+    replay_waves(&mut ls, chunks, cycle, opts)
+}
+
+/// Replays `ls` (fresh from reset) over `chunks` and writes VCDs of both engines for the
+/// cycles `max(0, cycle − window) ..= cycle + 1`. Returns the paths.
+pub fn replay_waves(
+    ls: &mut impl Replay,
+    chunks: &Chunks,
+    cycle: u64,
+    opts: &WaveOptions,
+) -> Result<Vec<PathBuf>, LockstepError> {
     std::fs::create_dir_all(&opts.dir)
         .map_err(|e| LockstepError::Vcd(format!("{}: {e}", opts.dir.display())))?;
     let mp = opts.dir.join(format!("{}.model.vcd", opts.name));
     let rp = opts.dir.join(format!("{}.rtl.vcd", opts.name));
-    let mut ls = Lockstep::new(image, cfg, setup)?;
     let (start, end) = (cycle.saturating_sub(opts.window), cycle + 2);
     let mut tracing = false;
     'chunks: for i in 0..chunks.data.len().max(1) {
         if i > 0 {
-            ls.restart();
+            ls.restart_chunk()?;
         }
-        if !chunks.load(i, ls.memory_mut()) {
+        if !ls.load_chunk(chunks, i) {
             return Err(LockstepError::Input(format!(
                 "chunk {i} does not fit the memory"
             )));
@@ -802,7 +853,7 @@ pub fn write_chunked_divergence_waves(
                 ls.trace_to(&mp, &rp)?;
                 tracing = true;
             }
-            if ls.step(false)?.is_some() {
+            if ls.replay_step()? {
                 // An engine's failure, reproduced: the waves end with it.
                 break 'chunks;
             }

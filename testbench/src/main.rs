@@ -21,6 +21,8 @@ cli::commands! {
     Stiff => stiff,
     WaveDiff => wave_diff,
     Merge => merge,
+    Synth => synth,
+    Studio => studio,
 }
 
 fn main() -> std::process::ExitCode {

@@ -495,34 +495,100 @@ pub fn z_op() -> impl Strategy<Value = Op> {
         })
 }
 
-/// A Z-buffer-heavy program: [`z_context`]s, FB data of small coordinates (-1..9 in each
-/// half-word) and a body of [`z_op`]s after a `dwait` (the contexts are loaded first).
-pub fn z_program(ops: std::ops::Range<usize>) -> impl Strategy<Value = RandProgram> {
-    let blocks = || {
-        (
-            z_role(0),
-            z_role(1),
-            z_role(2),
-            z_role(3),
-            z_role(4),
-            z_role(5),
-            z_role(6),
-            z_role(7),
-            1..=MAX_CONTEXTS,
-        )
-            .prop_map(|(a, b, c, d, e, f, g, h, n)| {
-                let mut v = vec![a, b, c, d, e, f, g, h];
-                v.truncate(n);
-                v
+/// Row context `k` of a depth-ladder program: x and y (k = 0, 1) the same constant on every
+/// row, z (k = 2) rising row by row by `step` (0 gives ties on every row), ZSTOR (k = 4) on
+/// both ports, on port 1, or on ports alternating row by row; the other indices as
+/// [`z_role`].
+fn ladder_role(k: u8) -> BoxedStrategy<[Context; 8]> {
+    let konst = |rd: u8, v: i16| Context::db(RcOp::Bypsb, rd, OperandB::Imm(v));
+    match k {
+        0 | 1 => (0i16..8).prop_map(move |v| [konst(10 + k, v); 8]).boxed(),
+        2 => (1i16..8, prop_oneof![1 => Just(0i16), 4 => 1i16..3])
+            .prop_map(move |(base, step)| {
+                std::array::from_fn(|row| konst(12, base + step * row as i16))
             })
-    };
+            .boxed(),
+        // Both ports, port 1 alone, or ports alternating row by row (forwarding across them).
+        4 => prop_oneof![
+            Just([0xffu8; 2]),
+            Just([0x02; 2]),
+            Just([0x01, 0x02]),
+            Just([0x02, 0x01])
+        ]
+        .prop_map(|m| std::array::from_fn(|row| Context::zstor(10, m[row % 2])))
+        .boxed(),
+        _ => z_role(k).boxed(),
+    }
+}
+
+/// A depth ladder, `n` times: clear the Z-buffer, set x, y and z on every row, then ZSTOR row
+/// after row in consecutive cycles (mostly in the order z rises: a write per row, each on
+/// the pixel the cycle before wrote, which the RTL must forward; else falling: rejects).
+fn ladder_op() -> impl Strategy<Value = Op> {
+    (1u8..3, any::<u16>(), prop::bool::weighted(0.8)).prop_map(|(n, colour, rising)| {
+        let all = |ctx| Op::Cbcast {
+            lines: Lines {
+                rc: RowCol::Row,
+                only: None,
+            },
+            ctx,
+        };
+        let mut body = vec![
+            Op::Zclr {
+                colour: colour & 0x7fff,
+            },
+            all(0),
+            all(1),
+            all(2),
+        ];
+        body.extend((0..8u8).map(|l| Op::Cbcast {
+            lines: Lines {
+                rc: RowCol::Row,
+                only: Some(if rising { l } else { 7 - l }),
+            },
+            ctx: 4,
+        }));
+        Op::Loop { n, body }
+    })
+}
+
+/// The 8 context blocks of a Z-buffer-heavy program (`role` gives each index's contexts),
+/// the first `n` of them kept (at least `min`).
+fn z_blocks(
+    role: fn(u8) -> BoxedStrategy<[Context; 8]>,
+    min: usize,
+) -> impl Strategy<Value = Vec<[Context; 8]>> {
     (
-        prop::collection::vec(z_op(), ops),
-        blocks(),
-        blocks(),
+        (role(0), role(1), role(2), role(3)),
+        (role(4), role(5), role(6), role(7)),
+        min..=MAX_CONTEXTS,
+    )
+        .prop_map(|((a, b, c, d), (e, f, g, h), n)| {
+            let mut v = vec![a, b, c, d, e, f, g, h];
+            v.truncate(n);
+            v
+        })
+}
+
+/// A Z-buffer-heavy program: [`z_context`]s, FB data of small coordinates (-1..9 in each
+/// half-word) and a body of [`z_op`]s after a `dwait` (the contexts are loaded first). One in
+/// two is a depth-ladder program: ladder row contexts and one body operation in three a
+/// [`ladder_op`] (the campaign's source of Z writes and forwarding hits).
+pub fn z_program(ops: std::ops::Range<usize>) -> impl Strategy<Value = RandProgram> {
+    let plain = (
+        prop::collection::vec(z_op(), ops.clone()),
+        z_blocks(|k| z_role(k).boxed(), 1),
+    );
+    let ladder = (
+        prop::collection::vec(prop_oneof![2 => z_op(), 1 => ladder_op()], ops),
+        z_blocks(ladder_role, 5),
+    );
+    (
+        prop_oneof![1 => plain, 1 => ladder],
+        z_blocks(|k| z_role(k).boxed(), 1),
         any::<u64>(),
     )
-        .prop_map(|(mut body, row, col, seed)| {
+        .prop_map(|((mut body, row), col, seed)| {
             body.insert(0, Op::Dwait);
             let small = |h: u32| ((h % 11) as i32 - 1) as u32 & 0xffff;
             let data = data_words(seed)
@@ -817,7 +883,10 @@ impl RandProgram {
 // Campaigns
 // ------------------------------------------------------------------------------------------
 
-use crate::lockstep::{write_divergence_waves, Divergence, Lockstep, RtlSetup, WaveOptions};
+use crate::lockstep::{
+    write_divergence_waves, Chunks, Divergence, Lockstep, RtlSetup, WaveOptions,
+};
+use crate::system_lockstep::{write_system_divergence_waves, SystemLockstep, SystemSetup};
 use proptest::test_runner::{Config as PtConfig, RngAlgorithm, TestError, TestRng, TestRunner};
 use std::cell::Cell;
 use std::path::{Path, PathBuf};
@@ -867,6 +936,74 @@ pub fn check(
     Ok((r.cycles, obs.finish(&r)))
 }
 
+/// [`check`] under the system lockstep: the model's machine against the all-RTL system
+/// (the RTL TinyRISC cross-checked too).
+pub fn check_system(
+    prog: &RandProgram,
+    max_cycles: u64,
+    setup: Option<&SystemSetup>,
+) -> Result<(u64, Coverage), CaseFailure> {
+    let err = |e: String| CaseFailure::Error(e);
+    let image = prog.image().map_err(|e| err(format!("assembler: {e}")))?;
+    let mut ls =
+        SystemLockstep::with_setup(&image, &config(), setup).map_err(|e| err(e.to_string()))?;
+    let mut obs = Observer::new();
+    while !ls.halted() && ls.cycle() < max_cycles {
+        obs.before(ls.model().module());
+        let div = ls.step(true).map_err(|e| err(e.to_string()))?;
+        obs.after(ls.model().module());
+        if let Some(d) = div {
+            return Err(CaseFailure::Diverged(Box::new(d)));
+        }
+    }
+    let r = ls.report(max_cycles);
+    Ok((r.cycles, obs.finish(&r)))
+}
+
+/// Where a campaign's cases run.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Engines {
+    /// The module lockstep (the model's TinyRISC drives both modules).
+    #[default]
+    Module,
+    /// The system lockstep (model machine against the all-RTL system), every case.
+    System,
+    /// Every Nth case (N - 1, 2N - 1, …) on the system, the others on the module.
+    SystemEvery(usize),
+}
+
+impl Engines {
+    /// Case `i` (from 0) runs on the system.
+    fn system(self, i: usize) -> bool {
+        match self {
+            Engines::Module => false,
+            Engines::System => true,
+            Engines::SystemEvery(n) => n > 0 && i % n == n - 1,
+        }
+    }
+}
+
+/// What a campaign runs on the RTL after reset: on the module (`module`) and on the
+/// system (`system`) lockstep's cases.
+#[derive(Clone, Copy, Default)]
+pub struct Setups<'a> {
+    pub module: Option<&'a RtlSetup>,
+    pub system: Option<&'a SystemSetup>,
+}
+
+/// One case on the module (`system` false) or the system lockstep.
+fn check_on(
+    system: bool,
+    prog: &RandProgram,
+    max_cycles: u64,
+    setups: Setups,
+) -> Result<(u64, Coverage), CaseFailure> {
+    match system {
+        true => check_system(prog, max_cycles, setups.system),
+        false => check(prog, max_cycles, setups.module),
+    }
+}
+
 /// Which programs a campaign generates.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Focus {
@@ -904,6 +1041,8 @@ pub struct CampaignOptions {
     /// Check only the cases (numbered from 0) `i` with `i % count == index` of (index,
     /// count); the others are drawn, so each case is the same program as unsharded.
     pub shard: Option<(usize, usize)>,
+    /// Which lockstep the cases run under.
+    pub engines: Engines,
 }
 
 impl Default for CampaignOptions {
@@ -918,6 +1057,7 @@ impl Default for CampaignOptions {
             max_shrink_iters: 256,
             focus: Focus::Mixed,
             shard: None,
+            engines: Engines::Module,
         }
     }
 }
@@ -955,6 +1095,21 @@ pub fn campaign(
     progress: &dyn Fn(u64, u64),
     should_stop: &dyn Fn() -> bool,
 ) -> Campaign {
+    let setups = Setups {
+        module: setup,
+        system: None,
+    };
+    campaign_with(opts, setups, progress, should_stop)
+}
+
+/// [`campaign`] with a setup for each lockstep's RTL.
+pub fn campaign_with(
+    opts: &CampaignOptions,
+    setups: Setups,
+    progress: &dyn Fn(u64, u64),
+    should_stop: &dyn Fn() -> bool,
+) -> Campaign {
+    let setup = setups.module;
     let mut seed = [0u8; 32];
     seed[..8].copy_from_slice(&opts.seed.to_le_bytes());
     let cfg = PtConfig {
@@ -968,6 +1123,8 @@ pub fn campaign(
     let coverage = Cell::new(Coverage::default());
     let max_cycles = opts.max_cycles;
     let case = Cell::new(0usize);
+    // The engine of the first failing case, kept while proptest shrinks it.
+    let failing_on: Cell<Option<bool>> = Cell::new(None);
     let result = runner.run(&focused_program(opts.focus, opts.ops.clone()), |p| {
         case.set(case.get() + 1);
         if opts
@@ -980,7 +1137,13 @@ pub fn campaign(
             stopped.set(true);
             return Ok(());
         }
-        let r = check(&p, max_cycles, setup);
+        let system = failing_on
+            .get()
+            .unwrap_or_else(|| opts.engines.system(case.get() - 1));
+        let r = check_on(system, &p, max_cycles, setups);
+        if r.is_err() && failing_on.get().is_none() {
+            failing_on.set(Some(system));
+        }
         programs.set(programs.get() + 1);
         if let Ok((c, cov)) = &r {
             cycles.set(cycles.get() + c);
@@ -1005,7 +1168,8 @@ pub fn campaign(
             let name = format!("fuzz-equiv-seed{}", opts.seed);
             let file = prog.write(&opts.out, &name).ok();
             let mut divergence = None;
-            let report = match check(&prog, max_cycles, setup) {
+            let system = failing_on.get().unwrap_or(false);
+            let report = match check_on(system, &prog, max_cycles, setups) {
                 Err(CaseFailure::Diverged(mut d)) => {
                     let w = WaveOptions {
                         dir: opts.out.clone(),
@@ -1013,7 +1177,19 @@ pub fn campaign(
                         window: 64,
                     };
                     if let Ok(img) = prog.image() {
-                        match write_divergence_waves(&img, &config(), setup, d.cycle, &w) {
+                        let cfg = config();
+                        let waves = match system {
+                            true => write_system_divergence_waves(
+                                &img,
+                                &cfg,
+                                setups.system,
+                                &Chunks::default(),
+                                d.cycle,
+                                &w,
+                            ),
+                            false => write_divergence_waves(&img, &cfg, setup, d.cycle, &w),
+                        };
+                        match waves {
                             Ok(p) => d.waves = p,
                             Err(e) => return failed(out, format!("{d}waves: {e}"), prog, file),
                         }

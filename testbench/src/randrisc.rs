@@ -1,5 +1,6 @@
 //! Random TinyRISC sequences for the system lockstep (the RTL TinyRISC against the model's):
-//! ALU ops in R and I form on chains of registers (every read-after-write distance),
+//! ALU ops in R and I form on chains of registers (every read-after-write distance; now and
+//! then writing r0, which must stay 0),
 //! branches taken and not, `jal`/`jr` calls, `lw` and its immediate use (load-use), and
 //! `sw`/`lw` beside DMA transfers (the same-word DMA/sw write order of §4.6). They only
 //! touch the body's result registers and the scratch area, so every program still halts.
@@ -63,6 +64,11 @@ fn reg() -> impl Strategy<Value = u8> {
     prop_oneof![6u8..13, Just(15u8)]
 }
 
+/// Where an ALU op writes: a result register, now and then r0 (the write is dropped).
+fn dest() -> impl Strategy<Value = u8> {
+    prop_oneof![8 => reg(), 1 => Just(0u8)]
+}
+
 /// Registers they may read: results, and the fixed bases and counters.
 fn src() -> impl Strategy<Value = u8> {
     0u8..16
@@ -95,8 +101,8 @@ fn branch() -> impl Strategy<Value = Opc> {
 /// A TinyRISC sequence.
 pub fn risc_op() -> impl Strategy<Value = RiscOp> {
     prop_oneof![
-        6 => (alu_r(), reg(), src(), src()).prop_map(|(op, rd, rs, rt)| RiscOp::Alu { op, rd, rs, rt }),
-        4 => (alu_i(), reg(), src(), any::<u16>()).prop_map(|(op, rt, rs, imm)| {
+        6 => (alu_r(), dest(), src(), src()).prop_map(|(op, rd, rs, rt)| RiscOp::Alu { op, rd, rs, rt }),
+        4 => (alu_i(), dest(), src(), any::<u16>()).prop_map(|(op, rt, rs, imm)| {
             let imm = if op.imm_is_shamt() { imm % 32 } else { imm };
             RiscOp::AluI { op, rt, rs, imm }
         }),

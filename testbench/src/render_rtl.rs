@@ -18,7 +18,7 @@ use kernels::engine::{
 use kernels::KernelError;
 use model::image::MemoryImage;
 use model::isa::{Context, Instr, RcOp};
-use model::sim::state::{CellState, Command};
+use model::sim::state::{CellState, Command, Status, ZCycle};
 use model::sim::{
     Config, Machine, Memory, ModuleStats, RiscCounters, RiscError, RunReport, TinyRisc,
 };
@@ -85,6 +85,16 @@ impl RtlDriver {
         &self.rtl
     }
 
+    /// What `--engine both` compares at the end of a kernel run.
+    pub fn end_state(&self) -> EndState<'_> {
+        EndState {
+            pc: self.drv.risc.pc,
+            regs: *self.drv.risc.regs(),
+            memory: &self.drv.mem,
+            module: self.rtl.design(),
+        }
+    }
+
     /// The RTL module, e.g. for a test to arm a fault before the run.
     pub fn rtl_mut(&mut self) -> &mut RtlModule {
         &mut self.rtl
@@ -133,7 +143,7 @@ impl RtlDriver {
     fn cycle_once(&mut self) -> Result<(), String> {
         let cycle = self.drv.cycle();
         // The cells as they start the cycle (the TinyRISC's issue does not touch them).
-        count_cells(&self.rtl.cells(), &mut self.stats);
+        let cells = self.rtl.cells();
         let beat = self.drv.step(&mut self.rtl).map_err(|f| match f {
             Fault::Risc(e) => risc_error(e, cycle),
             Fault::Module(e) => rtl_err(e),
@@ -144,9 +154,15 @@ impl RtlDriver {
                 self.drv.mem.len()
             ),
         })?;
-        count_command(&beat.cmd, &mut self.stats);
-        self.stats.dma.busy_cycles += beat.status.dma_busy as u64;
-        count_z(&self.rtl, &self.cfg, &mut self.stats);
+        let z = self.rtl.zcycle();
+        count_cycle(
+            &mut self.stats,
+            &cells,
+            &beat.cmd,
+            &beat.status,
+            &z,
+            &self.cfg,
+        );
         self.stats.cycles = self.drv.cycle();
         Ok(())
     }
@@ -192,6 +208,22 @@ fn rtl_err(e: RtlError) -> String {
 
 fn risc_error(e: RiscError, cycle: u64) -> String {
     format!("cycle {cycle}: {e:?}")
+}
+
+/// The model's module counters for one RTL cycle: the cells as they started it, its command
+/// and status, what its Z-buffer did (shared by the module-only and the all-RTL engines).
+pub(crate) fn count_cycle(
+    s: &mut ModuleStats,
+    cells: &[CellState; 64],
+    cmd: &Command,
+    status: &Status,
+    z: &ZCycle,
+    cfg: &Config,
+) {
+    count_cells(cells, s);
+    count_command(cmd, s);
+    s.dma.busy_cycles += status.dma_busy as u64;
+    count_z(z, cfg, s);
 }
 
 /// Classify every cell by the context it executes this cycle, as the model counts.
@@ -249,8 +281,7 @@ fn count_command(cmd: &Command, s: &mut ModuleStats) {
 }
 
 /// Requests latched this cycle are committed (or not) at its end.
-fn count_z(rtl: &RtlModule, cfg: &Config, s: &mut ModuleStats) {
-    let z = rtl.zcycle();
+fn count_z(z: &ZCycle, cfg: &Config, s: &mut ModuleStats) {
     for p in 0..2 {
         if let Some(r) = z.req[p] {
             s.z.requests[p] += 1;
@@ -305,29 +336,38 @@ impl RtlEngine {
             self.d.restart();
         }
         self.started = true;
-        let base = self.data_base;
-        let mem = self.d.memory_mut();
-        for (i, w) in data.iter().enumerate() {
-            if !mem.set(base + i as u32, *w) {
-                return Err(KernelError::Unsupported(format!(
-                    "chunk of {} words at {base:#x} does not fit the memory ({} words)",
-                    data.len(),
-                    mem.len()
-                )));
-            }
-        }
+        load_chunk(self.d.memory_mut(), self.data_base, data)?;
         let end = self.d.run_to(max_cycles, &mut |c| poll("rtl", c));
-        let cycles = self.d.cycles();
-        let r = match end {
-            Ok(RunEnd::Halted) => return Ok(cycles),
-            Ok(RunEnd::CycleLimit) => KernelError::CycleLimit(cycles),
-            Ok(RunEnd::Interrupted) => KernelError::Interrupted(cycles),
-            Err(e) => KernelError::Engine(e),
-        };
-        // Leave a valid, closed VCD behind on every exit path.
-        let _ = self.d.finish();
-        Err(r)
+        chunk_result(end, self.d.cycles()).inspect_err(|_| {
+            // Leave a valid, closed VCD behind on every exit path.
+            let _ = self.d.finish();
+        })
     }
+}
+
+/// Writes a chunk's data words at `base` (both RTL engines), or says they do not fit.
+pub(crate) fn load_chunk(mem: &mut Memory, base: u32, data: &[u32]) -> Result<(), KernelError> {
+    let fits = (0u32..)
+        .zip(data)
+        .all(|(k, w)| base.checked_add(k).is_some_and(|a| mem.set(a, *w)));
+    if fits {
+        return Ok(());
+    }
+    Err(KernelError::Unsupported(format!(
+        "chunk of {} words at {base:#x} does not fit the memory ({} words)",
+        data.len(),
+        mem.len()
+    )))
+}
+
+/// How a chunk's RTL run ended, as the engines report it: its cycles if it halted.
+pub(crate) fn chunk_result(end: Result<RunEnd, String>, cycles: u64) -> Result<u64, KernelError> {
+    Err(match end {
+        Ok(RunEnd::Halted) => return Ok(cycles),
+        Ok(RunEnd::CycleLimit) => KernelError::CycleLimit(cycles),
+        Ok(RunEnd::Interrupted) => KernelError::Interrupted(cycles),
+        Err(e) => KernelError::Engine(e),
+    })
 }
 
 impl KernelEngine for RtlEngine {
@@ -347,19 +387,59 @@ impl KernelEngine for RtlEngine {
     }
 }
 
+/// The state `--engine both` compares at the end of a kernel run: the TinyRISC's pc and
+/// registers, the memory, and the module (its context memory and frame buffer).
+pub struct EndState<'a> {
+    pub pc: u32,
+    pub regs: [u32; 16],
+    pub memory: &'a Memory,
+    pub module: &'a hdl::reconfigurable_module::ReconfigurableModule,
+}
+
+/// An RTL engine `--engine both` runs beside the model: the module under the model's
+/// TinyRISC ([`RtlEngine`]) or the all-RTL system ([`crate::render_system::SystemEngine`]).
+pub trait RtlSide: KernelEngine + Sized {
+    fn new(setup: &EngineSetup) -> Result<Self, KernelError>;
+    /// [`KernelEngine::run_chunk`] stopping at `max_cycles` cycles in total.
+    fn run_chunk_to(
+        &mut self,
+        data: &[u32],
+        max_cycles: u64,
+        poll: &mut Poll,
+    ) -> Result<u64, KernelError>;
+    fn end_state(&self) -> EndState<'_>;
+}
+
+impl RtlSide for RtlEngine {
+    fn new(setup: &EngineSetup) -> Result<Self, KernelError> {
+        RtlEngine::new(setup)
+    }
+    fn run_chunk_to(
+        &mut self,
+        data: &[u32],
+        max_cycles: u64,
+        poll: &mut Poll,
+    ) -> Result<u64, KernelError> {
+        RtlEngine::run_chunk_to(self, data, max_cycles, poll)
+    }
+    fn end_state(&self) -> EndState<'_> {
+        self.d.end_state()
+    }
+}
+
 /// The model and the RTL on the same chunks; fails unless every chunk ends in both at the
 /// same cycle with the same end state ([`compare_end_state`]) and the Z-buffers' depths and
 /// colours are identical. The RTL runs at most one cycle more than the model took, so a
 /// hanging RTL is reported, not waited for. The result is the model's (with its counters).
-pub struct BothEngine {
+pub struct BothEngine<R: RtlSide = RtlEngine> {
     model: ModelEngine,
-    rtl: RtlEngine,
+    rtl: R,
     width: u32,
     /// Chunks run (for the messages).
     chunks: usize,
 }
 
-impl BothEngine {
+impl<R: RtlSide> BothEngine<R> {
     /// `model_vcd`/`rtl_vcd` replace `setup.vcd` for each engine.
     pub fn new(
         setup: &EngineSetup,
@@ -374,14 +454,14 @@ impl BothEngine {
         };
         Ok(BothEngine {
             model: ModelEngine::new(&one(model_vcd))?,
-            rtl: RtlEngine::new(&one(rtl_vcd))?,
+            rtl: R::new(&one(rtl_vcd))?,
             width: setup.cfg.z_width,
             chunks: 0,
         })
     }
 
     /// The RTL side (a test arms a fault in its module).
-    pub fn rtl_mut(&mut self) -> &mut RtlEngine {
+    pub fn rtl_mut(&mut self) -> &mut R {
         &mut self.rtl
     }
 
@@ -394,7 +474,7 @@ impl BothEngine {
     }
 }
 
-impl KernelEngine for BothEngine {
+impl<R: RtlSide> KernelEngine for BothEngine<R> {
     fn run_chunk(&mut self, data: &[u32], poll: &mut Poll) -> Result<u64, KernelError> {
         self.chunks += 1;
         let at = self.chunk_note();
@@ -413,7 +493,7 @@ impl KernelEngine for BothEngine {
                 return Err(KernelError::Mismatch(format!(
                     "the RTL did not halt{at}: the model halted after {m} cycles, the RTL \
                      was still running after {c} (pc {:#x})",
-                    self.rtl.driver().risc().pc
+                    self.rtl.end_state().pc
                 )))
             }
             Err(KernelError::Engine(e)) => return Err(KernelError::Engine(format!("RTL: {e}"))),
@@ -424,7 +504,7 @@ impl KernelEngine for BothEngine {
                 "cycle count{at}: model halted after {m} cycles, RTL after {r}"
             )));
         }
-        compare_end_state(self.model.machine(), self.rtl.driver())
+        compare_end_state(self.model.machine(), &self.rtl.end_state())
             .map_err(|e| KernelError::Mismatch(format!("after {m} cycles{at}: {e}")))?;
         Ok(m)
     }
@@ -446,16 +526,16 @@ impl KernelEngine for BothEngine {
 /// The first difference between the model's and the RTL's state at the end of a kernel run,
 /// each engine's own: the TinyRISC's pc and registers, the external memory, the context
 /// memory and the frame buffer, as a message naming it and both values.
-pub fn compare_end_state(m: &Machine, r: &RtlDriver) -> Result<(), String> {
-    let (mr, rr) = (m.risc(), r.risc());
-    if mr.pc != rr.pc {
-        return Err(format!("TinyRISC pc: model {:#x}, RTL {:#x}", mr.pc, rr.pc));
+pub fn compare_end_state(m: &Machine, r: &EndState) -> Result<(), String> {
+    let mr = m.risc();
+    if mr.pc != r.pc {
+        return Err(format!("TinyRISC pc: model {:#x}, RTL {:#x}", mr.pc, r.pc));
     }
-    if let Some(i) = (0..16).find(|&i| mr.regs()[i] != rr.regs()[i]) {
-        let (a, b) = (mr.regs()[i], rr.regs()[i]);
+    if let Some(i) = (0..16).find(|&i| mr.regs()[i] != r.regs[i]) {
+        let (a, b) = (mr.regs()[i], r.regs[i]);
         return Err(format!("TinyRISC register r{i}: model {a:#x}, RTL {b:#x}"));
     }
-    let (mw, rw) = (m.memory().words(), r.memory().words());
+    let (mw, rw) = (m.memory().words(), r.memory.words());
     if let Some(i) = (0..mw.len().max(rw.len())).find(|&i| mw.get(i) != rw.get(i)) {
         let show = |w: Option<&u32>| w.map_or("none".into(), |v| format!("{v:#010x}"));
         return Err(format!(
@@ -464,11 +544,11 @@ pub fn compare_end_state(m: &Machine, r: &RtlDriver) -> Result<(), String> {
             show(rw.get(i))
         ));
     }
-    let (module, rtl) = (m.module(), r.rtl());
+    let (module, rtl) = (m.module(), r.module);
     let cm = module.cm();
     let cm_words = (0..2).flat_map(|b| (0..8).flat_map(move |s| (0..64).map(move |c| (b, s, c))));
     for (block, set, ctx) in cm_words.filter(|k| k.2 < cm.depth()) {
-        let (a, b) = (cm.word(block, set, ctx), rtl.cm_word(block, set, ctx));
+        let (a, b) = (cm.word(block, set, ctx), rtl.cm.peek(block, set, ctx));
         if a != b {
             return Err(format!(
                 "context memory cm[{block}][{set}][{ctx}]: model {a:#010x}, RTL {b:#010x}"
@@ -477,7 +557,7 @@ pub fn compare_end_state(m: &Machine, r: &RtlDriver) -> Result<(), String> {
     }
     for (set, bank) in [(0, 0), (0, 1), (1, 0), (1, 1)] {
         for (e, a) in module.fb().bank(set, bank).iter().enumerate() {
-            let b = rtl.fb_entry(set, bank, e);
+            let b = rtl.fb.peek(set, bank, e);
             if *a != b {
                 return Err(format!(
                     "frame buffer fb[{set}][{bank}][{e}]: model {a:#06x}, RTL {b:#06x}"
@@ -597,17 +677,17 @@ mod tests {
         let mut d = RtlDriver::new(&image, &cfg, None).unwrap();
         assert_eq!(d.run(&mut |_| true).unwrap(), RunEnd::Halted);
         assert_eq!(m.risc().reg(3), 7);
-        assert_eq!(compare_end_state(&m, &d), Ok(()));
+        assert_eq!(compare_end_state(&m, &d.end_state()), Ok(()));
         m.risc_mut().set_reg(5, 9);
         assert_eq!(
-            compare_end_state(&m, &d).unwrap_err(),
+            compare_end_state(&m, &d.end_state()).unwrap_err(),
             "TinyRISC register r5: model 0x9, RTL 0x0"
         );
         m.risc_mut().set_reg(5, 0);
         m.memory_mut().set(0x21, 0xabc);
         d.memory_mut().set(0x30, 1);
         assert_eq!(
-            compare_end_state(&m, &d).unwrap_err(),
+            compare_end_state(&m, &d.end_state()).unwrap_err(),
             "memory word 0x21: model 0x00000abc, RTL 0x00000000"
         );
     }

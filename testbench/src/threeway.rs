@@ -81,6 +81,17 @@ pub const ARCHITECTURAL: [&str; 17] = [
     "uut.zbuf.*.q",
 ];
 
+/// Flip-flops of [`ARCHITECTURAL`] that rust-hdl dumps as enum names (strings, width 0)
+/// where the simulators dump bits: the RC cell's decoded context. They are a function of
+/// the cell's `ctx` register, which is compared, as is everything they select.
+pub const ENUM_VALUED: [&str; 5] = [
+    "uut.array.cells$*.a_src.q",
+    "uut.array.cells$*.b_src.q",
+    "uut.array.cells$*.cond.q",
+    "uut.array.cells$*.kind.q",
+    "uut.array.cells$*.rsel.q",
+];
+
 /// What one rust-hdl run received and how long it took.
 #[derive(Clone, Debug)]
 pub struct Recorded {

@@ -50,6 +50,7 @@ fn bench_runs_every_engine_on_both_frames_and_reports_json() {
                 ("model", "frame"),
                 ("model", "window"),
                 ("rtl", "window"),
+                ("rtl-system", "window"),
                 ("verilator", "window"),
                 ("icarus", "window"),
             ]
@@ -73,6 +74,8 @@ fn bench_runs_every_engine_on_both_frames_and_reports_json() {
         }
         assert!(f["model_over_verilator"].as_f64().unwrap() > 0.0);
         assert!(f["model_over_rtl"].as_f64().unwrap() > 0.0);
+        assert!(f["model_over_rtl_system"].as_f64().unwrap() > 0.0);
+        assert!(f["rtl_over_rtl_system"].as_f64().unwrap() > 0.0);
     }
     let t = &j["targets"];
     assert_eq!(t["model_over_verilator_min"].as_f64(), Some(20.0));

@@ -92,8 +92,33 @@ fn export_verilog_writes_a_top_module() {
         "64",
     ]);
     assert!(r.stdout.contains("lines of Verilog"), "{}", r.stdout);
+    assert!(
+        r.stdout.contains("the system, TinyRISC reset pc 0"),
+        "{}",
+        r.stdout
+    );
     let text = std::fs::read_to_string(&v).unwrap();
     assert!(text.contains("module top"), "no top module");
+    // The whole system by default: the TinyRISC's fetch port, the reset pc in the header.
+    assert!(text.contains("imem_addr"), "no TinyRISC in the system");
+    assert!(text.contains("RESET PC: the TinyRISC starts at pc 0x0"));
+    let m = d.join("module.v");
+    let r = ok(&[
+        "export-verilog",
+        "--module",
+        "-o",
+        s(&m),
+        "--zbuffer",
+        "8x8",
+    ]);
+    assert!(
+        r.stdout.contains("the reconfigurable module"),
+        "{}",
+        r.stdout
+    );
+    let text = std::fs::read_to_string(&m).unwrap();
+    assert!(text.contains("module top") && text.contains("cmd_instr"));
+    assert!(!text.contains("imem_addr"), "--module has no TinyRISC");
     let r = morpho(&["export-verilog", "-o", s(&v), "--fb-depth", "100"]);
     assert_eq!(r.code, 2, "{}", r.stderr);
     assert!(r.stderr.contains("power of two"), "{}", r.stderr);

@@ -5,7 +5,9 @@
 //! kernel never takes the bug's path ([`KERNEL_NEVER_REACHES`]). The model's (model feature
 //! `fault-injection`, `model::sim::fault::ModelFault`): by random programs in lockstep and by
 //! the kernel. Prints the tables of docs/verification.md ("Fault injection"): the program and
-//! the cycle of the first divergence, and its signal. The cases run on two threads.
+//! the cycle of the first divergence, and its signal. The TinyRISC's bugs
+//! (`Fault::RISC`, armed on the all-RTL system): by `fuzz-equiv --focus risc` (the system
+//! lockstep). The cases run on two threads.
 
 use hdl::fault::Fault;
 use kernels::engine::{EngineSetup, KernelEngine};
@@ -16,8 +18,9 @@ use proptest::strategy::{Strategy, ValueTree};
 use proptest::test_runner::{RngAlgorithm, TestRng, TestRunner};
 use std::sync::{Arc, Mutex};
 use testbench::lockstep::{Lockstep, RtlSetup};
-use testbench::randprog::{self, campaign, CampaignOptions, Focus};
+use testbench::randprog::{self, campaign, campaign_with, CampaignOptions, Engines, Focus, Setups};
 use testbench::render_lockstep::LockstepEngine;
+use testbench::system_lockstep::SystemSetup;
 
 /// Programs a campaign may take to catch a bug; the Z focus on the other blocks' bugs.
 const CASES: u32 = 100;
@@ -64,6 +67,52 @@ fn detect(fault: Fault, at: u64, focus: Focus, cases: u32) -> Found {
         d.cycle,
         format!("{}{cell} {}", d.block, d.signal),
     ))
+}
+
+/// A TinyRISC fault armed on the all-RTL system, against `fuzz-equiv --focus risc`.
+fn detect_risc(fault: Fault, cases: u32) -> Found {
+    let out = std::path::Path::new(env!("CARGO_TARGET_TMPDIR")).join("fault-campaign-risc");
+    let setup: SystemSetup = Arc::new(move |sys| sys.inject(fault, 0));
+    let opts = CampaignOptions {
+        cases,
+        seed: 1,
+        out,
+        max_shrink_iters: 0,
+        focus: Focus::Risc,
+        engines: Engines::System,
+        ..CampaignOptions::default()
+    };
+    let setups = Setups {
+        module: None,
+        system: Some(&setup),
+    };
+    let c = campaign_with(&opts, setups, &|_, _| {}, &|| false);
+    let f = c.failure?;
+    let d = f
+        .divergence
+        .unwrap_or_else(|| panic!("{fault:?}: not a divergence:\n{}", f.report));
+    Some((c.programs, d.cycle, format!("{} {}", d.block, d.signal)))
+}
+
+#[test]
+fn every_tinyrisc_fault_is_caught_by_the_system_campaign() {
+    let rows = parallel(&Fault::RISC, |&f| detect_risc(f, CASES));
+    let mut table =
+        String::from("| fault | block | fuzz-equiv --seed 1 --focus risc |\n|---|---|---|\n");
+    let mut missed = vec![];
+    for (f, r) in Fault::RISC.into_iter().zip(rows) {
+        table.push_str(&format!(
+            "| {} | {} | {} |\n",
+            f.description(),
+            f.block(),
+            cell(&r, CASES)
+        ));
+        if r.is_none() {
+            missed.push(f);
+        }
+    }
+    println!("{table}");
+    assert!(missed.is_empty(), "not caught: {missed:?}\n{table}");
 }
 
 fn cell(r: &Found, cases: u32) -> String {

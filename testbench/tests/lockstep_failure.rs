@@ -133,8 +133,9 @@ fn fuzz_equiv_shrinks_and_saves_a_panicking_program() {
 
 #[test]
 fn a_model_run_time_error_in_lockstep_is_reported_with_waves() {
-    // A DMA read outside a 4096-word memory: the model stops with its error, the RTL reads
-    // 0; a clear error with exit 1 and VCDs of both engines (here: bad input).
+    // A DMA read outside a 4096-word memory: the model stops with its error, the RTL module
+    // reads 0; a clear error with exit 1 and VCDs of both engines (here: bad input). The
+    // all-RTL system checks its memory as the model does: the same error, bad input.
     let d = scratch("lockstep-failure-model");
     std::fs::write(
         d.join("far.s"),
@@ -152,7 +153,7 @@ fn a_model_run_time_error_in_lockstep_is_reported_with_waves() {
             "run",
             s(&hex),
             "--engine",
-            "lockstep",
+            "lockstep-module",
             "--mem-words",
             "4096",
         ],
@@ -172,4 +173,14 @@ fn a_model_run_time_error_in_lockstep_is_reported_with_waves() {
         r.stderr
     );
     assert!(d.join("waves/far.rtl.vcd").exists());
+    let run = |engine| {
+        let args = ["run", s(&hex), "--engine", engine, "--mem-words", "4096"];
+        morpho_in(&d, None, &args)
+    };
+    let (m, l) = (run("model"), run("lockstep"));
+    assert_eq!((m.code, l.code), (1, 1), "{}\n{}", m.stderr, l.stderr);
+    assert!(m
+        .stderr
+        .contains("cycle 4, pc 0x3: DMA read at address 0x3000 outside memory"));
+    assert_eq!(l.stderr, m.stderr);
 }

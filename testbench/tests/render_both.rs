@@ -9,7 +9,7 @@ use cli_common::*;
 use hdl::fault::Fault;
 use kernels::engine::{EngineSetup, KernelEngine};
 use kernels::{KernelError, RenderOptions};
-use testbench::render_rtl::BothEngine;
+use testbench::render_rtl::{BothEngine, RtlEngine};
 
 /// The ball at 32×32 on `--engine both` with `fault` armed in the RTL from cycle `at`.
 fn both_with_fault(fault: Fault, at: u64) -> KernelError {
@@ -17,7 +17,7 @@ fn both_with_fault(fault: Fault, at: u64) -> KernelError {
     opts.front.size = Some((32, 32));
     opts.report.compare = false;
     let mut factory = |s: &EngineSetup| -> Result<Box<dyn KernelEngine>, KernelError> {
-        let mut e = BothEngine::new(s, None, None)?;
+        let mut e = BothEngine::<RtlEngine>::new(s, None, None)?;
         e.rtl_mut().driver_mut().rtl_mut().inject(fault, at);
         Ok(Box::new(e))
     };

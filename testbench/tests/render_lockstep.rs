@@ -1,4 +1,6 @@
-//! `morpho render --engine lockstep`: the kernel under per-cycle lockstep gives the model's
+//! `morpho render --engine lockstep` (the model against the all-RTL system; the library's
+//! tests below drive the module lockstep, `--engine lockstep-module`): the kernel under
+//! per-cycle lockstep gives the model's
 //! image and report (both strategies, cell planes, chunks, host setup, the specialised
 //! kernel), and a fault injected into the RTL (hdl feature `fault-injection`) is reported as
 //! a divergence with its VCDs; CI's kernel lockstep campaign (over 10^6 cycles). Cost: about
@@ -41,7 +43,9 @@ fn assert_lockstep_equals_model(test: &str, extra: &[&str]) {
     let (mut mj, _) = ball("model", &mp, extra);
     let (mut lj, err) = ball("lockstep", &lp, extra);
     assert!(
-        err.contains("model and RTL agree in lockstep: every block, every cycle"),
+        err.contains(
+            "model and all-RTL system agree in lockstep: TinyRISC and every block, every cycle"
+        ),
         "{err}"
     );
     assert_eq!(lj["engine"], "lockstep");

@@ -2,7 +2,10 @@
 //! inputs replayed into the exported Verilog under Icarus and under Verilator (`-fno-gate`),
 //! and each simulator's VCD diffed against rust-hdl's own on the architectural signals
 //! (every cell's registers and flags, the DMA and Z-buffer registers, the module's ports).
-//! Needs iverilog/vvp and verilator (scripts/install-tools.sh).
+//! And the whole system (TinyRISC + module): the sample on rust-hdl's `RtlSystem`, the
+//! memory's answers replayed into the exported system under Icarus and Verilator, every
+//! port compared every cycle (`hdl::system_export::replay_system`, what `export-verilog
+//! --check` runs). Needs iverilog/vvp and verilator (scripts/install-tools.sh).
 
 use std::path::Path;
 use testbench::threeway;
@@ -21,6 +24,14 @@ fn options(map: (&str, &str), everything: bool) -> DiffOptions {
     DiffOptions {
         maps: vec![(map.0.into(), map.1.into())],
         signals: globs.iter().map(|g| Glob::new(g).unwrap()).collect(),
+        exclude: if everything {
+            vec![]
+        } else {
+            threeway::ENUM_VALUED
+                .iter()
+                .map(|g| Glob::new(g).unwrap())
+                .collect()
+        },
         common_only: everything,
         ..Default::default()
     }
@@ -97,6 +108,42 @@ fn rust_hdl_icarus_and_verilator_agree_on_the_sample() {
     let n_verilator = check(&vr_wave, &hdl_wave, threeway::VERILATOR_MAP, "Verilator");
     eprintln!("common signals: Icarus {n_icarus}, Verilator {n_verilator}");
     assert_eq!(ic.outputs, vr.outputs);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn rust_hdl_icarus_and_verilator_agree_on_the_whole_system() {
+    use hdl::system_export::{export_system_verilog, replay_system, sample_image, Simulator};
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("three-way-system");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let cfg = hdl::RtlConfig {
+        zbuf_width: 8,
+        zbuf_height: 8,
+        fb_depth: 64,
+        ..Default::default()
+    };
+    let verilog = dir.join("system.v");
+    std::fs::write(&verilog, export_system_verilog(&cfg).unwrap()).unwrap();
+    let image = sample_image().unwrap();
+    let quick: &'static [&'static str] = &threeway::VERILATOR_QUICK_BUILD;
+    let mut cycles = vec![];
+    for (name, sim) in [
+        ("icarus", Simulator::Icarus),
+        ("verilator", Simulator::Verilator(quick)),
+    ] {
+        let d = dir.join(name);
+        std::fs::create_dir_all(&d).unwrap();
+        let r = replay_system(&verilog, &cfg, &image, 1 << 12, 100_000, sim, &d)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+        eprintln!(
+            "{name}: {} cycles, build {:?}, run {:?}",
+            r.cycles, r.build_time, r.run_time
+        );
+        cycles.push(r.cycles);
+    }
+    assert_eq!(cycles[0], cycles[1]);
+    assert!(cycles[0] > 100, "the sample runs {} cycles", cycles[0]);
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -1,15 +1,17 @@
-//! `morpho wave-diff` on real runs: the model's and the RTL's VCDs of one program diff clean
-//! on every architectural signal, and a changed value is reported at its signal and time.
+//! `morpho wave-diff` on real runs: the model's and the all-RTL system's VCDs of one program
+//! diff clean on every architectural signal, the TinyRISC's included, with no exclusion;
+//! the RTL module's (`--engine rtl-module`, no TinyRISC of its own) with the TinyRISC
+//! excluded; a changed value is reported at its signal and time.
 
 mod cli_common;
 use cli_common::*;
 
-/// Assembles the sample kernel and runs it on both engines with a small Z-buffer (the RTL
-/// runs ~2 k cycles/s); returns (model VCD, RTL VCD).
-fn sample_runs(d: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
+/// Assembles the sample kernel and runs it on the model and `rtl` with a small Z-buffer (the
+/// RTL runs ~2 k cycles/s); returns (model VCD, RTL VCD).
+fn sample_runs(d: &std::path::Path, rtl: &str) -> (std::path::PathBuf, std::path::PathBuf) {
     let hex = sample_image(d);
-    let (m, r) = (d.join("model.vcd"), d.join("rtl.vcd"));
-    for (engine, vcd) in [("model", &m), ("rtl", &r)] {
+    let (m, r) = (d.join("model.vcd"), d.join(format!("{rtl}.vcd")));
+    for (engine, vcd) in [("model", &m), (rtl, &r)] {
         ok(&[
             "run",
             s(&hex),
@@ -37,8 +39,19 @@ fn id_of(text: &str, scope: &str, name: &str) -> String {
 #[test]
 fn model_and_rtl_waves_of_the_sample_diff_clean() {
     let d = scratch("wave-sample");
-    let (m, r) = sample_runs(&d);
-    // The RTL has no TinyRISC: everything else is shared (§6).
+    // The all-RTL system: every signal, the TinyRISC's included, no exclusion.
+    let (m, r) = sample_runs(&d, "rtl");
+    let out = ok(&["wave-diff", s(&m), s(&r)]);
+    let risc = 1 + 16;
+    let all = risc + 1 + 4 + 64 * 25 + 4 + 18 + 6;
+    assert!(
+        out.stdout.contains(&format!("{all} equal, 0 differ")),
+        "{}",
+        out.stdout
+    );
+    assert!(!out.stdout.contains("only in"), "{}", out.stdout);
+    // The RTL module has no TinyRISC: everything else is shared (§6).
+    let (m, r) = sample_runs(&d, "rtl-module");
     let out = ok(&["wave-diff", s(&m), s(&r), "--exclude", "morpho.risc.*"]);
     let all = 1 + 4 + 64 * 25 + 4 + 18 + 6;
     assert!(

@@ -62,9 +62,9 @@ fn run(seed: u64, origin: &str) {
     // About half of what the two campaigns measured (docs/verification.md), so another
     // commit's seed passes too.
     let minimums = [
-        ("Z writes", v.z_writes, 250),
-        ("same-pixel pairs", v.z_same_pixel, 500),
-        ("forwarding hits", v.z_forward_hits, 3),
+        ("Z writes", v.z_writes, 2_000),
+        ("same-pixel pairs", v.z_same_pixel, 1_000),
+        ("forwarding hits", v.z_forward_hits, 1_000),
         ("ties", v.z_ties, 1_000),
         ("FB-interlock stalls", v.fb_interlock_stalls, 1_500),
         ("zclr", v.z_clears, 400),

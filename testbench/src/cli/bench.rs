@@ -47,7 +47,7 @@ pub struct Args {
 
     /// Engines to run
     #[arg(long, value_enum, value_delimiter = ',',
-          default_values_t = [EngineKind::Model, EngineKind::Rtl, EngineKind::Verilator, EngineKind::Icarus])]
+          default_values_t = [EngineKind::Model, EngineKind::Rtl, EngineKind::RtlSystem, EngineKind::Verilator, EngineKind::Icarus])]
     engines: Vec<EngineKind>,
 
     /// Repeat the model (and the reference renderer) for at least this long, best run counts

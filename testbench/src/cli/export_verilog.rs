@@ -1,23 +1,31 @@
-//! `morpho export-verilog`: the ReconfigurableModule as Verilog, optionally checked by
-//! Yosys, Verilator and Icarus.
+//! `morpho export-verilog`: the whole MorphoSys (TinyRISC + reconfigurable module) or, with
+//! --module, the reconfigurable module alone as Verilog, optionally checked by Yosys,
+//! Verilator and Icarus and, for the system, replayed against rust-hdl.
 
 use super::{run::parse_size, write_output, CliError};
+use hdl::system_export::{self, Simulator};
 use hdl::{export_and_check, export_verilog, ExportError, RtlConfig};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Export the RTL as Verilog, optionally checked by Yosys, Verilator and Icarus.
 ///
-/// The reconfigurable module (RC array, context memory, frame buffer, DMA, Z-buffer) as one
-/// Verilog file with top module `top`.
+/// The whole MorphoSys (TinyRISC, RC array, context memory, frame buffer, DMA, Z-buffer;
+/// the external memory on ports: fetch, lw/sw, DMA) as one Verilog file with top module
+/// `top`; the TinyRISC starts at pc 0 after reset (the file's header comment says so).
+/// --module: the reconfigurable module alone, its command bus as ports.
 ///
 /// --check then runs Yosys (`read_verilog -noautowire; hierarchy -check -top top; proc;
 /// check -assert; synth`; fails on latches, undriven or implicit nets; prints cells per
 /// block), `verilator --lint-only -Wall` (only WIDTH and DECLFILENAME, which rust-hdl's
-/// output always triggers, are waived) and an `iverilog -g2005` compile. The tools are the
-/// Debian packages yosys, verilator and iverilog (scripts/install-tools.sh installs them).
+/// output always triggers, are waived; UNOPTFLAT too for the system) and an `iverilog
+/// -g2005` compile; for the system, the sample kernel run on rust-hdl is then replayed
+/// into the Verilog under Icarus and Verilator, every port compared every cycle. The tools
+/// are the Debian packages yosys, verilator and iverilog (scripts/install-tools.sh
+/// installs them).
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:
   morpho export-verilog -o build/morphosys.v
+  morpho export-verilog --module -o build/module.v
   morpho export-verilog --zbuffer 32x32 --fb-depth 256 --check
   morpho export-verilog --scene scene.tri -o build/scene.v     # Z-buffer = the scene's viewport
   morpho export-verilog --scene builtin:cube --size 48x32 --check")]
@@ -45,7 +53,12 @@ pub struct Args {
     #[arg(long, value_name = "N")]
     fb_depth: Option<usize>,
 
-    /// Run Yosys, Verilator lint and Icarus on the export
+    /// The reconfigurable module alone (no TinyRISC; the command bus as ports)
+    #[arg(long)]
+    module: bool,
+
+    /// Run Yosys, Verilator lint and Icarus on the export (and, for the system, replay the
+    /// sample kernel under Icarus and Verilator against rust-hdl)
     #[arg(long)]
     check: bool,
 }
@@ -77,14 +90,30 @@ pub fn run(args: Args) -> Result<(), CliError> {
         ));
     }
     if args.check {
-        let report = export_and_check(&args.output, &cfg).map_err(tool)?;
-        write_output(None, report.summary().as_bytes())
+        let report = match args.module {
+            true => export_and_check(&args.output, &cfg),
+            false => system_export::export_system_and_check(&args.output, &cfg),
+        }
+        .map_err(tool)?;
+        write_output(None, report.summary().as_bytes())?;
+        if !args.module {
+            replay(&args.output, &cfg).map_err(tool)?;
+        }
+        Ok(())
     } else {
-        let v = export_verilog(&cfg).map_err(tool)?;
+        let v = match args.module {
+            true => export_verilog(&cfg),
+            false => system_export::export_system_verilog(&cfg),
+        }
+        .map_err(tool)?;
         write_output(Some(&args.output), v.as_bytes())?;
         let lines = v.lines().count();
+        let what = match args.module {
+            true => "the reconfigurable module",
+            false => "the system, TinyRISC reset pc 0",
+        };
         let msg = format!(
-            "{}: {} bytes, {} lines of Verilog (Z-buffer {}x{}, FB depth {})\n",
+            "{}: {} bytes, {} lines of Verilog ({what}; Z-buffer {}x{}, FB depth {})\n",
             args.output.display(),
             v.len(),
             lines,
@@ -94,6 +123,34 @@ pub fn run(args: Args) -> Result<(), CliError> {
         );
         super::write_summary(super::is_stdout(&args.output), &msg)
     }
+}
+
+/// The sample kernel on rust-hdl, replayed into the system's Verilog at `verilog` under
+/// Icarus and Verilator; prints one line per simulator.
+fn replay(verilog: &Path, cfg: &RtlConfig) -> Result<(), ExportError> {
+    let image = system_export::sample_image().map_err(ExportError::Check)?;
+    let dir = verilog.with_extension("replay");
+    std::fs::create_dir_all(&dir).map_err(|source| ExportError::Write {
+        path: dir.clone(),
+        source,
+    })?;
+    let quick: &'static [&'static str] = &testbench::threeway::VERILATOR_QUICK_BUILD;
+    for (name, sim) in [
+        ("Icarus", Simulator::Icarus),
+        ("Verilator", Simulator::Verilator(quick)),
+    ] {
+        let r = system_export::replay_system(verilog, cfg, &image, 1 << 16, 1 << 20, sim, &dir)?;
+        let line = format!(
+            "replay ({name}): the sample kernel, {} cycles, every port as rust-hdl's \
+             (build {:.1} s, run {:.1} s)\n",
+            r.cycles,
+            r.build_time.as_secs_f64(),
+            r.run_time.as_secs_f64()
+        );
+        write_output(None, line.as_bytes()).map_err(|_| ExportError::Check("stdout".into()))?;
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    Ok(())
 }
 
 #[cfg(test)]

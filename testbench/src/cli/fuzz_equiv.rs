@@ -1,27 +1,35 @@
-//! `morpho fuzz-equiv`: random valid programs (testbench/src/randprog.rs) run in lockstep on
-//! the model and the RTL; the first divergence (an engine's panic or run-time error counts as
+//! `morpho fuzz-equiv`: random valid programs (testbench/src/randprog.rs, randrisc.rs) run in
+//! lockstep on the model and the RTL (the module lockstep, and the system lockstep for
+//! --focus risc and every fourth case of the others); the first divergence (an engine's panic or run-time error counts as
 //! one) is shrunk to a minimal program, written to DIR as `.s` + `.ctx` with VCDs of both
 //! engines, and the command exits 1.
 
 use super::CliError;
 use hdl::harness::RtlModule;
+use hdl::system_harness::RtlSystem;
 use std::path::PathBuf;
 use testbench::lockstep::RtlSetup;
 use testbench::progress::{install_interrupt_handler, interrupted, Progress};
-use testbench::randprog::{campaign, CampaignOptions, Focus};
+use testbench::randprog::{campaign_with, CampaignOptions, Engines, Focus, Setups};
+use testbench::system_lockstep::SystemSetup;
 
 /// Lockstep fuzzing of the RTL against the model with random programs.
 ///
 /// Each case is a random program: contexts with every op, source, shift, predicate and
 /// sleep/wake, and a TinyRISC body of broadcasts in all modes, DMA transfers, FB writes,
-/// read-backs, Z-buffer writes and bounded loops; a third of them (all with --focus
-/// zbuffer) Z-buffer-heavy. Prints the counts and the coverage at the end: Z writes,
+/// read-backs, Z-buffer writes and bounded loops; half of them (all with --focus
+/// zbuffer) Z-buffer-heavy. With --focus risc, TinyRISC sequences among them (ALU ops with
+/// every hazard, branches taken and not, jal/jr, lw/sw around DMA, load-use) run under the
+/// system lockstep, the model's machine against the all-RTL system (TinyRISC pc,
+/// registers, issue and stalls compared every cycle); every fourth case of the other
+/// focuses runs there too (--engines). Prints the counts and the coverage at the end: Z writes,
 /// same-pixel pairs, forwarding hits, ties, FB-interlock stalls, and the context ops and
 /// mux sources never executed.
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:
   morpho fuzz-equiv --cases 1000 --seed 7
   morpho fuzz-equiv --cases 100 --focus zbuffer
+  morpho fuzz-equiv --cases 100 --focus risc
   morpho fuzz-equiv --cases 50 --max-cycles 5000 --out build/fuzz")]
 pub struct Args {
     /// Number of random programs
@@ -37,9 +45,16 @@ pub struct Args {
     #[arg(long, value_name = "C", default_value_t = 20_000)]
     max_cycles: u64,
 
-    /// Which programs: mixed (a third Z-buffer-heavy) or zbuffer (all)
+    /// Which programs: mixed (half Z-buffer-heavy), zbuffer (all) or risc (TinyRISC
+    /// sequences, on the system lockstep)
     #[arg(long, value_enum, default_value = "mixed")]
     focus: FocusArg,
+
+    /// Which lockstep: module (the model's TinyRISC drives both modules), system (the
+    /// model's machine against the all-RTL system) or mixed (every fourth case on the
+    /// system); default: system for --focus risc, else mixed
+    #[arg(long, value_enum)]
+    engines: Option<EnginesArg>,
 
     /// Folder for the minimal failing program and its waves
     #[arg(long, value_name = "DIR", default_value = "waves")]
@@ -65,6 +80,14 @@ pub struct Args {
 enum FocusArg {
     Mixed,
     Zbuffer,
+    Risc,
+}
+
+#[derive(clap::ValueEnum, Clone, Copy, Debug)]
+enum EnginesArg {
+    Module,
+    System,
+    Mixed,
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
@@ -77,6 +100,12 @@ pub fn run(args: Args) -> Result<(), CliError> {
         focus: match args.focus {
             FocusArg::Mixed => Focus::Mixed,
             FocusArg::Zbuffer => Focus::Zbuffer,
+            FocusArg::Risc => Focus::Risc,
+        },
+        engines: match (args.engines, args.focus) {
+            (Some(EnginesArg::Module), _) => Engines::Module,
+            (Some(EnginesArg::System), _) | (None, FocusArg::Risc) => Engines::System,
+            (Some(EnginesArg::Mixed), _) | (None, _) => Engines::SystemEvery(4),
         },
         shard: args.shard.map(|s| s.split()),
         ..CampaignOptions::default()
@@ -85,9 +114,16 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let setup: Option<RtlSetup> = args
         .no_eval_shortcuts
         .then(|| std::sync::Arc::new(|r: &mut RtlModule| r.set_eval_shortcuts(false)) as _);
-    let c = campaign(
+    let system_setup: Option<SystemSetup> = args
+        .no_eval_shortcuts
+        .then(|| std::sync::Arc::new(|r: &mut RtlSystem| r.set_eval_shortcuts(false)) as _);
+    let setups = Setups {
+        module: setup.as_ref(),
+        system: system_setup.as_ref(),
+    };
+    let c = campaign_with(
         &opts,
-        setup.as_ref(),
+        setups,
         &|p, cycles| {
             bar.set_position(p.min(args.cases as u64));
             bar.set_message(format!("{cycles} cycles"));

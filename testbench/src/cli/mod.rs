@@ -16,6 +16,8 @@ pub mod run;
 pub mod scene_opts;
 pub mod stats;
 pub mod stiff;
+pub mod studio;
+pub mod synth;
 pub mod wave_diff;
 
 use std::io::Write as _;

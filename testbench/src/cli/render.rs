@@ -11,25 +11,43 @@ use std::path::{Path, PathBuf};
 use testbench::lockstep::WaveOptions;
 use testbench::progress::{self, Progress};
 use testbench::render_lockstep::LockstepEngine;
-use testbench::render_rtl::{BothEngine, RtlEngine};
+use testbench::render_rtl::{BothEngine, RtlEngine, RtlSide};
+use testbench::render_system::{SystemEngine, SystemLockstepEngine};
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Engine {
     /// The kernel on the behavioural model
     Model,
-    /// The kernel on the RTL (the model's TinyRISC driving hdl's RtlModule; 6–9 k
-    /// cycles/s, measured in docs/performance.md)
+    /// The kernel on the all-RTL system: hdl's TinyRISC driving hdl's reconfigurable module,
+    /// the model takes no part (rates in docs/performance.md)
     Rtl,
-    /// The model and the RTL on the same data; fails unless image, Z-buffer, cycles and end
-    /// state (TinyRISC registers, memory, CM, FB) match; the RTL stops one cycle after the
-    /// model's halt
+    /// The kernel on hdl's reconfigurable module driven by the model's TinyRISC (faster
+    /// than rtl; the TinyRISC is the model's)
+    RtlModule,
+    /// The model and the all-RTL system on the same data; fails unless image, Z-buffer,
+    /// cycles and end state (TinyRISC registers, memory, CM, FB) match; the RTL stops one
+    /// cycle after the model's halt
     Both,
-    /// The model and the RTL in per-cycle lockstep (every block compared every cycle, at RTL
-    /// speed); the first divergence, or an engine's panic or run-time error, stops the
+    /// The model and the all-RTL system in per-cycle lockstep (the TinyRISC's pc,
+    /// registers, issue and stalls and every block of the module compared every cycle, at
+    /// RTL speed); the first divergence, or an engine's panic or run-time error, stops the
     /// render (exit 1) with its report and VCDs of both engines around it in waves/
     Lockstep,
+    /// As lockstep, but the RTL module alone, driven by the model's TinyRISC (faster; the
+    /// TinyRISC is not cross-checked)
+    LockstepModule,
     /// The scene crate's f64 reference renderer only
     Reference,
+}
+
+impl Engine {
+    /// Runs RTL.
+    fn rtl(self) -> bool {
+        !matches!(self, Engine::Model | Engine::Reference)
+    }
+    fn lockstep(self) -> bool {
+        matches!(self, Engine::Lockstep | Engine::LockstepModule)
+    }
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -262,14 +280,14 @@ fn kernel_error(e: KernelError) -> CliError {
 
 /// Options that only some engines take.
 fn check_engine_options(args: &Args) -> Result<(), CliError> {
-    if args.profile && matches!(args.engine, Engine::Rtl | Engine::Both | Engine::Lockstep) {
+    if args.profile && args.engine.rtl() {
         return Err(CliError::Usage(
             "--profile attributes model cycles: use it with --engine model".into(),
         ));
     }
-    if args.vcd.is_some() && args.engine == Engine::Lockstep {
+    if args.vcd.is_some() && args.engine.lockstep() {
         return Err(CliError::Usage(
-            "--vcd is for the model, rtl and both engines; lockstep writes waves/ on a \
+            "--vcd is for the model, rtl, rtl-module and both engines; lockstep writes waves/ on a \
              divergence (see --vcd-window)"
                 .into(),
         ));
@@ -360,7 +378,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             let (m, r) = split_vcd(p);
             vec![m, r]
         }
-        (Some(p), Engine::Model | Engine::Rtl) => vec![p.clone()],
+        (Some(p), Engine::Model | Engine::Rtl | Engine::RtlModule) => vec![p.clone()],
         _ => Vec::new(),
     };
     let waves = divergence_waves(&args);
@@ -368,13 +386,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let bar = Progress::spinner("cycles", "render");
     let engine = args.engine;
     let mut factory = |setup: &kernels::engine::EngineSetup| -> Result<Box<dyn kernels::engine::KernelEngine>, KernelError> {
-        if matches!(engine, Engine::Rtl | Engine::Both | Engine::Lockstep) {
-            bar.set_message("building the RTL module");
+        if engine.rtl() {
+            bar.set_message("building the RTL");
         }
         Ok(match engine {
-            Engine::Rtl => Box::new(RtlEngine::new(setup)?),
-            Engine::Lockstep => Box::new(LockstepEngine::new(setup, None, Some(waves.clone()))?),
-            Engine::Both => Box::new(BothEngine::new(
+            Engine::Rtl => Box::new(<SystemEngine as RtlSide>::new(setup)?),
+            Engine::RtlModule => Box::new(RtlEngine::new(setup)?),
+            Engine::Lockstep => Box::new(SystemLockstepEngine::with_waves(setup, Some(waves.clone()))?),
+            Engine::LockstepModule => Box::new(LockstepEngine::new(setup, None, Some(waves.clone()))?),
+            Engine::Both => Box::new(BothEngine::<SystemEngine>::new(
                 setup,
                 vcds.first().cloned(),
                 vcds.get(1).cloned(),
@@ -516,7 +536,7 @@ fn write_results(
     for w in &out.report.warnings {
         eprintln!("warning: {w}");
     }
-    if matches!(args.engine, Engine::Both | Engine::Lockstep) {
+    if args.engine == Engine::Both || args.engine.lockstep() {
         // Reaching here means the engines agreed.
         let k = out.report.kernel.as_ref().map(|k| k.cycles).unwrap_or(0);
         let msg = if args.engine == Engine::Both {
@@ -524,6 +544,11 @@ fn write_results(
                 "model and RTL agree: identical image, Z-buffer and cycle count ({k} cycles); \
                  the same TinyRISC registers, memory, context memory and frame buffer at the \
                  end of every kernel run"
+            )
+        } else if args.engine == Engine::Lockstep {
+            format!(
+                "model and all-RTL system agree in lockstep: TinyRISC and every block, every \
+                 cycle ({k} cycles)"
             )
         } else {
             format!("model and RTL agree in lockstep: every block, every cycle ({k} cycles)")
@@ -586,8 +611,10 @@ fn render_options(args: &Args, shading: Shading) -> RenderOptions {
         engine: match args.engine {
             Engine::Model => KEngine::Model,
             Engine::Rtl => KEngine::Rtl,
+            Engine::RtlModule => KEngine::RtlModule,
             Engine::Both => KEngine::Both,
             Engine::Lockstep => KEngine::Lockstep,
+            Engine::LockstepModule => KEngine::LockstepModule,
             Engine::Reference => KEngine::Reference,
         },
         front: FrontOptions {

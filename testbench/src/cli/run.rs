@@ -11,13 +11,19 @@ use testbench::progress::{install_interrupt_handler, interrupted, Progress};
 pub enum Engine {
     /// The behavioural model (fast; the executable spec).
     Model,
-    /// The rust-hdl RTL of the reconfigurable module, driven by the model's TinyRISC (slow:
-    /// thousands of cycles per second).
+    /// The all-RTL system: hdl's TinyRISC driving hdl's reconfigurable module, the model
+    /// takes no part (slow: thousands of cycles per second).
     Rtl,
-    /// Model and RTL in lockstep, all architectural state compared after every cycle; the
+    /// hdl's reconfigurable module driven by the model's TinyRISC (faster than rtl).
+    RtlModule,
+    /// The model and the all-RTL system in lockstep: the TinyRISC's pc, registers, issue and
+    /// stalls and all of the module's architectural state compared after every cycle; the
     /// first divergence, or an engine's panic or run-time error, stops the run (exit 1) and
     /// writes VCDs of both engines into waves/.
     Lockstep,
+    /// As lockstep, but the RTL module alone, driven by the model's TinyRISC (faster; the
+    /// TinyRISC is not cross-checked).
+    LockstepModule,
 }
 
 /// Run a memory image (hex or binary, as written by `morpho asm`) on an engine.
@@ -94,10 +100,11 @@ fn run_lockstep(
     keep_going: &mut dyn FnMut(u64) -> bool,
 ) -> Result<model::sim::RunReport, CliError> {
     use testbench::lockstep::{run_lockstep_until, LockstepError, Verdict, WaveOptions};
+    use testbench::system_lockstep::run_system_lockstep_until;
     if args.vcd.is_some() {
         return Err(CliError::Usage(
-            "--vcd is for the model and rtl engines; lockstep writes waves/ on a divergence \
-             (see --vcd-window)"
+            "--vcd is for the model, rtl and rtl-module engines; lockstep writes waves/ on a \
+             divergence (see --vcd-window)"
                 .into(),
         ));
     }
@@ -111,7 +118,11 @@ fn run_lockstep(
         name,
         window: args.vcd_window,
     };
-    match run_lockstep_until(image, cfg, None, Some(&waves), keep_going) {
+    let verdict = match args.engine {
+        Engine::LockstepModule => run_lockstep_until(image, cfg, None, Some(&waves), keep_going),
+        _ => run_system_lockstep_until(image, cfg, Some(&waves), keep_going),
+    };
+    match verdict {
         Ok(Verdict::Agree(r)) => Ok(r),
         Ok(Verdict::Diverged(d)) => Err(CliError::input(format!("{path}: {d}"))),
         Err(LockstepError::Input(e)) => Err(CliError::input(format!("{path}: {e}"))),
@@ -148,14 +159,23 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 }
                 _ => CliError::input(format!("{path}: {e}")),
             })?,
-        Engine::Rtl => testbench::render_rtl::run_image_rtl_until(
+        Engine::Rtl => testbench::render_system::run_image_system_until(
             &image,
             &cfg,
             args.vcd.as_deref(),
             &mut keep_going,
         )
         .map_err(|e| CliError::input(format!("{path}: {e}")))?,
-        Engine::Lockstep => run_lockstep(&args, &image, &cfg, &path, &mut keep_going)?,
+        Engine::RtlModule => testbench::render_rtl::run_image_rtl_until(
+            &image,
+            &cfg,
+            args.vcd.as_deref(),
+            &mut keep_going,
+        )
+        .map_err(|e| CliError::input(format!("{path}: {e}")))?,
+        Engine::Lockstep | Engine::LockstepModule => {
+            run_lockstep(&args, &image, &cfg, &path, &mut keep_going)?
+        }
     };
     bar.finish();
     let text = if args.json {
