@@ -497,8 +497,8 @@ pub fn z_op() -> impl Strategy<Value = Op> {
 
 /// Row context `k` of a depth-ladder program: x and y (k = 0, 1) the same constant on every
 /// row, z (k = 2) rising row by row by `step` (0 gives ties on every row), ZSTOR (k = 4) on
-/// both ports, on port 1, or on ports alternating row by row; the other indices as
-/// [`z_role`].
+/// both ports, on port 1, or on ports alternating row by row, PBRAN and PTARG on one tag
+/// (k = 5, 6); the other indices as [`z_role`].
 fn ladder_role(k: u8) -> BoxedStrategy<[Context; 8]> {
     let konst = |rd: u8, v: i16| Context::db(RcOp::Bypsb, rd, OperandB::Imm(v));
     match k {
@@ -517,13 +517,20 @@ fn ladder_role(k: u8) -> BoxedStrategy<[Context; 8]> {
         ]
         .prop_map(|m| std::array::from_fn(|row| Context::zstor(10, m[row % 2])))
         .boxed(),
+        // Sleep on tag 8 where the condition holds (k = 5), and wake (k = 6): the ladder
+        // ends with both, so cells sleep and wake in every ladder program.
+        5 => (0u32..8)
+            .prop_map(|c| [Context::pbran(Cond::from_code(c).unwrap_or(Cond::Al), 8); 8])
+            .boxed(),
+        6 => Just([Context::ptarg(8); 8]).boxed(),
         _ => z_role(k).boxed(),
     }
 }
 
 /// A depth ladder, `n` times: clear the Z-buffer, set x, y and z on every row, then ZSTOR row
 /// after row in consecutive cycles (mostly in the order z rises: a write per row, each on
-/// the pixel the cycle before wrote, which the RTL must forward; else falling: rejects).
+/// the pixel the cycle before wrote, which the RTL must forward; else falling: rejects),
+/// then sleep the cells whose flags meet a condition and wake them.
 fn ladder_op() -> impl Strategy<Value = Op> {
     (1u8..3, any::<u16>(), prop::bool::weighted(0.8)).prop_map(|(n, colour, rising)| {
         let all = |ctx| Op::Cbcast {
@@ -548,6 +555,7 @@ fn ladder_op() -> impl Strategy<Value = Op> {
             },
             ctx: 4,
         }));
+        body.extend([all(5), all(6)]);
         Op::Loop { n, body }
     })
 }
@@ -581,7 +589,7 @@ pub fn z_program(ops: std::ops::Range<usize>) -> impl Strategy<Value = RandProgr
     );
     let ladder = (
         prop::collection::vec(prop_oneof![2 => z_op(), 1 => ladder_op()], ops),
-        z_blocks(ladder_role, 5),
+        z_blocks(ladder_role, 7),
     );
     (
         prop_oneof![1 => plain, 1 => ladder],

@@ -69,8 +69,8 @@ fn run(seed: u64, origin: &str) {
         ("FB-interlock stalls", v.fb_interlock_stalls, 1_500),
         ("zclr", v.z_clears, 400),
         ("Z depth rejects", v.z_rejects, 1_000),
-        ("PBRAN sleeps", v.slept, 300),
-        ("PTARG wake-ups", v.woken, 15),
+        ("asleep cell-cycles", v.slept, 3_000),
+        ("PTARG wake-ups", v.woken, 3_000),
     ];
     for (what, n, min) in minimums {
         assert!(n >= min, "{line}: {what} {n} < {min}\n{v}");
