@@ -353,6 +353,12 @@ impl RtlModule {
         Ok(())
     }
 
+    /// Like [`RtlModule::trace_to`], into any writer (`morpho studio` keeps it in memory).
+    pub fn trace_into(&mut self, out: Box<dyn std::io::Write>) -> Result<(), RtlError> {
+        self.trace = Some(Wave::without_risc(out)?);
+        Ok(())
+    }
+
     /// Streams rust-hdl's dump of every signal to `path` (large: ~9 KB per cycle).
     pub fn dump_to(&mut self, path: &Path) -> Result<(), RtlError> {
         let w = BufWriter::new(File::create(path)?);

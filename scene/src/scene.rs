@@ -11,7 +11,7 @@
 use crate::builtin::Builtin;
 use crate::camera::{Camera, LookAt, Projection, View};
 use crate::error::{ErrorKind, Result, SceneError};
-use crate::lighting::{Lighting, Shading, ViewLight};
+use crate::lighting::{Lighting, Material, Shading, ViewLight};
 use crate::math::{self, Vec3, FALLBACK_NORMAL};
 use crate::mesh::{
     Aabb, Mesh, MeshSource, NormalAccumulator, NormalWeighting, Triangle, TriangleSource, Viewport,
@@ -892,6 +892,9 @@ pub struct ViewSettings {
     pub lights: Option<Vec<ViewLight>>,
     /// Global ambient (default 0.1).
     pub ambient: Option<f64>,
+    /// The surface constants instead of [`Material::default`] (with any lighting but a
+    /// whole [`RenderSettings::lighting`]'s own).
+    pub material: Option<Material>,
     /// Light back faces as front faces (normals turned to the viewer).
     pub two_sided: bool,
     /// Show a `.tri` window at a `size` of another aspect ratio without stretching it
@@ -945,6 +948,9 @@ impl RenderSettings {
         };
         if let Some(a) = v.ambient {
             lighting.global_ambient = [a; 3];
+        }
+        if let (Some(m), None) = (v.material, &self.lighting) {
+            lighting.material = m;
         }
         lighting.two_sided |= v.two_sided;
         lighting.shading = self.shading;

@@ -4,7 +4,7 @@
 const $ = (id) => document.getElementById(id);
 const S = {
   doc: { width: 64, height: 64, triangles: [] },
-  pending: [], undo: [], redo: [], zoom: 4, sel: null, drag: null,
+  pending: [], undo: [], redo: [], zoom: 4, pan: [0, 0], sel: null, drag: null, panning: null,
   job: null, cellSel: 0, array: null,
 };
 
@@ -41,14 +41,38 @@ function snapshot() {
 function setDoc(d) {
   S.doc = d; S.pending = []; S.sel = null;
   $("doc-w").value = d.width; $("doc-h").value = d.height;
-  draw();
+  fit();
 }
 function newVertex(x, y) {
   return { x, y, z: parseFloat($("depth").value) || 0, n: [0, 0, 1], c: rgb($("color").value) };
 }
+// The view: a fixed-size canvas showing the scene at S.zoom, shifted by S.pan (screen px).
+const VIEW_W = 720, VIEW_H = 540;
+function fit() {
+  const d = S.doc;
+  // The largest power of two (1/16..32) at which the whole scene shows, centred.
+  let z = 32;
+  while (z > 1 / 16 && (d.width * z > VIEW_W - 16 || d.height * z > VIEW_H - 16)) z /= 2;
+  S.zoom = z;
+  S.pan = [Math.round((VIEW_W - d.width * z) / 2), Math.round((VIEW_H - d.height * z) / 2)];
+  draw();
+}
+// Zoom by `f` about the screen point (cx, cy) of the canvas (default its centre).
+function zoomBy(f, cx, cy) {
+  const z = Math.min(32, Math.max(1 / 16, S.zoom * f));
+  if (cx === undefined) { cx = VIEW_W / 2; cy = VIEW_H / 2; }
+  S.pan = [cx - (cx - S.pan[0]) * z / S.zoom, cy - (cy - S.pan[1]) * z / S.zoom];
+  S.zoom = z;
+  draw();
+}
+// Canvas pixel (x, y) of the scene → client coordinates (for scripts and checks).
+function toScreen(x, y) {
+  const r = $("canvas").getBoundingClientRect();
+  return [r.left + S.pan[0] + x * S.zoom, r.top + S.pan[1] + y * S.zoom];
+}
 function point(ev) {
   const r = $("canvas").getBoundingClientRect();
-  let x = (ev.clientX - r.left) / S.zoom, y = (ev.clientY - r.top) / S.zoom;
+  let x = (ev.clientX - r.left - S.pan[0]) / S.zoom, y = (ev.clientY - r.top - S.pan[1]) / S.zoom;
   if ($("snap").checked) { x = Math.round(x); y = Math.round(y); }
   return [x, y];
 }
@@ -69,13 +93,15 @@ function inside(t, x, y) {
 }
 function draw() {
   const cv = $("canvas"), z = S.zoom, d = S.doc;
-  cv.width = d.width * z; cv.height = d.height * z;
+  cv.width = VIEW_W; cv.height = VIEW_H;
   const g = cv.getContext("2d");
-  g.fillStyle = "#000"; g.fillRect(0, 0, cv.width, cv.height);
+  g.fillStyle = "#333"; g.fillRect(0, 0, cv.width, cv.height);
+  g.translate(S.pan[0], S.pan[1]);
+  g.fillStyle = "#000"; g.fillRect(0, 0, d.width * z, d.height * z);
   if (z >= 4) {
     g.strokeStyle = "#1b1b1b"; g.lineWidth = 1; g.beginPath();
-    for (let i = 0; i <= d.width; i++) { g.moveTo(i * z + 0.5, 0); g.lineTo(i * z + 0.5, cv.height); }
-    for (let j = 0; j <= d.height; j++) { g.moveTo(0, j * z + 0.5); g.lineTo(cv.width, j * z + 0.5); }
+    for (let i = 0; i <= d.width; i++) { g.moveTo(i * z + 0.5, 0); g.lineTo(i * z + 0.5, d.height * z); }
+    for (let j = 0; j <= d.height; j++) { g.moveTo(0, j * z + 0.5); g.lineTo(d.width * z, j * z + 0.5); }
     g.stroke();
   }
   // Far first (depth larger = nearer), as the Z-buffer would show them.
@@ -91,22 +117,68 @@ function draw() {
     g.strokeStyle = S.sel && S.sel[0] === i ? "#ff0" : "#888"; g.stroke();
     for (const v of t.v) { g.fillStyle = hex(v.c); g.fillRect(v.x * z - 3, v.y * z - 3, 6, 6); }
   }
+  if (S.sel && S.sel[1] !== null && S.sel[1] !== undefined && d.triangles[S.sel[0]]) {
+    const v = d.triangles[S.sel[0]].v[S.sel[1]];
+    g.strokeStyle = "#ff0"; g.lineWidth = 2; g.strokeRect(v.x * z - 5, v.y * z - 5, 10, 10);
+    g.lineWidth = 1;
+  }
   g.fillStyle = "#0ff";
   for (const v of S.pending) g.fillRect(v.x * z - 3, v.y * z - 3, 6, 6);
   $("tri-count").textContent = d.triangles.length;
   $("pending").textContent = S.pending.length;
+  $("zoom").textContent = (z >= 1 ? z : "1/" + 1 / z) + "×";
   showSelection();
 }
 function avgZ(t) { return (t.v[0].z + t.v[1].z + t.v[2].z) / 3; }
 function showSelection() {
   const el = $("selection");
-  if (!S.sel) { el.textContent = "nothing selected"; return; }
-  const [t, k] = S.sel, tr = S.doc.triangles[t];
+  const tr = S.sel && S.doc.triangles[S.sel[0]];
+  $("vertex").disabled = !tr;
   if (!tr) { S.sel = null; el.textContent = "nothing selected"; return; }
-  el.textContent = "triangle " + t + (k !== undefined && k !== null ? ", vertex " + k : "") + ": " +
+  const [t, k] = S.sel, one = k !== undefined && k !== null;
+  el.textContent = "triangle " + t + (one ? ", vertex " + k : " (all three vertices)") + ": " +
     tr.v.map((v) => "(" + v.x + ", " + v.y + ", z " + v.z + ")").join(" ");
+  // The vertex panel shows the selected vertex (or the triangle's first).
+  const v = tr.v[one ? k : 0];
+  $("v-color").value = hex(v.c); $("v-depth").value = v.z;
+  ["v-nx", "v-ny", "v-nz"].forEach((id, i) => { $(id).value = +v.n[i].toFixed(4); });
+}
+// The vertices the vertex panel edits: the selected one, or the selected triangle's three.
+function targets() {
+  if (!S.sel || !S.doc.triangles[S.sel[0]]) return [];
+  const [t, k] = S.sel, tr = S.doc.triangles[t];
+  return k === null || k === undefined ? tr.v : [tr.v[k]];
+}
+function applyVertex() {
+  const vs = targets();
+  if (!vs.length) return;
+  const n = ["v-nx", "v-ny", "v-nz"].map((id) => parseFloat($(id).value));
+  const z = parseFloat($("v-depth").value);
+  if (n.some((x) => !isFinite(x)) || !isFinite(z)) { status("normal and depth must be numbers", true); return; }
+  snapshot();
+  for (const v of vs) { v.c = rgb($("v-color").value); v.z = z; v.n = n; }
+  draw();
+}
+// The selected triangle's face normal (world coordinates: y up) on the vertices edited.
+function faceNormal() {
+  if (!S.sel || !S.doc.triangles[S.sel[0]]) return;
+  const H = S.doc.height, [a, b, c] = S.doc.triangles[S.sel[0]].v.map((v) => [v.x, H - v.y, v.z]);
+  const u = [0, 1, 2].map((i) => b[i] - a[i]), w = [0, 1, 2].map((i) => c[i] - a[i]);
+  let n = [u[1] * w[2] - u[2] * w[1], u[2] * w[0] - u[0] * w[2], u[0] * w[1] - u[1] * w[0]];
+  const l = Math.hypot(...n);
+  if (!l) { status("a degenerate triangle has no face normal", true); return; }
+  n = n.map((x) => x / l);
+  if (n[2] < 0) n = n.map((x) => -x);
+  ["v-nx", "v-ny", "v-nz"].forEach((id, i) => { $(id).value = +n[i].toFixed(4); });
+  applyVertex();
 }
 function onDown(ev) {
+  // Pan: the middle button, shift+drag, or the pan mode.
+  if (ev.button === 1 || ev.shiftKey || $("mode").value === "pan") {
+    ev.preventDefault();
+    S.panning = { x: ev.clientX, y: ev.clientY, pan: S.pan.slice() };
+    return;
+  }
   const [x, y] = point(ev);
   const nv = nearVertex(x, y);
   if (nv) { snapshot(); S.sel = nv; S.drag = nv; draw(); return; }
@@ -126,6 +198,11 @@ function onDown(ev) {
   draw();
 }
 function onMove(ev) {
+  if (S.panning) {
+    const p = S.panning;
+    S.pan = [p.pan[0] + ev.clientX - p.x, p.pan[1] + ev.clientY - p.y];
+    draw(); return;
+  }
   if (!S.drag) return;
   const [x, y] = point(ev), v = S.doc.triangles[S.drag[0]].v[S.drag[1]];
   v.x = Math.min(Math.max(x, 0), S.doc.width); v.y = Math.min(Math.max(y, 0), S.doc.height);
@@ -175,10 +252,13 @@ async function upload() {
 // ---- render -------------------------------------------------------------------------
 function renderParams() {
   const num = (id) => { const v = parseInt($(id).value, 10); return isNaN(v) ? null : v; };
+  const flt = (id) => { const v = parseFloat($(id).value); return isNaN(v) ? null : v; };
   return {
     engine: $("engine").value, strategy: parseInt($("strategy").value, 10),
     width: num("r-w"), height: num("r-h"), projection: $("projection").value,
     shading: $("shading").value, lighting: $("lighting").value,
+    material: { ka: flt("m-ka"), kd: flt("m-kd"), ks: flt("m-ks"), shininess: flt("m-shin") },
+    ambient: $("lighting").value === "default" ? flt("ambient") : null,
     full_kernel: $("full-kernel").checked, host_setup: $("host-setup").checked,
     cell_planes: $("cell-planes").checked,
   };
@@ -226,22 +306,27 @@ function imagePixels(id) {
   for (let i = 0; i < d.length; i += 4) out.push(d[i], d[i + 1], d[i + 2]);
   return { width: c.width, height: c.height, rgb: out };
 }
-window.studio = { S, imagePixels, setDoc };
+window.studio = { S, imagePixels, setDoc, toScreen, fit };
 
 // ---- array view ---------------------------------------------------------------------
 function showArray(j) {
   S.array = j;
-  $("a-head").textContent = j.name + " — cycle " + j.cycle + (j.halted ? " (halted)" : "") +
+  $("a-head").textContent = j.name + " on " + j.engine + " — cycle " + j.cycle + (j.halted ? " (halted)" : "") +
     (j.stopped ? " — stopped: " + j.stopped : "") +
     " — pc " + j.risc.pc + ": " + j.risc.line +
     " — DMA " + (j.dma.busy ? j.dma.kind + " set " + j.dma.fb_set + ", " + j.dma.remaining + " left" : "idle") +
     (j.last_command.valid ? " — last command: " + j.last_command.text : "");
   document.body.dataset.cycle = j.cycle;
+  const differ = (j.extra && j.extra.rtl_cells_differ) || [];
+  $("a-div").hidden = !j.divergence;
+  $("a-div").textContent = j.divergence ? j.divergence.text : "";
+  document.body.dataset.divergence = j.divergence ? j.divergence.cycle : "";
   const g = $("grid");
   g.innerHTML = "";
   j.cells.forEach((c, i) => {
     const d = document.createElement("div");
-    d.className = "cell" + (c.awake ? "" : " asleep") + (i === S.cellSel ? " sel" : "");
+    d.className = "cell" + (c.awake ? "" : " asleep") + (i === S.cellSel ? " sel" : "") +
+      (differ.includes(i) ? " differ" : "");
     d.id = "cell-" + i;
     const r = c.regs.map((v) => v.toString(16).padStart(4, "0"));
     d.textContent = "rc " + (i >> 3) + "," + (i & 7) + (c.awake ? "" : " zz") + " t" + c.tag + "\n" +
@@ -316,11 +401,20 @@ function wire() {
   const cv = $("canvas");
   cv.addEventListener("mousedown", onDown);
   window.addEventListener("mousemove", onMove);
-  window.addEventListener("mouseup", () => { S.drag = null; });
+  window.addEventListener("mouseup", () => { S.drag = null; S.panning = null; });
+  cv.addEventListener("auxclick", (ev) => ev.preventDefault());
+  cv.addEventListener("wheel", (ev) => {
+    ev.preventDefault();
+    const r = cv.getBoundingClientRect();
+    zoomBy(ev.deltaY < 0 ? 2 : 0.5, ev.clientX - r.left, ev.clientY - r.top);
+  }, { passive: false });
+  for (const id of ["v-color", "v-depth", "v-nx", "v-ny", "v-nz"]) $(id).addEventListener("change", applyVertex);
+  $("v-face").onclick = faceNormal;
+  $("fit").onclick = fit;
   $("color").addEventListener("input", applyAttr);
   $("depth").addEventListener("change", applyAttr);
-  $("zoom-in").onclick = () => { S.zoom = Math.min(32, S.zoom * 2); draw(); };
-  $("zoom-out").onclick = () => { S.zoom = Math.max(1, S.zoom / 2); draw(); };
+  $("zoom-in").onclick = () => zoomBy(2);
+  $("zoom-out").onclick = () => zoomBy(0.5);
   $("undo").onclick = () => history(S.undo, S.redo);
   $("redo").onclick = () => history(S.redo, S.undo);
   $("delete").onclick = () => {
@@ -337,8 +431,9 @@ function wire() {
   $("upload").onchange = guard(upload);
   $("render").onclick = guard(render);
   $("cancel").onclick = guard(cancel);
-  $("a-start").onclick = guard(() => arrayStart({ scene: S.doc, params: renderParams() }));
-  $("a-start-image").onclick = guard(() => arrayStart({ image: $("a-image").value }));
+  const aEngine = () => $("a-engine").value;
+  $("a-start").onclick = guard(() => arrayStart({ scene: S.doc, params: { ...renderParams(), engine: aEngine() } }));
+  $("a-start-image").onclick = guard(() => arrayStart({ image: $("a-image").value, params: { engine: aEngine() } }));
   $("a-step1").onclick = guard(() => step("cycles", 1));
   $("a-stepn").onclick = guard(() => step("cycles", parseInt($("a-n").value, 10) || 1));
   $("a-run-until").onclick = guard(() => step($("a-until").value, null));
@@ -348,10 +443,12 @@ function wire() {
 async function init() {
   wire();
   showTab("editor");
-  draw();
+  fit();
   const info = await api("GET", "/api/info");
   $("builtin").innerHTML = info.builtins.map((b) => "<option>" + b + "</option>").join("");
   $("engine").innerHTML = info.engines.map((e) => "<option>" + e + "</option>").join("");
+  $("a-engine").innerHTML = info.engines.filter((e) => e !== "reference")
+    .map((e) => "<option>" + e + "</option>").join("");
   await refreshFiles();
   document.body.dataset.ready = "1";
 }

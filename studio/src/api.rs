@@ -2,7 +2,7 @@
 //! scripted): the static page, scene load/upload/builtin/save, render jobs, the array
 //! view and the waves. Every handler returns a [`Reply`]; failures are [`ApiError`]s.
 
-use crate::array::{self, Source};
+use crate::array::{self, Program, Source};
 use crate::doc::{self, Doc};
 use crate::http::{ApiError, Reply, Req};
 use crate::jobs::{self, RenderParams};
@@ -253,7 +253,8 @@ struct ArrayReq {
     scene: Option<Doc>,
     #[serde(default)]
     params: RenderParams,
-    /// …or a memory image in --dir (hex or binary, `morpho asm` output).
+    /// …or a memory image in --dir (hex or binary, `morpho asm` output); `params.engine`
+    /// (model, rtl or lockstep) for either.
     image: Option<String>,
     z_width: Option<u32>,
     z_height: Option<u32>,
@@ -261,13 +262,26 @@ struct ArrayReq {
 
 fn array_start(st: &State, req: &Req) -> Result<Reply, ApiError> {
     let r: ArrayReq = req.json()?;
-    let src = match (r.scene, r.image) {
+    let engine = match r.params.engine()? {
+        kernels::Engine::Reference => {
+            return Err(ApiError::bad(
+                "engine reference: the array view runs model, rtl or lockstep",
+            ))
+        }
+        e => e,
+    };
+    if engine != kernels::Engine::Model && st.provider.is_none() {
+        return Err(ApiError::bad(
+            "the RTL engines are provided by the morpho CLI (`morpho studio`)",
+        ));
+    }
+    let what = match (r.scene, r.image) {
         (Some(d), None) => {
             d.validate()?;
             let mut opts = r.params.options((d.width, d.height))?;
             opts.engine = kernels::Engine::Model;
             opts.report.compare = false;
-            Source::Render {
+            Program::Render {
                 tri: scratch_tri(st, &d)?,
                 opts,
             }
@@ -277,7 +291,7 @@ fn array_start(st: &State, req: &Req) -> Result<Reply, ApiError> {
             let image = model::image::MemoryImage::from_bytes(&bytes)
                 .map_err(|e| ApiError::unprocessable(e.in_file(&path)))?;
             let z = size(r.z_width, r.z_height)?;
-            Source::Image {
+            Program::Image {
                 name: path,
                 image,
                 z,
@@ -285,5 +299,5 @@ fn array_start(st: &State, req: &Req) -> Result<Reply, ApiError> {
         }
         _ => return Err(ApiError::bad("give either `scene` or `image`")),
     };
-    Ok(Reply::json(&st.array.start(src)?))
+    Ok(Reply::json(&st.array.start(Source { engine, what })?))
 }

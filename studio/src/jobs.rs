@@ -31,12 +31,52 @@ pub struct RenderParams {
     pub shading: Option<String>,
     /// `default` (the scene light) or `unlit` (colours as set: ambient 1, no lights).
     pub lighting: Option<String>,
+    /// The surface constants (`scene::Material`, shared by every vertex; the vertex colour
+    /// is the reflectance): default ka = kd = ks = 1, shininess 20, no emission.
+    pub material: Option<MaterialParams>,
+    /// Global ambient with `lighting: default` (default 0.1).
+    pub ambient: Option<f64>,
     pub full_kernel: bool,
     pub host_setup: bool,
     pub cell_planes: bool,
     pub subpixel_bits: Option<u32>,
     pub frac_bits: Option<u32>,
     pub max_cycles: Option<u64>,
+}
+
+/// `scene::Material`'s constants, each optional (default: the source's convention).
+#[derive(Clone, Debug, Default, Deserialize, Serialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MaterialParams {
+    pub ka: Option<f64>,
+    pub kd: Option<f64>,
+    pub ks: Option<f64>,
+    /// Phong exponent, 1..=200.
+    pub shininess: Option<f64>,
+    /// Emitted colour, RGB.
+    pub emission: Option<[f64; 3]>,
+}
+
+impl MaterialParams {
+    /// The material, checked as the scene crate checks a lighting.
+    pub fn material(&self) -> Result<Material, ApiError> {
+        let d = Material::default();
+        let m = Material {
+            emission: self.emission.unwrap_or(d.emission),
+            ka: self.ka.unwrap_or(d.ka),
+            kd: self.kd.unwrap_or(d.kd),
+            ks: self.ks.unwrap_or(d.ks),
+            specular_color: None,
+            shininess: self.shininess.unwrap_or(d.shininess),
+        };
+        let l = Lighting {
+            material: m,
+            ..Lighting::unlit()
+        };
+        l.validate()
+            .map_err(|e| ApiError::bad(format!("material: {e}")))?;
+        Ok(m)
+    }
 }
 
 /// Largest image the RTL engines render here (they run thousands of cycles per second).
@@ -84,13 +124,30 @@ impl RenderParams {
             "flat" => Shading::Flat,
             s => return Err(ApiError::bad(format!("shading '{s}': gouraud or flat"))),
         };
+        let material = match &self.material {
+            Some(m) => m.material()?,
+            None => Material::default(),
+        };
         match self.lighting.as_deref().unwrap_or("default") {
-            "default" => {}
+            "default" => {
+                if let Some(a) = self.ambient {
+                    if !(a.is_finite() && a >= 0.0) {
+                        return Err(ApiError::bad(format!("ambient {a}: finite and ≥ 0")));
+                    }
+                }
+                o.front.view.ambient = self.ambient;
+                o.front.view.material = Some(material);
+            }
+            "unlit" if self.ambient.is_some() => {
+                return Err(ApiError::bad(
+                    "ambient: `unlit` is ambient 1 and no lights; give `lighting: default`",
+                ))
+            }
             "unlit" => {
                 o.front.lighting = Some(Lighting {
                     global_ambient: [1.0; 3],
                     lights: Vec::new(),
-                    material: Material::default(),
+                    material,
                     shading: o.front.shading,
                     two_sided: false,
                 })

@@ -1,7 +1,8 @@
 //! `morpho studio`: a local web application over the project's own code — the source's
 //! triangle editor (scene crate readers and writers), the render kernel on the model (and,
 //! through an [`EngineProvider`] the CLI supplies, the RTL), MuLate's array view stepping
-//! the model's machine, and waves from the model's VCD writer. A tiny_http server with a
+//! the model's machine (or, from the same provider, the RTL's, or both in lockstep), and
+//! waves from the model's VCD writer. A tiny_http server with a
 //! few worker threads answers the JSON API (docs/studio.md) and serves the page, whose
 //! assets are embedded in the binary. It binds 127.0.0.1 unless told otherwise; every file
 //! path is confined to `--dir`.
@@ -12,6 +13,7 @@ mod assets;
 pub mod doc;
 pub mod http;
 pub mod jobs;
+pub mod machine;
 pub mod paths;
 pub mod waves;
 
@@ -31,6 +33,24 @@ pub trait EngineProvider: Send + Sync {
         engine: kernels::Engine,
         setup: &EngineSetup,
     ) -> Result<Box<dyn KernelEngine>, KernelError>;
+
+    /// The array view's machine of `engine` (rtl or lockstep) on `setup`, in reset.
+    fn array(
+        &self,
+        engine: kernels::Engine,
+        setup: &ArraySetup,
+    ) -> Result<Box<dyn machine::ArrayMachine>, String> {
+        let _ = setup;
+        Err(format!("engine {engine:?}: no array view for it"))
+    }
+}
+
+/// What an array run loads: a memory image on a machine configuration and, for the render
+/// kernel, its first chunk's data (the words and their base address).
+pub struct ArraySetup<'a> {
+    pub image: &'a model::image::MemoryImage,
+    pub cfg: &'a model::sim::Config,
+    pub chunk: Option<(u32, &'a [u32])>,
 }
 
 /// How to start the studio.
@@ -104,9 +124,9 @@ impl Studio {
             sandbox,
             scratch: scratch.clone(),
             max_upload: cfg.max_upload,
-            provider: cfg.provider,
+            provider: cfg.provider.clone(),
             jobs: Mutex::new(Vec::new()),
-            array: array::Array::spawn(),
+            array: array::Array::spawn(cfg.provider.clone()),
             next_id: AtomicU64::new(1),
         });
         let server = Arc::new(server);

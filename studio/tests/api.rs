@@ -314,3 +314,89 @@ fn bounded_load_while_a_render_runs() {
     wait_state(a, id, &["cancelled", "done", "failed"]);
     s.stop();
 }
+
+/// One triangle with its own normal per vertex.
+fn lit_doc(normals: [[f64; 3]; 3]) -> String {
+    let [a, b, c] = normals.map(|n| format!("[{},{},{}]", n[0], n[1], n[2]));
+    format!(
+        r#"{{"width":32,"height":32,"triangles":[{{"v":[
+  {{"x":2,"y":2,"z":0.5,"n":{a},"c":[0.9,0.8,0.7]}},
+  {{"x":30,"y":4,"z":0.5,"n":{b},"c":[0.9,0.8,0.7]}},
+  {{"x":10,"y":28,"z":0.5,"n":{c},"c":[0.9,0.8,0.7]}}]}}]}}"#
+    )
+}
+
+/// The image of a model render through the API (PNG bytes).
+fn api_render_png(a: std::net::SocketAddr, doc: &str, params: &str) -> Vec<u8> {
+    let (st, v) = json(
+        a,
+        "POST",
+        "/api/render",
+        &format!(r#"{{"scene":{doc},"params":{params}}}"#),
+    );
+    assert_eq!(st, 200, "{v}");
+    let id = v["id"].as_u64().unwrap();
+    let v = wait_state(a, id, &["done", "failed"]);
+    assert_eq!(v["state"], "done", "{v}");
+    let (st, png) = request(a, "GET", &format!("/api/render/{id}/image.png"), b"");
+    assert_eq!(st, 200);
+    png
+}
+
+/// Per-vertex normals are saved (PLY and .tri keep them) and, with the scene light and a
+/// material, the render uses both: the studio's image is `kernels::render`'s of the saved
+/// file with that material, and it changes with the normals and with the material.
+#[test]
+fn vertex_normals_and_the_material_reach_the_lit_render() {
+    let dir = common::fresh_dir("lit");
+    let s = common::start(&dir);
+    let a = s.addr;
+    let normals = [[0.0, 0.0, 1.0], [0.6, 0.0, 0.8], [-0.48, 0.6, 0.64]];
+    let doc = lit_doc(normals);
+    for name in ["lit.ply", "lit.tri"] {
+        let (st, v) = json(
+            a,
+            "POST",
+            "/api/save",
+            &format!(r#"{{"path":"{name}","scene":{doc}}}"#),
+        );
+        assert_eq!(st, 200, "{v}");
+        let mesh = scene::load_scene(&dir.join(name).to_string_lossy()).unwrap();
+        assert!(
+            !mesh.normals_computed,
+            "{name}: the normals are read, not computed"
+        );
+        let t = mesh.triangles().next().unwrap();
+        assert_eq!(t.normal, normals, "{name}");
+    }
+    let params = r#"{"lighting":"default","ambient":0.2,
+        "material":{"ka":0.5,"kd":0.7,"ks":0.4,"shininess":8}}"#;
+    let shown = api_render_png(a, &doc, params);
+    let mut opts = kernels::RenderOptions::default();
+    opts.front.view.ambient = Some(0.2);
+    opts.front.view.material = Some(scene::Material {
+        ka: 0.5,
+        kd: 0.7,
+        ks: 0.4,
+        shininess: 8.0,
+        ..scene::Material::default()
+    });
+    let out = kernels::render(&dir.join("lit.tri").to_string_lossy(), &opts).unwrap();
+    let mut expect = Vec::new();
+    out.framebuffer.encode_png(&mut expect).unwrap();
+    assert_eq!(shown, expect, "the studio's lit image is morpho render's");
+    let flat = api_render_png(a, &lit_doc([[0.0, 0.0, 1.0]; 3]), params);
+    assert_ne!(shown, flat, "the vertex normals change the image");
+    let plain = api_render_png(a, &doc, r#"{"lighting":"default","ambient":0.2}"#);
+    assert_ne!(shown, plain, "the material changes the image");
+    // Out of range: the scene crate's check.
+    let (st, v) = json(
+        a,
+        "POST",
+        "/api/render",
+        &format!(r#"{{"scene":{doc},"params":{{"material":{{"shininess":500}}}}}}"#),
+    );
+    assert_eq!(st, 400, "{v}");
+    assert!(v["error"].as_str().unwrap().contains("shininess"), "{v}");
+    s.stop();
+}

@@ -1,6 +1,7 @@
 //! The studio in a real browser: Debian's Chromium, headless, driven over the DevTools
 //! protocol (headless_chrome, no download feature). One browser start, a few seconds of
-//! work: draw two overlapping triangles with the mouse, save them as `.tri` and check the
+//! work: draw two overlapping triangles with the mouse, pan the view and give a vertex a
+//! normal (picked with the mouse), save them as `.tri` and check the
 //! file, render and compare the shown image with `morpho render` of that file (the library
 //! call), load a malformed PLY and see its error, step the array view 10 cycles and more
 //! and check the cells against the model's, show the waves. Screenshots of each page go
@@ -89,19 +90,72 @@ fn click(tab: &Tab, id: &str) {
         .unwrap();
 }
 
-/// Click canvas pixel (x, y) with the mouse (the page's zoom taken into account).
+/// Click canvas pixel (x, y) with the mouse (the page's zoom and pan taken into account).
 fn click_canvas(tab: &Tab, x: f64, y: f64) {
-    let r = eval(
-        tab,
-        "(() => { const r = document.getElementById('canvas').getBoundingClientRect(); \
-         return [r.left, r.top, window.studio.S.zoom]; })()",
-    );
-    let f = |i: usize| r[i].as_f64().unwrap();
+    let r = eval(tab, &format!("window.studio.toScreen({x}, {y})"));
     let p = headless_chrome::browser::tab::point::Point {
-        x: f(0) + x * f(2),
-        y: f(1) + y * f(2),
+        x: r[0].as_f64().unwrap(),
+        y: r[1].as_f64().unwrap(),
     };
     tab.click_point(p).unwrap();
+}
+
+/// Pan the editor's view by dragging with the middle button (the page's own handlers).
+fn pan_by(tab: &Tab, dx: f64, dy: f64) {
+    eval(
+        tab,
+        &format!(
+            "(() => {{ const c = document.getElementById('canvas'), r = c.getBoundingClientRect(); \
+             const at = (x, y) => ({{ clientX: r.left + x, clientY: r.top + y, button: 1, bubbles: true }}); \
+             c.dispatchEvent(new MouseEvent('mousedown', at(100, 100))); \
+             window.dispatchEvent(new MouseEvent('mousemove', at(100 + {dx}, 100 + {dy}))); \
+             window.dispatchEvent(new MouseEvent('mouseup', at(100 + {dx}, 100 + {dy}))); }})()"
+        ),
+    );
+}
+
+/// The red triangle's first vertex gets the normal (0.6, 0, 0.8), picked with the mouse in
+/// select mode after panning the view; *fit* brings the view back.
+const TILTED: [f64; 3] = [0.6, 0.0, 0.8];
+
+fn edit_vertex_normal(tab: &Tab) {
+    let pan0 = eval(tab, "window.studio.S.pan");
+    pan_by(tab, 40.0, -24.0);
+    let pan1 = eval(tab, "window.studio.S.pan");
+    let f = |v: &serde_json::Value, i: usize| v[i].as_f64().unwrap();
+    assert_eq!(
+        (f(&pan1, 0) - f(&pan0, 0), f(&pan1, 1) - f(&pan0, 1)),
+        (40.0, -24.0)
+    );
+    set_value(tab, "mode", "select");
+    let (x, y) = RED.0[0];
+    click_canvas(tab, x, y);
+    assert_eq!(eval(tab, "window.studio.S.sel"), serde_json::json!([0, 0]));
+    assert_eq!(
+        eval(
+            tab,
+            "[document.getElementById('v-color').value, +document.getElementById('v-depth').value]"
+        ),
+        serde_json::json!([RED.1, RED.2]),
+        "the vertex panel shows the picked vertex"
+    );
+    for (id, v) in ["v-nx", "v-ny", "v-nz"].iter().zip(TILTED) {
+        set_value(tab, id, &v.to_string());
+    }
+    let n: Vec<f64> = eval(tab, "window.studio.S.doc.triangles[0].v[0].n")
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(n, TILTED);
+    click(tab, "fit");
+    assert_eq!(
+        eval(tab, "window.studio.S.pan"),
+        pan0,
+        "fit centres the scene again"
+    );
+    set_value(tab, "mode", "draw");
 }
 
 fn screenshot(tab: &Tab, name: &str) {
@@ -158,6 +212,12 @@ fn check_tri(path: &Path) {
         for k in 0..3 {
             assert_eq!(t.pos[k], [pts[k].0, 32.0 - pts[k].1, depth], "vertex {k}");
             assert_eq!(t.color[k], rgb);
+            let n = if (colour, k) == (RED.1, 0) {
+                TILTED
+            } else {
+                [0.0, 0.0, 1.0]
+            };
+            assert_eq!(t.normal[k], n, "vertex {k}'s normal");
         }
     }
 }
@@ -304,6 +364,7 @@ fn studio_in_chromium() {
     wait(&tab, "document.body.dataset.ready === '1'");
 
     draw_triangles(&tab);
+    edit_vertex_normal(&tab);
     set_value(&tab, "path", "two.tri");
     click(&tab, "save");
     wait(

@@ -12,6 +12,7 @@ pub mod randrisc;
 pub mod render_lockstep;
 pub mod render_rtl;
 pub mod render_system;
+pub mod studio_engines;
 pub mod system_lockstep;
 pub mod threeway;
 pub mod wavediff;

@@ -411,6 +411,18 @@ impl Lockstep {
         Ok(())
     }
 
+    /// Stream the model's VCD (only) from the current cycle on into `w` (`morpho studio`'s
+    /// array view keeps it in memory).
+    pub fn trace_model_into(&mut self, w: Box<dyn std::io::Write>) -> Result<(), LockstepError> {
+        self.wave = Some(Wave::new(w).map_err(|e| LockstepError::Vcd(e.to_string()))?);
+        Ok(())
+    }
+
+    /// The command of the last cycle run (none before the first).
+    pub fn last_command(&self) -> Command {
+        self.last_cmd
+    }
+
     /// Final samples and flush of the VCDs (after an engine's failure: as far as they go).
     pub fn finish(&mut self) -> Result<(), LockstepError> {
         if self.failed {

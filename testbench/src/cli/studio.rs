@@ -2,19 +2,15 @@
 //! waves; the `studio` crate), with the RTL engines of this crate plugged in.
 
 use super::CliError;
-use kernels::engine::{EngineSetup, KernelEngine};
-use kernels::{Engine, KernelError};
 use std::net::IpAddr;
 use std::path::PathBuf;
 use std::sync::Arc;
-use testbench::lockstep::WaveOptions;
-use testbench::render_lockstep::LockstepEngine;
-use testbench::render_rtl::RtlEngine;
+use testbench::studio_engines::StudioEngines;
 
 /// Start the studio: triangle editor, render, array view and waves in the browser.
 ///
 /// A local web application with the source's triangle editor, the render kernel (model, and
-/// RTL or lockstep for small sizes), MuLate's array view stepping the model cycle by cycle,
+/// RTL or lockstep for small sizes), MuLate's array view stepping the model, the RTL or both in lockstep cycle by cycle,
 /// and waves from the model's VCD. Prints its URL; serves until Ctrl-C. The JSON API it uses
 /// is documented in docs/studio.md.
 #[derive(clap::Args, Debug)]
@@ -35,32 +31,6 @@ pub struct Args {
     bind: IpAddr,
 }
 
-/// The RTL and lockstep engines (divergence VCDs in waves/).
-struct Engines;
-
-impl studio::EngineProvider for Engines {
-    fn build(
-        &self,
-        engine: Engine,
-        setup: &EngineSetup,
-    ) -> Result<Box<dyn KernelEngine>, KernelError> {
-        match engine {
-            Engine::Rtl => Ok(Box::new(RtlEngine::new(setup)?)),
-            Engine::Lockstep => {
-                let waves = WaveOptions {
-                    dir: PathBuf::from("waves"),
-                    name: "studio".into(),
-                    window: 200,
-                };
-                Ok(Box::new(LockstepEngine::new(setup, None, Some(waves))?))
-            }
-            e => Err(KernelError::NotAvailable(format!(
-                "engine {e:?}: not an RTL engine"
-            ))),
-        }
-    }
-}
-
 pub fn run(args: Args) -> Result<(), CliError> {
     if !args.bind.is_loopback() {
         eprintln!(
@@ -73,7 +43,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
     let mut cfg = studio::Config::new(&args.dir);
     cfg.bind = args.bind;
     cfg.port = args.port;
-    cfg.provider = Some(Arc::new(Engines));
+    cfg.provider = Some(Arc::new(StudioEngines::cli()));
     let s = studio::Studio::start(cfg).map_err(CliError::input)?;
     println!("morpho studio: {}", s.url());
     println!("serving {} (Ctrl-C stops)", args.dir.display());
