@@ -283,7 +283,7 @@ fn array_start(st: &State, req: &Req) -> Result<Reply, ApiError> {
             opts.report.compare = false;
             Program::Render {
                 tri: scratch_tri(st, &d)?,
-                opts,
+                opts: Box::new(opts),
             }
         }
         (None, Some(path)) => {

@@ -37,7 +37,10 @@ pub struct Source {
 
 pub enum Program {
     /// The render kernel on a scene (a `.tri` the studio wrote), its first chunk loaded.
-    Render { tri: PathBuf, opts: RenderOptions },
+    Render {
+        tri: PathBuf,
+        opts: Box<RenderOptions>,
+    },
     /// A memory image (`morpho asm` output), with the Z-buffer size.
     Image {
         name: String,
