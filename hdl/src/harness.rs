@@ -394,6 +394,9 @@ impl Snapshot for RtlModule {
     fn z_pending(&self) -> [Option<ZRequest>; 2] {
         RtlModule::z_pending(self)
     }
+    fn z_state(&self) -> model::sim::ZState {
+        self.uut.z_state()
+    }
     fn status(&self) -> Status {
         RtlModule::status(self)
     }

@@ -10,6 +10,7 @@
 pub mod bits_ext;
 pub mod cell_fpga;
 pub mod context_memory;
+pub mod cost;
 pub mod decode;
 pub mod dma;
 pub mod export;
@@ -39,6 +40,8 @@ pub struct RtlConfig {
     pub zbuf_height: usize,
     /// Frame-buffer entries per bank: a power of two, 8 ..= 2048.
     pub fb_depth: usize,
+    /// The extensions this machine has (docs/architecture.md §7); none by default.
+    pub arch: model::arch::Arch,
     /// Simulation only: the exact evaluation shortcuts of the RC array and its cells
     /// (hdl/README.md); off to check them. The Verilog does not depend on it.
     pub eval_shortcuts: bool,
@@ -50,6 +53,7 @@ impl Default for RtlConfig {
             zbuf_width: 64,
             zbuf_height: 64,
             fb_depth: 1024,
+            arch: model::arch::Arch::BASE,
             eval_shortcuts: true,
         }
     }

@@ -6,7 +6,7 @@
 
 use crate::rc_cell::RcCell;
 use crate::reconfigurable_module::ReconfigurableModule;
-use model::sim::state::{CellState, DmaKind, DmaState, Status, ZCycle, ZRequest, ZWrite};
+use model::sim::state::{CellState, DmaKind, DmaState, Status, ZCycle, ZRequest, ZState, ZWrite};
 use model::sim::wave::Snapshot;
 
 impl ReconfigurableModule {
@@ -75,6 +75,15 @@ impl ReconfigurableModule {
         ]
     }
 
+    /// The Z-buffer's clear registers: the `fastclear` epoch and the clear colour.
+    pub fn z_state(&self) -> ZState {
+        let (epoch, clear_colour) = self.zbuf.clear_state();
+        ZState {
+            epoch,
+            clear_colour,
+        }
+    }
+
     /// What the Z-buffer does in the current cycle (read with the clock low, before the
     /// edge): the latched requests and the writes it commits at the edge.
     pub fn z_activity(&self) -> ZCycle {
@@ -107,6 +116,9 @@ impl Snapshot for ReconfigurableModule {
     }
     fn z_pending(&self) -> [Option<ZRequest>; 2] {
         self.z_requests()
+    }
+    fn z_state(&self) -> ZState {
+        ReconfigurableModule::z_state(self)
     }
     fn status(&self) -> Status {
         self.status_outputs()

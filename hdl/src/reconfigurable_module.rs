@@ -129,7 +129,7 @@ impl ReconfigurableModule {
             fb: FrameBuffer::new(cfg.fb_depth),
             dma: Dma::new(cfg.fb_depth),
             array: Default::default(),
-            zbuf: ZBuffer::new(cfg.zbuf_width, cfg.zbuf_height),
+            zbuf: ZBuffer::with_arch(cfg.zbuf_width, cfg.zbuf_height, &cfg.arch),
             exec: Default::default(),
             fbp_valid: Default::default(),
             fbp_dir: Default::default(),

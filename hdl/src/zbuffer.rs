@@ -3,10 +3,17 @@
 //! clipping, the depth test). rust-hdl's RAMs have one read and one write port, so the memory
 //! is an XOR-banked multi-port memory split into even and odd RAMs, with the last commit kept
 //! in forwarding registers; hdl/README.md "Z-buffer" gives the design and its cost.
+//! With the `fastclear` extension (architecture.md §4.7, §7) each entry also has an epoch tag,
+//! banked like the depth: an entry whose tag is not the current epoch reads as cleared, and a
+//! `zclr` advances the epoch in one cycle (every 16th is the full clear, back to epoch 0).
 
 use crate::bits_ext::ZRow;
 use crate::ram::SyncRam;
+use model::sim::zbuffer::{EPOCH_BITS, EPOCH_MAX};
 use rust_hdl::prelude::*;
+
+/// Width of the epoch register and tags (`model::sim::zbuffer::EPOCH_BITS`).
+pub const TAG_BITS: usize = EPOCH_BITS as usize;
 
 /// Index of the depth RAM for (parity, read copy).
 pub fn d_ram(parity: usize, copy: usize) -> usize {
@@ -76,6 +83,17 @@ pub struct ZBuffer {
     rb_parity: DFF<Bit>,
     rb_inside: DFF<Bit>,
 
+    // ---- fastclear: the epoch, the forwarded tag words and the tag banks ----
+    pub epoch: DFF<Bits<TAG_BITS>>,
+    fwd0_t: DFF<Bits<TAG_BITS>>,
+    fwd1_t: DFF<Bits<TAG_BITS>>,
+    /// Tag banks, like the depth: `t0[d_ram(parity, copy)]`, `t1[..]` (one word each on the
+    /// base machine, where nothing reads them).
+    pub t0: Vec<SyncRam<Bits<TAG_BITS>, 24>>,
+    pub t1: Vec<SyncRam<Bits<TAG_BITS>, 24>>,
+    fast: Constant<Bit>,
+    epoch_max: Constant<Bits<TAG_BITS>>,
+
     /// Depth banks: `d0[d_ram(parity, copy)]`, `d1[..]`; colour banks by parity.
     pub d0: Vec<SyncRam<Bits<16>, 24>>,
     pub d1: Vec<SyncRam<Bits<16>, 24>>,
@@ -86,6 +104,18 @@ pub struct ZBuffer {
     height: Constant<Bits<16>>,
     size: Constant<Bits<32>>,
     last_row: Constant<Bits<24>>,
+
+    // ---- fastclear locals: raw tag words per port, liveness, new tag words ----
+    p0_t0: Signal<Local, Bits<TAG_BITS>>,
+    p0_t1: Signal<Local, Bits<TAG_BITS>>,
+    p1_t0: Signal<Local, Bits<TAG_BITS>>,
+    p1_t1: Signal<Local, Bits<TAG_BITS>>,
+    live0: Signal<Local, Bit>,
+    live1: Signal<Local, Bit>,
+    new0_t: Signal<Local, Bits<TAG_BITS>>,
+    new1_t: Signal<Local, Bits<TAG_BITS>>,
+    rb_live: Signal<Local, Bit>,
+    full_clear: Signal<Local, Bit>,
 
     // ---- locals ----
     f0_inside: Signal<Local, Bit>,
@@ -125,15 +155,39 @@ pub struct ZBuffer {
 }
 
 impl ZBuffer {
-    /// A `width` x `height` Z-buffer (both 1 ..= `ModuleConfig::MAX_Z_SIDE`, checked by
-    /// [`crate::RtlConfig::validate`]).
+    /// A `width` x `height` Z-buffer of the base machine (both 1 ..=
+    /// `ModuleConfig::MAX_Z_SIDE`, checked by [`crate::RtlConfig::validate`]).
     pub fn new(width: usize, height: usize) -> Self {
+        Self::with_arch(width, height, &model::arch::Arch::BASE)
+    }
+
+    /// [`ZBuffer::new`] for the machine variant `arch` (its `fastclear`).
+    pub fn with_arch(width: usize, height: usize, arch: &model::arch::Arch) -> Self {
         let max = model::sim::ModuleConfig::MAX_Z_SIDE as usize;
         let (w, h) = (width.clamp(1, max), height.clamp(1, max));
         let rows = (w * h).div_ceil(2);
         let ram16 = || (0..4).map(|_| SyncRam::new(rows)).collect::<Vec<_>>();
         let ram24 = || (0..2).map(|_| SyncRam::new(rows)).collect::<Vec<_>>();
+        let tag_rows = if arch.fastclear { rows } else { 1 };
+        let tags = || (0..4).map(|_| SyncRam::new(tag_rows)).collect::<Vec<_>>();
         Self {
+            epoch: Default::default(),
+            fwd0_t: Default::default(),
+            fwd1_t: Default::default(),
+            t0: tags(),
+            t1: tags(),
+            fast: Constant::new(arch.fastclear),
+            epoch_max: Constant::new((EPOCH_MAX as u64).into()),
+            p0_t0: Default::default(),
+            p0_t1: Default::default(),
+            p1_t0: Default::default(),
+            p1_t1: Default::default(),
+            live0: Default::default(),
+            live1: Default::default(),
+            new0_t: Default::default(),
+            new1_t: Default::default(),
+            rb_live: Default::default(),
+            full_clear: Default::default(),
             clock: Default::default(),
             in0_valid: Default::default(),
             in0_x: Default::default(),
@@ -229,12 +283,30 @@ impl ZBuffer {
         self.height.val().index()
     }
 
-    /// Back-door read of entry `addr` (= y * W + x): (depth, colour).
+    /// Back-door read of entry `addr` (= y * W + x): (depth, colour) as a read sees them
+    /// (with `fastclear`, an entry of an older epoch is depth 0 and the clear colour).
     pub fn peek(&self, addr: usize) -> (u16, u32) {
         let (p, row) = (addr % 2, addr / 2);
+        if self.fastclear() {
+            let t =
+                self.t0[d_ram(p, 0)].peek(row).to_u64() ^ self.t1[d_ram(p, 0)].peek(row).to_u64();
+            if t != self.epoch.q.val().to_u64() {
+                return (0, self.clr_value.q.val().to_u32());
+            }
+        }
         let d = self.d0[d_ram(p, 0)].peek(row).to_u16() ^ self.d1[d_ram(p, 0)].peek(row).to_u16();
         let c = self.c0[p].peek(row).to_u32() ^ self.c1[p].peek(row).to_u32();
         (d, c)
+    }
+
+    /// The machine has the `fastclear` extension.
+    pub fn fastclear(&self) -> bool {
+        self.fast.val()
+    }
+
+    /// The clear registers: (epoch, clear colour).
+    pub fn clear_state(&self) -> (u8, u32) {
+        (self.epoch.q.val().to_u8(), self.clr_value.q.val().to_u32())
     }
 }
 
@@ -291,13 +363,20 @@ impl ZBuffer {
             clr_value,
             rb_valid,
             rb_parity,
-            rb_inside
+            rb_inside,
+            epoch,
+            fwd0_t,
+            fwd1_t
         );
         for i in 0..4 {
             self.d0[i].clock.next = self.clock.val();
             self.d1[i].clock.next = self.clock.val();
             self.d0[i].write_enable.next = false;
             self.d1[i].write_enable.next = false;
+            self.t0[i].clock.next = self.clock.val();
+            self.t1[i].clock.next = self.clock.val();
+            self.t0[i].write_enable.next = false;
+            self.t1[i].write_enable.next = false;
         }
         for i in 0..2 {
             self.c0[i].clock.next = self.clock.val();
@@ -338,11 +417,17 @@ impl ZBuffer {
             self.d1[2 * p].read_address.next = self.f0_row.val();
             self.d0[2 * p + 1].read_address.next = self.f1_row.val();
             self.d1[2 * p + 1].read_address.next = self.f1_row.val();
+            self.t0[2 * p].read_address.next = self.f0_row.val();
+            self.t1[2 * p].read_address.next = self.f0_row.val();
+            self.t0[2 * p + 1].read_address.next = self.f1_row.val();
+            self.t1[2 * p + 1].read_address.next = self.f1_row.val();
             self.c1[p].read_address.next = self.f0_row.val();
             self.c0[p].read_address.next = self.f1_row.val();
             if self.rb_start.val() {
                 self.d0[2 * p].read_address.next = self.rb_row.val();
                 self.d1[2 * p].read_address.next = self.rb_row.val();
+                self.t0[2 * p].read_address.next = self.rb_row.val();
+                self.t1[2 * p].read_address.next = self.rb_row.val();
                 self.c0[p].read_address.next = self.rb_row.val();
                 self.c1[p].read_address.next = self.rb_row.val();
             }
@@ -370,6 +455,14 @@ impl ZBuffer {
         self.p1_d0.next = 0.into();
         self.p1_d1.next = 0.into();
         self.p1_c0.next = 0.into();
+        self.p0_t0.next = 0.into();
+        self.p0_t1.next = 0.into();
+        self.p1_t0.next = 0.into();
+        self.p1_t1.next = 0.into();
+        self.live0.next = true;
+        self.live1.next = true;
+        self.new0_t.next = 0.into();
+        self.new1_t.next = 0.into();
         self.stored0.next = 0.into();
         self.stored1.next = 0.into();
         self.same.next = false;
@@ -388,37 +481,60 @@ impl ZBuffer {
                 self.p0_d0.next = self.d0[2].read_data.val();
                 self.p0_d1.next = self.d1[2].read_data.val();
                 self.p0_c1.next = self.c1[1].read_data.val();
+                self.p0_t0.next = self.t0[2].read_data.val();
+                self.p0_t1.next = self.t1[2].read_data.val();
             } else {
                 self.p0_d0.next = self.d0[0].read_data.val();
                 self.p0_d1.next = self.d1[0].read_data.val();
                 self.p0_c1.next = self.c1[0].read_data.val();
+                self.p0_t0.next = self.t0[0].read_data.val();
+                self.p0_t1.next = self.t1[0].read_data.val();
             }
             if self.req1_addr.q.val().get_bit(0) {
                 self.p1_d0.next = self.d0[3].read_data.val();
                 self.p1_d1.next = self.d1[3].read_data.val();
                 self.p1_c0.next = self.c0[1].read_data.val();
+                self.p1_t0.next = self.t0[3].read_data.val();
+                self.p1_t1.next = self.t1[3].read_data.val();
             } else {
                 self.p1_d0.next = self.d0[1].read_data.val();
                 self.p1_d1.next = self.d1[1].read_data.val();
                 self.p1_c0.next = self.c0[0].read_data.val();
+                self.p1_t0.next = self.t0[1].read_data.val();
+                self.p1_t1.next = self.t1[1].read_data.val();
             }
             // Forward the last cycle's writes (not yet visible to this cycle's reads).
             if self.fwd0_en.q.val() & (self.fwd0_addr.q.val() == self.req0_addr.q.val()) {
                 self.p0_d0.next = self.fwd0_d.q.val();
+                self.p0_t0.next = self.fwd0_t.q.val();
             }
             if self.fwd1_en.q.val() & (self.fwd1_addr.q.val() == self.req0_addr.q.val()) {
                 self.p0_d1.next = self.fwd1_d.q.val();
                 self.p0_c1.next = self.fwd1_c.q.val();
+                self.p0_t1.next = self.fwd1_t.q.val();
             }
             if self.fwd0_en.q.val() & (self.fwd0_addr.q.val() == self.req1_addr.q.val()) {
                 self.p1_d0.next = self.fwd0_d.q.val();
                 self.p1_c0.next = self.fwd0_c.q.val();
+                self.p1_t0.next = self.fwd0_t.q.val();
             }
             if self.fwd1_en.q.val() & (self.fwd1_addr.q.val() == self.req1_addr.q.val()) {
                 self.p1_d1.next = self.fwd1_d.q.val();
+                self.p1_t1.next = self.fwd1_t.q.val();
             }
             self.stored0.next = self.p0_d0.val() ^ self.p0_d1.val();
             self.stored1.next = self.p1_d0.val() ^ self.p1_d1.val();
+            // fastclear: an entry of an older epoch holds depth 0 (the clear).
+            if self.fast.val() {
+                self.live0.next = (self.p0_t0.val() ^ self.p0_t1.val()) == self.epoch.q.val();
+                self.live1.next = (self.p1_t0.val() ^ self.p1_t1.val()) == self.epoch.q.val();
+                if !self.live0.val() {
+                    self.stored0.next = 0.into();
+                }
+                if !self.live1.val() {
+                    self.stored1.next = 0.into();
+                }
+            }
 
             // Port 0 first; port 1 sees port 0's result on the same pixel.
             self.we0.next = self.req0_valid.q.val()
@@ -439,6 +555,8 @@ impl ZBuffer {
             self.new0_c.next = self.req0_colour.q.val() ^ self.p0_c1.val();
             self.new1_d.next = self.req1_z.q.val() ^ self.p1_d0.val();
             self.new1_c.next = self.req1_colour.q.val() ^ self.p1_c0.val();
+            self.new0_t.next = self.epoch.q.val() ^ self.p0_t1.val();
+            self.new1_t.next = self.epoch.q.val() ^ self.p1_t0.val();
         }
         self.fwd0_en.d.next = self.phys0.val();
         self.fwd0_addr.d.next = self.req0_addr.q.val();
@@ -448,12 +566,18 @@ impl ZBuffer {
         self.fwd1_addr.d.next = self.req1_addr.q.val();
         self.fwd1_d.d.next = self.new1_d.val();
         self.fwd1_c.d.next = self.new1_c.val();
+        self.fwd0_t.d.next = self.new0_t.val();
+        self.fwd1_t.d.next = self.new1_t.val();
         for p in 0..2 {
             for c in 0..2 {
                 self.d0[2 * p + c].write_address.next = self.row0.val();
                 self.d0[2 * p + c].write_data.next = self.new0_d.val();
                 self.d1[2 * p + c].write_address.next = self.row1.val();
                 self.d1[2 * p + c].write_data.next = self.new1_d.val();
+                self.t0[2 * p + c].write_address.next = self.row0.val();
+                self.t0[2 * p + c].write_data.next = self.new0_t.val();
+                self.t1[2 * p + c].write_address.next = self.row1.val();
+                self.t1[2 * p + c].write_data.next = self.new1_t.val();
             }
             self.c0[p].write_address.next = self.row0.val();
             self.c0[p].write_data.next = self.new0_c.val();
@@ -465,10 +589,14 @@ impl ZBuffer {
                 self.d0[2].write_enable.next = true;
                 self.d0[3].write_enable.next = true;
                 self.c0[1].write_enable.next = true;
+                self.t0[2].write_enable.next = self.fast.val();
+                self.t0[3].write_enable.next = self.fast.val();
             } else {
                 self.d0[0].write_enable.next = true;
                 self.d0[1].write_enable.next = true;
                 self.c0[0].write_enable.next = true;
+                self.t0[0].write_enable.next = self.fast.val();
+                self.t0[1].write_enable.next = self.fast.val();
             }
         }
         if self.we1.val() {
@@ -476,22 +604,32 @@ impl ZBuffer {
                 self.d1[2].write_enable.next = true;
                 self.d1[3].write_enable.next = true;
                 self.c1[1].write_enable.next = true;
+                self.t1[2].write_enable.next = self.fast.val();
+                self.t1[3].write_enable.next = self.fast.val();
             } else {
                 self.d1[0].write_enable.next = true;
                 self.d1[1].write_enable.next = true;
                 self.c1[0].write_enable.next = true;
+                self.t1[0].write_enable.next = self.fast.val();
+                self.t1[1].write_enable.next = self.fast.val();
             }
         }
 
         // ================= clear: row i of every RAM in cycle t+i =========================
         // `clr_row` is 0 when idle, so the issue cycle clears row 0 (entries 0 and 1).
+        // fastclear: the epoch advances instead, but from the last epoch (the full clear).
         self.clr_busy.next = self.clr_active.q.val();
         self.clr_c.next = self.clr_value.q.val();
+        self.full_clear.next = self.clr_start.val();
         if self.clr_start.val() {
             self.clr_c.next = self.clr_colour.val();
             self.clr_value.d.next = self.clr_colour.val();
+            if self.fast.val() & (self.epoch.q.val() != self.epoch_max.val()) {
+                self.epoch.d.next = self.epoch.q.val() + 1;
+                self.full_clear.next = false;
+            }
         }
-        if self.clr_start.val() | self.clr_active.q.val() {
+        if self.full_clear.val() | self.clr_active.q.val() {
             for i in 0..4 {
                 self.d0[i].write_enable.next = true;
                 self.d1[i].write_enable.next = true;
@@ -499,6 +637,12 @@ impl ZBuffer {
                 self.d1[i].write_address.next = self.clr_row.q.val();
                 self.d0[i].write_data.next = 0.into();
                 self.d1[i].write_data.next = 0.into();
+                self.t0[i].write_enable.next = self.fast.val();
+                self.t1[i].write_enable.next = self.fast.val();
+                self.t0[i].write_address.next = self.clr_row.q.val();
+                self.t1[i].write_address.next = self.clr_row.q.val();
+                self.t0[i].write_data.next = 0.into();
+                self.t1[i].write_data.next = 0.into();
             }
             for i in 0..2 {
                 self.c0[i].write_enable.next = true;
@@ -513,6 +657,8 @@ impl ZBuffer {
             if self.clr_row.q.val() == self.last_row.val() {
                 self.clr_active.d.next = false;
                 self.clr_row.d.next = 0.into();
+                // fastclear: the full clear ends at epoch 0 (it ran at the last epoch).
+                self.epoch.d.next = 0.into();
             } else {
                 self.clr_active.d.next = true;
                 self.clr_row.d.next = self.clr_row.q.val() + 1;
@@ -525,13 +671,22 @@ impl ZBuffer {
         self.rb_inside.d.next = self.rb_addr.val() < self.size.val();
         self.rb_d.next = 0.into();
         self.rb_c.next = 0.into();
+        self.rb_live.next = true;
         if self.rb_valid.q.val() & self.rb_inside.q.val() {
             if self.rb_parity.q.val() {
                 self.rb_d.next = self.d0[2].read_data.val() ^ self.d1[2].read_data.val();
                 self.rb_c.next = self.c0[1].read_data.val() ^ self.c1[1].read_data.val();
+                self.rb_live.next =
+                    (self.t0[2].read_data.val() ^ self.t1[2].read_data.val()) == self.epoch.q.val();
             } else {
                 self.rb_d.next = self.d0[0].read_data.val() ^ self.d1[0].read_data.val();
                 self.rb_c.next = self.c0[0].read_data.val() ^ self.c1[0].read_data.val();
+                self.rb_live.next =
+                    (self.t0[0].read_data.val() ^ self.t1[0].read_data.val()) == self.epoch.q.val();
+            }
+            if self.fast.val() & !self.rb_live.val() {
+                self.rb_d.next = 0.into();
+                self.rb_c.next = self.clr_value.q.val();
             }
         }
         // Outputs once per evaluation (see RcCell's docs).

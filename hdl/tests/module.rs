@@ -364,7 +364,7 @@ fn vcd_trace_uses_the_shared_names() {
     assert!(has("morpho.dma", "remaining"));
     assert!(has("morpho.zbuf", "w1_colour"));
     assert!(has("morpho.status", "rd_data"));
-    assert_eq!(vars.len(), 1 + 4 + 64 * 25 + 4 + 18 + 6);
+    assert_eq!(vars.len(), 1 + 4 + 64 * 25 + 4 + 18 + 2 + 6);
     assert!(text.contains("$timescale 1 ns $end") || text.contains("$timescale 1ns $end"));
     for t in 0..=3 {
         assert!(

@@ -15,6 +15,7 @@ fn small() -> RtlConfig {
         zbuf_width: 8,
         zbuf_height: 8,
         fb_depth: 64,
+        arch: Default::default(),
         eval_shortcuts: true,
     }
 }

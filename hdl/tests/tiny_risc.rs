@@ -75,6 +75,7 @@ fn rtl_cfg(c: &Config) -> RtlConfig {
         zbuf_width: c.z_width as usize,
         zbuf_height: c.z_height as usize,
         fb_depth: c.fb_depth,
+        arch: c.arch,
         eval_shortcuts: true,
     }
 }

@@ -58,6 +58,8 @@ pub struct RunOptions {
     pub profile: bool,
     /// RTL engines: the simulation's evaluation shortcuts (`Config::rtl_eval_shortcuts`).
     pub rtl_eval_shortcuts: bool,
+    /// The machine variant (docs/architecture.md §7); the source's machine by default.
+    pub arch: model::arch::Arch,
 }
 
 impl Default for RunOptions {
@@ -67,6 +69,7 @@ impl Default for RunOptions {
             max_cycles: 4_000_000_000,
             profile: false,
             rtl_eval_shortcuts: true,
+            arch: model::arch::Arch::BASE,
         }
     }
 }
@@ -138,6 +141,7 @@ pub fn engine_setup(
         max_cycles: run.max_cycles,
         fb_depth: gen::FB_DEPTH,
         rtl_eval_shortcuts: run.rtl_eval_shortcuts,
+        arch: run.arch,
         ..Config::default()
     };
     Ok(EngineSetup {

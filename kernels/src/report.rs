@@ -184,7 +184,13 @@ pub fn kernel_stats(
     let kernel = &m.kernel;
     let (mc, r) = (&run.counters.module, &run.counters.risc);
     let cycles = run.cycles;
-    let clear = (w as u64 * h as u64).div_ceil(2);
+    // The clears' cycles as run: each zclr's issue cycle and the cycles it held the
+    // TinyRISC (W·H/2 a clear on the source's machine, 1 with fastclear).
+    let clear = if mc.z.clears > 0 {
+        mc.z.clears + r.stalls.zclr
+    } else {
+        (w as u64 * h as u64).div_ceil(2)
+    };
     let z = &mc.z;
     let fragments = z.requests[0] + z.requests[1]
         - z.conflicts[0]

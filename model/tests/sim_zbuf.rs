@@ -291,3 +291,44 @@ fn drain_waits_for_uncommitted_requests() {
     assert_eq!(r.counters.module.z.requests, [4, 4]);
     assert_eq!(r.counters.module.z.conflicts, [3, 3]);
 }
+
+/// `fastclear` (architecture.md §4.7, §7): zclr is one cycle and leaves every entry reading
+/// as cleared, but the 16th (at epoch 15) is the full clear back to epoch 0.
+#[test]
+fn fastclear_zclr_is_one_cycle_and_every_16th_is_full() {
+    let fast = model::arch::Arch::parse("fastclear").unwrap();
+    let mut rig = Rig::with(ModuleConfig {
+        z_width: 5,
+        z_height: 3,
+        arch: fast,
+        ..ModuleConfig::default()
+    });
+    for a in 0..15 {
+        rig.m.poke_z(a, 9, 0x999999);
+    }
+    let st = rig.issue(Instr::Zclr { rs: 1 }, 0x12_345678, 0);
+    assert!(!st.zclr_busy && !rig.m.status().zclr_busy, "one cycle");
+    assert!(rig.m.zbuf().depths().iter().all(|&d| d == 0));
+    assert!(rig.m.zbuf().colours().iter().all(|&c| c == 0x345678));
+    assert_eq!(rig.m.z_state().epoch, 1);
+    assert_eq!(rig.m.z_state().clear_colour, 0x345678);
+
+    let mut b = ImageBuilder::new();
+    for _ in 0..20 {
+        b.op(Instr::Zclr { rs: 0 });
+    }
+    b.op(Instr::Halt);
+    let cfg = |arch| Config {
+        z_width: 5,
+        z_height: 3,
+        arch,
+        ..small_cfg()
+    };
+    // 15 clears of 1 cycle, the 16th of ceil(15/2) = 8, 4 more of 1, halt.
+    let (m, r) = run_cfg(&b, &cfg(fast));
+    assert_eq!(r.cycles, 15 + 8 + 4 + 1);
+    assert_eq!(r.counters.risc.stalls.zclr, 7);
+    assert_eq!(m.module().z_state().epoch, 4);
+    let (_, r) = run_cfg(&b, &cfg(model::arch::Arch::BASE));
+    assert_eq!(r.cycles, 20 * 8 + 1, "the base machine is unchanged");
+}

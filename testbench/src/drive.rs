@@ -253,6 +253,7 @@ pub fn rtl_config(cfg: &Config) -> Result<RtlConfig, String> {
         zbuf_width: cfg.z_width as usize,
         zbuf_height: cfg.z_height as usize,
         fb_depth: cfg.fb_depth,
+        arch: cfg.arch,
         eval_shortcuts: cfg.rtl_eval_shortcuts,
     })
 }

@@ -615,6 +615,10 @@ pub(crate) fn compare_module(
     if mz != rz {
         return Some(table_diff(Block::Zbuf, None, state::ZCYCLE, &mz, &rz));
     }
+    let (ms, rs) = (model.z_state(), rm.z_state());
+    if ms != rs {
+        return Some(table_diff(Block::Zbuf, None, state::ZSTATE, &ms, &rs));
+    }
     let z = model.zbuf();
     let zentry = |a: usize| -> Option<Diff> {
         let (rd, rc) = rm.zbuf.peek(a);

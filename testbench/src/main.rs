@@ -16,6 +16,7 @@ cli::commands! {
     Info => info,
     Render => render,
     Stats => stats,
+    Explore => explore,
     FuzzEquiv => fuzz_equiv,
     Accuracy => accuracy,
     Stiff => stiff,

@@ -11,6 +11,7 @@
 //! Memory layout (default assembler placement): contexts at 0x64 (row, then column),
 //! FB source data at [`DATA`], `stfb`/`sw` scratch at [`SCRATCH`], program at [`PROGRAM`].
 
+use model::arch::Arch;
 use model::asm::{build_kernel, KernelOptions, Source};
 use model::image::MemoryImage;
 use model::isa::context::Shape;
@@ -919,9 +920,24 @@ pub fn check(
     max_cycles: u64,
     setup: Option<&RtlSetup>,
 ) -> Result<(u64, Coverage), CaseFailure> {
+    check_arch(prog, Arch::BASE, max_cycles, setup)
+}
+
+/// [`config`] for the machine variant `arch`.
+pub fn config_for(arch: Arch) -> Config {
+    Config { arch, ..config() }
+}
+
+/// [`check`] on the machine variant `arch`.
+pub fn check_arch(
+    prog: &RandProgram,
+    arch: Arch,
+    max_cycles: u64,
+    setup: Option<&RtlSetup>,
+) -> Result<(u64, Coverage), CaseFailure> {
     let err = |e: String| CaseFailure::Error(e);
     let image = prog.image().map_err(|e| err(format!("assembler: {e}")))?;
-    let cfg = config();
+    let cfg = config_for(arch);
     let mut ls = Lockstep::new(&image, &cfg, setup).map_err(|e| err(e.to_string()))?;
     let mut obs = Observer::new();
     while !ls.halted() && ls.cycle() < max_cycles {
@@ -943,10 +959,20 @@ pub fn check_system(
     max_cycles: u64,
     setup: Option<&SystemSetup>,
 ) -> Result<(u64, Coverage), CaseFailure> {
+    check_system_arch(prog, Arch::BASE, max_cycles, setup)
+}
+
+/// [`check_system`] on the machine variant `arch`.
+pub fn check_system_arch(
+    prog: &RandProgram,
+    arch: Arch,
+    max_cycles: u64,
+    setup: Option<&SystemSetup>,
+) -> Result<(u64, Coverage), CaseFailure> {
     let err = |e: String| CaseFailure::Error(e);
     let image = prog.image().map_err(|e| err(format!("assembler: {e}")))?;
-    let mut ls =
-        SystemLockstep::with_setup(&image, &config(), setup).map_err(|e| err(e.to_string()))?;
+    let mut ls = SystemLockstep::with_setup(&image, &config_for(arch), setup)
+        .map_err(|e| err(e.to_string()))?;
     let mut obs = Observer::new();
     while !ls.halted() && ls.cycle() < max_cycles {
         obs.before(ls.model().module());
@@ -995,12 +1021,13 @@ pub struct Setups<'a> {
 fn check_on(
     system: bool,
     prog: &RandProgram,
+    arch: Arch,
     max_cycles: u64,
     setups: Setups,
 ) -> Result<(u64, Coverage), CaseFailure> {
     match system {
-        true => check_system(prog, max_cycles, setups.system),
-        false => check(prog, max_cycles, setups.module),
+        true => check_system_arch(prog, arch, max_cycles, setups.system),
+        false => check_arch(prog, arch, max_cycles, setups.module),
     }
 }
 
@@ -1043,6 +1070,8 @@ pub struct CampaignOptions {
     pub shard: Option<(usize, usize)>,
     /// Which lockstep the cases run under.
     pub engines: Engines,
+    /// The machine variant both engines are (docs/architecture.md §7).
+    pub arch: Arch,
 }
 
 impl Default for CampaignOptions {
@@ -1058,6 +1087,7 @@ impl Default for CampaignOptions {
             focus: Focus::Mixed,
             shard: None,
             engines: Engines::Module,
+            arch: Arch::BASE,
         }
     }
 }
@@ -1140,7 +1170,7 @@ pub fn campaign_with(
         let system = failing_on
             .get()
             .unwrap_or_else(|| opts.engines.system(case.get() - 1));
-        let r = check_on(system, &p, max_cycles, setups);
+        let r = check_on(system, &p, opts.arch, max_cycles, setups);
         if r.is_err() && failing_on.get().is_none() {
             failing_on.set(Some(system));
         }
@@ -1169,7 +1199,7 @@ pub fn campaign_with(
             let file = prog.write(&opts.out, &name).ok();
             let mut divergence = None;
             let system = failing_on.get().unwrap_or(false);
-            let report = match check_on(system, &prog, max_cycles, setups) {
+            let report = match check_on(system, &prog, opts.arch, max_cycles, setups) {
                 Err(CaseFailure::Diverged(mut d)) => {
                     let w = WaveOptions {
                         dir: opts.out.clone(),
@@ -1177,7 +1207,7 @@ pub fn campaign_with(
                         window: 64,
                     };
                     if let Ok(img) = prog.image() {
-                        let cfg = config();
+                        let cfg = config_for(opts.arch);
                         let waves = match system {
                             true => write_system_divergence_waves(
                                 &img,

@@ -68,7 +68,7 @@ fn model_and_system_waves_diff_clean() {
     sys.finish().unwrap();
     assert_eq!(sys.cycles(), r.cycles);
     let rep = wavediff::diff_files(&mp, &rp, &wavediff::DiffOptions::default()).unwrap();
-    let all = 1 + 16 + 1 + 4 + 64 * 25 + 4 + 18 + 6;
+    let all = 1 + 16 + 1 + 4 + 64 * 25 + 4 + 18 + 2 + 6;
     assert_eq!(
         (rep.compared, rep.equal),
         (all, all),

@@ -43,7 +43,7 @@ fn model_and_rtl_waves_of_the_sample_diff_clean() {
     let (m, r) = sample_runs(&d, "rtl");
     let out = ok(&["wave-diff", s(&m), s(&r)]);
     let risc = 1 + 16;
-    let all = risc + 1 + 4 + 64 * 25 + 4 + 18 + 6;
+    let all = risc + 1 + 4 + 64 * 25 + 4 + 18 + 2 + 6;
     assert!(
         out.stdout.contains(&format!("{all} equal, 0 differ")),
         "{}",
@@ -53,7 +53,7 @@ fn model_and_rtl_waves_of_the_sample_diff_clean() {
     // The RTL module has no TinyRISC: everything else is shared (§6).
     let (m, r) = sample_runs(&d, "rtl-module");
     let out = ok(&["wave-diff", s(&m), s(&r), "--exclude", "morpho.risc.*"]);
-    let all = 1 + 4 + 64 * 25 + 4 + 18 + 6;
+    let all = 1 + 4 + 64 * 25 + 4 + 18 + 2 + 6;
     assert!(
         out.stdout.contains(&format!("{all} signals compared")),
         "{}",

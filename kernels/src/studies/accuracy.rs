@@ -11,6 +11,7 @@
 //! its shading error; `psnr_vs_phong_db` gives the distance to per-pixel lighting, which the
 //! kernel cannot do.
 
+use super::plot::{number_label, xml};
 use crate::format;
 use crate::render::{render, RenderOptions};
 use crate::report::{compare, ImageError};
@@ -459,7 +460,7 @@ impl Report {
                     "<line x1=\"{x}\" y1=\"{y0}\" x2=\"{x}\" y2=\"{y1}\" stroke=\"#ddd\"/>\
                      <text x=\"{x}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
                     y0 + 18.0,
-                    cycles_label(c)
+                    number_label(c)
                 ));
             }
             let mut p = ylo;
@@ -614,20 +615,4 @@ fn s_colour(drop: u32) -> &'static str {
         2 => "#ff7f0e",
         _ => "#9467bd",
     }
-}
-
-fn cycles_label(c: f64) -> String {
-    if c.abs() >= 1e6 {
-        format!("{:.2} M", c / 1e6)
-    } else if c.abs() >= 1e3 {
-        format!("{:.1} k", c / 1e3)
-    } else {
-        format!("{c:.0}")
-    }
-}
-
-fn xml(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
 }

@@ -176,6 +176,8 @@ pub struct StatsOptions {
     /// Measure only the cases (scene × strategy, in order, numbered from 0) `i` with
     /// `i % count == index` (`morpho stats --shard`).
     pub shard: Option<(usize, usize)>,
+    /// The machine variant (docs/architecture.md §7).
+    pub arch: model::arch::Arch,
 }
 
 impl Default for StatsOptions {
@@ -192,6 +194,7 @@ impl Default for StatsOptions {
             cell_planes: false,
             front: FrontOptions::default(),
             shard: None,
+            arch: model::arch::Arch::BASE,
         }
     }
 }
@@ -224,6 +227,9 @@ pub struct StatsRow {
     /// minimum, whichever is longer; and our cycles over it.
     pub bound_cycles: u64,
     pub cycles_over_bound: f64,
+    /// Contexts of the kernel that ran (row block, column block) and its program words.
+    pub contexts: (usize, usize),
+    pub program_words: u32,
     /// Host seconds for this measurement.
     pub seconds: f64,
 }
@@ -248,85 +254,94 @@ pub fn run_stats(
             {
                 continue;
             }
-            let d = RenderOptions::default();
-            let opts = RenderOptions {
-                engine: Engine::Model,
-                front: FrontOptions {
-                    size: Some(o.size),
-                    ..o.front.clone()
-                },
-                setup: crate::setup::SetupOptions {
-                    cell_planes: o.cell_planes,
-                    ..Default::default()
-                },
-                batch: BatchOptions {
-                    strategy,
-                    sort: o.sort,
-                    ..d.batch
-                },
-                kernel: KernelOptions {
-                    refill: o.refill,
-                    ..d.kernel
-                },
-                run: RunOptions {
-                    max_cycles: o.max_cycles,
-                    ..d.run
-                },
-                report: ReportOptions {
-                    compare: false,
-                    clocks_mhz: vec![o.clock_mhz],
-                    ..d.report
-                },
-            };
-            let t = std::time::Instant::now();
-            let out = render(&spec, &opts)?;
-            let k = out.report.kernel.expect("kernel stats");
-            let sp = &k.speed[0];
-            let source = matched_scene(&spec, out.report.triangles);
-            let speedup = source
-                .iter()
-                // Same scale: per triangle-count class, so compare per-triangle rates.
-                .map(|s| sp.triangles_per_s / s.figures(strategy).1)
-                .collect();
-            // At the source's own frame size and clock, whatever ours are.
-            let bounds: Vec<f64> = source
-                .iter()
-                .map(|s| fps_bound(s.triangles, SOURCE_SIZE, SOURCE_CLOCK_MHZ))
-                .collect();
-            let over = source
-                .iter()
-                .zip(&bounds)
-                .map(|(s, b)| s.figures(strategy).0 / b)
-                .collect();
-            let bound_cycles = (k.clear_cycles + k.fragments.div_ceil(2))
-                .max(out.report.triangles_rasterized * DMA_CYCLES_PER_TRIANGLE);
-            let row = StatsRow {
-                scene: spec.clone(),
-                triangles: out.report.triangles,
-                strategy,
-                cycles: k.cycles,
-                clear_cycles: k.clear_cycles,
-                fps: sp.fps,
-                triangles_per_s: sp.triangles_per_s,
-                fps_no_clear: sp.fps_no_clear,
-                triangles_per_s_no_clear: sp.triangles_per_s_no_clear,
-                fragments: k.fragments,
-                fragments_per_cycle: k.fragments_per_cycle_no_clear,
-                cycles_per_triangle: k.cycles_per_triangle,
-                z_port_utilisation: k.z_port_utilisation,
-                source,
-                speedup,
-                source_fps_bound: bounds,
-                source_over_bound: over,
-                bound_cycles,
-                cycles_over_bound: k.cycles as f64 / bound_cycles.max(1) as f64,
-                seconds: t.elapsed().as_secs_f64(),
-            };
+            let row = measure(o, &spec, strategy)?;
             progress(&row);
             rows.push(row);
         }
     }
     Ok(rows)
+}
+
+/// One scene with one strategy on the model (`o`'s size, clock, machine variant and
+/// options; its levels, meshes and strategies are not looked at).
+pub fn measure(o: &StatsOptions, spec: &str, strategy: Strategy) -> Result<StatsRow, KernelError> {
+    let d = RenderOptions::default();
+    let opts = RenderOptions {
+        engine: Engine::Model,
+        front: FrontOptions {
+            size: Some(o.size),
+            ..o.front.clone()
+        },
+        setup: crate::setup::SetupOptions {
+            cell_planes: o.cell_planes,
+            ..Default::default()
+        },
+        batch: BatchOptions {
+            strategy,
+            sort: o.sort,
+            ..d.batch
+        },
+        kernel: KernelOptions {
+            refill: o.refill,
+            ..d.kernel
+        },
+        run: RunOptions {
+            max_cycles: o.max_cycles,
+            arch: o.arch,
+            ..d.run
+        },
+        report: ReportOptions {
+            compare: false,
+            clocks_mhz: vec![o.clock_mhz],
+            ..d.report
+        },
+    };
+    let t = std::time::Instant::now();
+    let out = render(spec, &opts)?;
+    let k = out.report.kernel.expect("kernel stats");
+    let sp = &k.speed[0];
+    let source = matched_scene(spec, out.report.triangles);
+    let speedup = source
+        .iter()
+        // Same scale: per triangle-count class, so compare per-triangle rates.
+        .map(|s| sp.triangles_per_s / s.figures(strategy).1)
+        .collect();
+    // At the source's own frame size and clock, whatever ours are.
+    let bounds: Vec<f64> = source
+        .iter()
+        .map(|s| fps_bound(s.triangles, SOURCE_SIZE, SOURCE_CLOCK_MHZ))
+        .collect();
+    let over = source
+        .iter()
+        .zip(&bounds)
+        .map(|(s, b)| s.figures(strategy).0 / b)
+        .collect();
+    let bound_cycles = (k.clear_cycles + k.fragments.div_ceil(2))
+        .max(out.report.triangles_rasterized * DMA_CYCLES_PER_TRIANGLE);
+    Ok(StatsRow {
+        scene: spec.to_string(),
+        triangles: out.report.triangles,
+        strategy,
+        cycles: k.cycles,
+        clear_cycles: k.clear_cycles,
+        fps: sp.fps,
+        triangles_per_s: sp.triangles_per_s,
+        fps_no_clear: sp.fps_no_clear,
+        triangles_per_s_no_clear: sp.triangles_per_s_no_clear,
+        fragments: k.fragments,
+        fragments_per_cycle: k.fragments_per_cycle_no_clear,
+        cycles_per_triangle: k.cycles_per_triangle,
+        z_port_utilisation: k.z_port_utilisation,
+        source,
+        speedup,
+        source_fps_bound: bounds,
+        source_over_bound: over,
+        bound_cycles,
+        cycles_over_bound: k.cycles as f64 / bound_cycles.max(1) as f64,
+        contexts: (k.contexts_row, k.contexts_col),
+        program_words: k.program_words,
+        seconds: t.elapsed().as_secs_f64(),
+    })
 }
 
 /// The side-by-side table.

@@ -32,7 +32,7 @@ pub use dma::DmaCounters;
 pub use frame_buffer::FrameBuffer;
 pub use memory::{MemPort, Memory};
 pub use module::{Module, ModuleConfig, ModuleError, ModuleStats};
-pub use state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest, ZWrite};
+pub use state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest, ZState, ZWrite};
 pub use tiny_risc::{RiscCounters, RiscError, StallCounters, TinyRisc};
 pub use zbuffer::{ZBuffer, ZCounters};
 
@@ -51,6 +51,8 @@ pub struct Config {
     pub fb_depth: usize,
     pub z_width: u32,
     pub z_height: u32,
+    /// The machine's extensions ([`ModuleConfig::arch`]).
+    pub arch: crate::arch::Arch,
     /// External memory size in 32-bit words: 1 Ki ..= 256 Mi.
     pub mem_words: usize,
     /// Cycle limit of [`run_image`] (and the CLI's default).
@@ -71,6 +73,7 @@ impl Default for Config {
             fb_depth: m.fb_depth,
             z_width: m.z_width,
             z_height: m.z_height,
+            arch: m.arch,
             mem_words: 1 << 20,
             max_cycles: 100_000_000,
             rtl_eval_shortcuts: true,
@@ -87,6 +90,7 @@ impl Config {
             fb_depth: self.fb_depth,
             z_width: self.z_width,
             z_height: self.z_height,
+            arch: self.arch,
             #[cfg(feature = "fault-injection")]
             faults: self.model_faults,
         }
@@ -312,6 +316,8 @@ pub struct Snapshot {
     pub fb: Vec<u16>,
     pub z_depth: Vec<u16>,
     pub z_colour: Vec<u32>,
+    /// The Z-buffer's clear registers.
+    pub z_state: ZState,
     pub dma: DmaState,
     /// Z requests latched for commit in cycle `cycle`.
     pub z_pending: [Option<ZRequest>; 2],
@@ -331,6 +337,7 @@ impl Default for Snapshot {
             fb: Vec::new(),
             z_depth: Vec::new(),
             z_colour: Vec::new(),
+            z_state: ZState::default(),
             dma: DmaState::default(),
             z_pending: [None; 2],
             status: Status::default(),
@@ -719,6 +726,7 @@ impl Machine {
         s.z_depth.extend_from_slice(m.zbuf().depths());
         s.z_colour.clear();
         s.z_colour.extend_from_slice(m.zbuf().colours());
+        s.z_state = m.z_state();
         s.dma = m.dma();
         s.z_pending = m.z_pending();
         s.status = m.last_status();

@@ -15,7 +15,7 @@ use super::rc_array::{
     set_line, BadContext, CellCounters, Latch, RcArray, ZArb, CELLS, LINE_CELLS,
 };
 use super::rc_cell::Dec;
-use super::state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest};
+use super::state::{CellState, Command, DmaKind, DmaState, Status, ZCycle, ZRequest, ZState};
 use super::zbuffer::{ZBuffer, ZCounters};
 use crate::isa::risc::{
     BC_ADDR, BC_BANK, BC_CTX, BC_DIST, BC_FBSET, BC_LINE, BC_RC, BC_SCOPE, MOP, RC_COL, RC_ROW,
@@ -31,6 +31,8 @@ pub struct ModuleConfig {
     pub fb_depth: usize,
     pub z_width: u32,
     pub z_height: u32,
+    /// The extensions this machine has (architecture.md §7); none by default.
+    pub arch: crate::arch::Arch,
     /// Test-only bugs this module has ([`crate::sim::fault`]).
     #[cfg(feature = "fault-injection")]
     pub faults: crate::sim::fault::ModelFaults,
@@ -43,6 +45,7 @@ impl Default for ModuleConfig {
             fb_depth: 1024,
             z_width: 64,
             z_height: 64,
+            arch: crate::arch::Arch::BASE,
             #[cfg(feature = "fault-injection")]
             faults: Default::default(),
         }
@@ -164,7 +167,7 @@ impl Module {
             array: RcArray::new(),
             cm: ContextMemory::new(cfg.cm_depth.max(1)),
             fb: FrameBuffer::new(cfg.fb_depth.max(1)),
-            z: ZBuffer::new(cfg.z_width.max(1), cfg.z_height.max(1)),
+            z: ZBuffer::new(cfg.z_width.max(1), cfg.z_height.max(1), cfg.arch.fastclear),
             dma: Dma::default(),
             now: Box::default(),
             stage: Box::default(),
@@ -587,6 +590,10 @@ impl Module {
     }
     pub fn zbuf(&self) -> &ZBuffer {
         &self.z
+    }
+    /// The Z-buffer's clear registers (epoch, clear colour).
+    pub fn z_state(&self) -> ZState {
+        self.z.state()
     }
     pub fn dma(&self) -> DmaState {
         self.dma.state()

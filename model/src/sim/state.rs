@@ -277,6 +277,21 @@ pub const ZREQ: &[Signal<ZCycle>] = split_after(ZCYCLE, "req1_colour").0;
 /// The committed writes (`w*`).
 pub const ZWRITE: &[Signal<ZCycle>] = split_after(ZCYCLE, "req1_colour").1;
 
+/// The Z-buffer's clear registers at the start of a cycle (architecture.md §4.7): the
+/// `fastclear` epoch (0 on the base machine) and the colour of the last `zclr`, what an
+/// entry of an older epoch reads as.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Hash)]
+pub struct ZState {
+    pub epoch: u8,
+    pub clear_colour: u32,
+}
+
+/// `morpho.zbuf`, after [`ZCYCLE`]: the clear registers (state at the start of a cycle).
+pub const ZSTATE: &[Signal<ZState>] = signals![
+    "epoch": 4 = |z| z.epoch as u64;
+    "clear_colour": 24 = |z| z.clear_colour as u64;
+];
+
 /// A TinyRISC stall that lasts, unchanged, for as long as one module condition holds, with
 /// nothing else going on (docs/architecture.md §4.1): what lets [`crate::sim::Machine::run`]
 /// run such stretches in one go ([`crate::sim::module::Module::run_idle`]).
@@ -324,6 +339,10 @@ mod tests {
         check(CELL);
         check(DMA);
         check(ZCYCLE);
+        check(ZSTATE);
+        assert!(ZSTATE
+            .iter()
+            .all(|s| ZCYCLE.iter().all(|t| t.name != s.name)));
         check(STATUS);
         assert_eq!(CELL[15].name, "r15");
         assert_eq!(RISC[1].name, "r1");

@@ -4,7 +4,7 @@
 //! `status.*`, `zbuf.w*`) what happens during cycle `t`. The variables are the tables of
 //! [`super::state`]; only changes are written; the file is streamed.
 
-use super::state::{self, CellState, Command, DmaState, Signal, Status, ZCycle, ZRequest};
+use super::state::{self, CellState, Command, DmaState, Signal, Status, ZCycle, ZRequest, ZState};
 use super::{Module, TinyRisc};
 use std::io::{self, Write};
 use vcd::{IdCode, TimescaleUnit, Writer};
@@ -17,6 +17,8 @@ pub trait Snapshot {
     fn dma(&self) -> DmaState;
     /// The Z requests latched for commit in the current cycle.
     fn z_pending(&self) -> [Option<ZRequest>; 2];
+    /// The Z-buffer's clear registers.
+    fn z_state(&self) -> ZState;
     /// The outputs at the start of the cycle (the per-cycle values of a file in which no
     /// cycle ran).
     fn status(&self) -> Status;
@@ -31,6 +33,9 @@ impl Snapshot for Module {
     }
     fn z_pending(&self) -> [Option<ZRequest>; 2] {
         Module::z_pending(self)
+    }
+    fn z_state(&self) -> ZState {
+        Module::z_state(self)
     }
     fn status(&self) -> Status {
         Module::status(self)
@@ -55,6 +60,7 @@ struct Bases {
     cells: usize,
     dma: usize,
     zbuf: usize,
+    zstate: usize,
     status: usize,
 }
 
@@ -104,7 +110,10 @@ impl Wave {
         }
         wave.w.upscope()?;
         wave.at.dma = wave.scope("dma", state::DMA)?;
-        wave.at.zbuf = wave.scope("zbuf", state::ZCYCLE)?;
+        wave.w.add_module("zbuf")?;
+        wave.at.zbuf = wave.declare(state::ZCYCLE)?;
+        wave.at.zstate = wave.declare(state::ZSTATE)?;
+        wave.w.upscope()?;
         wave.at.status = wave.scope("status", state::STATUS_OUTPUTS)?;
         wave.w.upscope()?;
         wave.w.enddefinitions()?;
@@ -196,7 +205,8 @@ impl Wave {
             req: m.z_pending(),
             ..ZCycle::default()
         };
-        self.put(self.at.zbuf, state::ZREQ, &pending)
+        self.put(self.at.zbuf, state::ZREQ, &pending)?;
+        self.put(self.at.zstate, state::ZSTATE, &m.z_state())
     }
 
     /// What happens during the cycle just sampled by [`Wave::sample_start`] (`stall` goes

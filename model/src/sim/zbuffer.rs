@@ -1,8 +1,15 @@
 //! `ZBuffer`: W × H entries of 16-bit depth and 24-bit colour with two read-compare-write
 //! ports and a clear of two entries a cycle (docs/architecture.md §4.7). Larger depth is
-//! closer; a tie keeps the stored pixel.
+//! closer; a tie keeps the stored pixel. With the `fastclear` extension (§7) a `zclr` only
+//! advances the epoch (one cycle) and every entry reads as cleared; the RTL keeps a tag per
+//! entry for that, the model keeps the values the tags stand for.
 
-use super::state::{ZRequest, ZWrite};
+use super::state::{ZRequest, ZState, ZWrite};
+
+/// Bits of the `fastclear` epoch (architecture.md §4.7): a full clear every `2^bits`-th zclr.
+pub const EPOCH_BITS: u32 = 4;
+/// The last epoch before a full clear.
+pub const EPOCH_MAX: u8 = (1 << EPOCH_BITS) - 1;
 
 /// Z-buffer counters, per port (architecture.md §4.7).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -29,6 +36,12 @@ pub struct ZBuffer {
     depth: Vec<u16>,
     colour: Vec<u32>,
     clear: Option<ZClear>,
+    /// `fastclear`: zclr advances `epoch` instead of writing the entries (but the
+    /// `2^EPOCH_BITS`-th, a full clear back to epoch 0).
+    fast: bool,
+    epoch: u8,
+    /// The colour of the last zclr (what a stale entry reads as with `fastclear`).
+    clear_colour: u32,
     /// Test-only: [`crate::sim::fault::ModelFault::ZClipXInclusive`].
     #[cfg(feature = "fault-injection")]
     pub(super) fault_x_clip: bool,
@@ -43,7 +56,7 @@ struct ZClear {
 }
 
 impl ZBuffer {
-    pub(super) fn new(width: u32, height: u32) -> Self {
+    pub(super) fn new(width: u32, height: u32, fast: bool) -> Self {
         let n = width as usize * height as usize;
         ZBuffer {
             width,
@@ -51,6 +64,9 @@ impl ZBuffer {
             depth: vec![0; n],
             colour: vec![0; n],
             clear: None,
+            fast,
+            epoch: 0,
+            clear_colour: 0,
             #[cfg(feature = "fault-injection")]
             fault_x_clip: false,
         }
@@ -59,6 +75,16 @@ impl ZBuffer {
         self.depth.fill(0);
         self.colour.fill(0);
         self.clear = None;
+        self.epoch = 0;
+        self.clear_colour = 0;
+    }
+
+    /// The clear registers (architecture.md §5): epoch and clear colour.
+    pub fn state(&self) -> ZState {
+        ZState {
+            epoch: self.epoch,
+            clear_colour: self.clear_colour,
+        }
     }
     pub fn width(&self) -> u32 {
         self.width
@@ -143,16 +169,35 @@ impl ZBuffer {
     }
 
     /// Start a clear to `colour`: `max(1, ⌈W·H/2⌉)` cycles, this one the first. False (and
-    /// nothing done) while a clear is in progress.
+    /// nothing done) while a clear is in progress. With `fastclear` the clear is one cycle
+    /// (the epoch advances; every entry now reads as cleared) unless the epoch is at
+    /// [`EPOCH_MAX`]: then it is the full clear, and the epoch is 0 when it ends. Until the
+    /// sweep reaches them, the entries written in the last epoch keep their values and the
+    /// others (the stale ones: depth 0, as no write leaves depth 0) read as the new colour.
     pub(super) fn start_clear(&mut self, colour: u32) -> bool {
         if self.clear.is_some() {
             return false;
+        }
+        let colour = colour & 0xff_ffff;
+        self.clear_colour = colour;
+        if self.fast && self.epoch < EPOCH_MAX {
+            self.epoch += 1;
+            self.depth.fill(0);
+            self.colour.fill(colour);
+            return true;
+        }
+        if self.fast {
+            for (d, c) in self.depth.iter().zip(self.colour.iter_mut()) {
+                if *d == 0 {
+                    *c = colour;
+                }
+            }
         }
         let n = self.depth.len() as u64;
         self.clear = Some(ZClear {
             next: 0,
             total: n.div_ceil(2).max(1),
-            colour: colour & 0xff_ffff,
+            colour,
         });
         true
     }
@@ -177,6 +222,7 @@ impl ZBuffer {
             zc.next += k;
             if zc.next >= zc.total {
                 self.clear = None;
+                self.epoch = 0;
             }
         }
     }

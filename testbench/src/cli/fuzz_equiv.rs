@@ -74,6 +74,11 @@ pub struct Args {
     /// then on stderr); with --shard, in the envelope `morpho merge` reads
     #[arg(long, value_name = "FILE")]
     json: Option<PathBuf>,
+
+    /// Machine variant: base (the source's machine) or extensions joined by + (fastclear);
+    /// docs/architecture.md §7
+    #[arg(long, value_name = "VARIANT", default_value = "base", value_parser = super::parse_arch)]
+    arch: model::arch::Arch,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug)]
@@ -108,6 +113,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
             (Some(EnginesArg::Mixed), _) | (None, _) => Engines::SystemEvery(4),
         },
         shard: args.shard.map(|s| s.split()),
+        arch: args.arch,
         ..CampaignOptions::default()
     };
     let bar = Progress::new(args.cases as u64, "programs", "fuzz-equiv");
@@ -133,11 +139,15 @@ pub fn run(args: Args) -> Result<(), CliError> {
     bar.finish();
     let divergences = c.failure.is_some() as u32;
     let text = format!(
-        "fuzz-equiv: {} programs, {} lockstep cycles, {divergences} divergences (seed {}){}\n\
+        "fuzz-equiv: {} programs, {} lockstep cycles, {divergences} divergences (seed {}{}){}\n\
          coverage: {}\n",
         c.programs,
         c.cycles,
         args.seed,
+        match args.arch.is_base() {
+            true => String::new(),
+            false => format!(", arch {}", args.arch),
+        },
         if c.stopped { ", interrupted" } else { "" },
         c.coverage
     );
@@ -168,6 +178,7 @@ fn report_json(args: &Args, c: &testbench::randprog::Campaign) -> serde_json::Va
     let v = &c.coverage;
     serde_json::json!({
         "seed": args.seed,
+        "arch": args.arch.to_string(),
         "programs": c.programs,
         "cycles": c.cycles,
         "divergences": c.failure.is_some() as u32,

@@ -7,6 +7,7 @@ pub mod bench;
 pub mod completions;
 pub mod convert;
 pub mod disasm;
+pub mod explore;
 pub mod export_verilog;
 pub mod fuzz_equiv;
 pub mod info;
@@ -23,6 +24,16 @@ pub mod wave_diff;
 use std::io::Write as _;
 use std::path::Path;
 use std::process::ExitCode;
+
+/// `--arch VARIANT`: one machine variant (`base`, `fastclear`, …; docs/architecture.md §7).
+pub fn parse_arch(s: &str) -> Result<model::arch::Arch, String> {
+    model::arch::Arch::parse(s)
+}
+
+/// `--arch LIST`: machine variants (`base,fastclear` or `all`).
+pub fn parse_arch_list(s: &str) -> Result<Vec<model::arch::Arch>, String> {
+    model::arch::Arch::parse_list(s)
+}
 
 /// Why a subcommand failed; the variant decides the exit code.
 #[derive(Debug)]

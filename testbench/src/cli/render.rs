@@ -215,6 +215,11 @@ pub struct Args {
     /// that they change nothing)
     #[arg(long)]
     no_eval_shortcuts: bool,
+
+    /// Machine variant: base (the source's machine) or extensions joined by + (fastclear);
+    /// docs/architecture.md §7
+    #[arg(long, value_name = "VARIANT", default_value = "base", value_parser = super::parse_arch)]
+    arch: model::arch::Arch,
 }
 
 /// `--tile`: a tile size or no tiling.
@@ -645,6 +650,7 @@ fn render_options(args: &Args, shading: Shading) -> RenderOptions {
             max_cycles: args.max_cycles,
             profile: args.profile,
             rtl_eval_shortcuts: !args.no_eval_shortcuts,
+            arch: args.arch,
         },
         report: ReportOptions {
             compare: !args.no_compare,

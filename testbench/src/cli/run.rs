@@ -74,6 +74,11 @@ pub struct Args {
     /// that they change nothing)
     #[arg(long)]
     no_eval_shortcuts: bool,
+
+    /// Machine variant: base (the source's machine) or extensions joined by + (fastclear);
+    /// docs/architecture.md §7
+    #[arg(long, value_name = "VARIANT", default_value = "base", value_parser = super::parse_arch)]
+    arch: model::arch::Arch,
 }
 
 /// `WxH`, each side within the Z-buffer's limit (the model's [`ModuleConfig::z_side_error`]).
@@ -139,6 +144,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         mem_words: args.mem_words,
         max_cycles: args.max_cycles,
         rtl_eval_shortcuts: !args.no_eval_shortcuts,
+        arch: args.arch,
         ..Config::default()
     };
     cfg.validate().map_err(|e| CliError::Usage(e.to_string()))?;

@@ -49,6 +49,11 @@ pub struct Args {
     #[arg(long)]
     cell_planes: bool,
 
+    /// Machine variant: base (the source's machine) or extensions joined by + (fastclear);
+    /// docs/architecture.md §7
+    #[arg(long, value_name = "VARIANT", default_value = "base", value_parser = super::parse_arch)]
+    arch: model::arch::Arch,
+
     #[command(flatten)]
     scene_opts: super::scene_opts::SceneOpts,
 
@@ -84,6 +89,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         strategies,
         sort: !args.no_sort,
         cell_planes: args.cell_planes,
+        arch: args.arch,
         ..StatsOptions::default()
     };
     let rows = run_stats(&opts, |r| {
