@@ -1,10 +1,10 @@
 //! The `fastclear` machine (docs/architecture.md §4.7, §7) as Verilog: the system passes
-//! Yosys, Verilator lint and iverilog, and under Icarus runs the sample kernel with 17
-//! clears in a row (the 16th the full one) like the rust-hdl design, every port every cycle.
+//! Verilator lint and iverilog, and under Icarus runs the sample kernel with 17 clears in a
+//! row (the 16th the full one) like the rust-hdl design, every port every cycle. (Yosys'
+//! whole-system check, minutes on two cores, is `morpho export-verilog --arch fastclear
+//! --zbuffer 8x8 --check`; the base machine's runs in system_export.rs.)
 
-use hdl::system_export::{
-    export_system_and_check, export_system_verilog, replay_system, Simulator,
-};
+use hdl::system_export::{export_system_verilog, replay_system, Simulator, SYSTEM_LINT_WAIVERS};
 use hdl::RtlConfig;
 use model::arch::Arch;
 
@@ -43,17 +43,18 @@ fn many_clears() -> model::image::MemoryImage {
 }
 
 #[test]
-fn fastclear_system_passes_yosys_verilator_and_icarus_and_replays() {
+fn fastclear_system_passes_verilator_lint_and_replays_under_icarus() {
     let dir = scratch("export");
-    let report =
-        export_system_and_check(&dir.join("system.v"), &fast()).unwrap_or_else(|e| panic!("{e}"));
-    assert!(report.lint.warnings.is_empty(), "{}", report.summary());
-
-    let image = many_clears();
-    let path = dir.join("replay.v");
+    let path = dir.join("system.v");
     let v = export_system_verilog(&fast()).unwrap();
     assert!(v.contains("mem [0:31]"), "tag RAMs of 32 rows");
     std::fs::write(&path, v).unwrap();
+    let lint = eda::run_verilator_lint_with(&path, "top", SYSTEM_LINT_WAIVERS)
+        .and_then(|l| l.into_result())
+        .unwrap_or_else(|e| panic!("Verilator lint ({}): {e}", eda::INSTALL_SCRIPT));
+    assert!(lint.warnings.is_empty(), "{:?}", lint.warnings);
+
+    let image = many_clears();
     let r = replay_system(
         &path,
         &fast(),

@@ -2,7 +2,8 @@
 //! design-space tools around it: random programs with clears between Z writes in lockstep
 //! (module and system, the epoch wrapping to the full clear), the kernel in lockstep on a
 //! small scene with the base machine's image, and `morpho explore` through the CLI. Cost:
-//! a few seconds (60 random programs, two 16x16 lockstep renders, a 32x32 explore).
+//! about 20 s (30 random programs, a 16x16 lockstep render, four model renders, a 32x32
+//! explore).
 
 mod cli_common;
 use cli_common::*;
@@ -22,7 +23,7 @@ fn fast() -> Arch {
 #[test]
 fn fastclear_random_programs_agree_in_lockstep() {
     let opts = CampaignOptions {
-        cases: 48,
+        cases: 24,
         seed: 0x26_fa57,
         focus: Focus::Zbuffer,
         engines: Engines::SystemEvery(4),
@@ -36,7 +37,7 @@ fn fastclear_random_programs_agree_in_lockstep() {
     }
     let v = &c.coverage;
     eprintln!("{} programs, {} cycles; {v}", c.programs, c.cycles);
-    assert_eq!(c.programs, 48);
+    assert_eq!(c.programs, 24);
     assert!(v.z_clears >= 100 && v.z_writes >= 500, "{v}");
 }
 

@@ -348,9 +348,13 @@ pub fn measure(o: &StatsOptions, spec: &str, strategy: Strategy) -> Result<Stats
 pub fn table(rows: &[StatsRow], o: &StatsOptions) -> String {
     use std::fmt::Write as _;
     let mut s = String::new();
+    let machine = match o.arch.is_base() {
+        true => String::new(),
+        false => format!(", machine {} (docs/architecture.md §7)", o.arch),
+    };
     let _ = writeln!(
         s,
-        "Source (SOURCE.md §6, 2300x2300, 450 MHz) next to ours ({}x{}, {} MHz, model cycles;\n\
+        "Source (SOURCE.md §6, 2300x2300, 450 MHz) next to ours ({}x{}, {} MHz, model cycles{machine};\n\
          fps include the Z-buffer clear of W*H/2 cycles, 'nc' columns exclude it).\n",
         o.size.0, o.size.1, o.clock_mhz
     );

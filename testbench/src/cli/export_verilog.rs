@@ -61,6 +61,11 @@ pub struct Args {
     /// sample kernel under Icarus and Verilator against rust-hdl)
     #[arg(long)]
     check: bool,
+
+    /// Machine variant: base (the source's machine) or extensions joined by + (fastclear);
+    /// docs/architecture.md §7
+    #[arg(long, value_name = "VARIANT", default_value = "base", value_parser = super::parse_arch)]
+    arch: model::arch::Arch,
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
@@ -76,6 +81,7 @@ pub fn run(args: Args) -> Result<(), CliError> {
         zbuf_width: zbuffer.0 as usize,
         zbuf_height: zbuffer.1 as usize,
         fb_depth: args.fb_depth.unwrap_or(fb_default),
+        arch: args.arch,
         ..Default::default()
     };
     cfg.validate().map_err(|e| CliError::Usage(e.to_string()))?;
