@@ -340,7 +340,11 @@ fn render(
 
 /// The report and the images: the engine's, the reference's, their difference (×8) and the
 /// depth buffer.
-fn results(out: kernels::RenderOutput) -> Result<JobResult, KernelError> {
+fn results(mut out: kernels::RenderOutput) -> Result<JobResult, KernelError> {
+    // The scene is a scratch file outside --dir: its name alone says what it is.
+    if let Some(name) = std::path::Path::new(&out.report.scene).file_name() {
+        out.report.scene = name.to_string_lossy().into_owned();
+    }
     let png = |fb: &scene::Framebuffer| -> Result<Vec<u8>, KernelError> {
         let mut v = Vec::new();
         fb.encode_png(&mut v)
