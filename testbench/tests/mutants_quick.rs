@@ -6,8 +6,9 @@
 //!   every fourth mixed case on the all-RTL system), asserting that they executed every
 //!   context op and mux source and reached the Z-buffer's cases (same-pixel pairs,
 //!   forwarding, ties, clears, FB-interlock stalls);
-//! - the render kernel in lockstep on the ball at 24×24 (image, depths and kernel report
-//!   equal to the model's);
+//! - the render kernel on the ball at 24×24 in lockstep and on the RTL alone (image,
+//!   depths and kernel report equal to the model's; the RTL's image is read through the
+//!   harness's Z-buffer snapshot);
 //! - the fast paths of `bench_fastpath.rs` (both bench frames, every cycle) and the focused
 //!   tests of `mutants_killed.rs`, compiled into this binary.
 //!
@@ -25,6 +26,7 @@ use kernels::{KernelError, RenderOptions};
 use testbench::coverage::Coverage;
 use testbench::randprog::{campaign_with, CampaignOptions, Engines, Focus, Setups};
 use testbench::render_lockstep::LockstepEngine;
+use testbench::render_rtl::RtlEngine;
 
 /// A campaign without shrinking (a mutant caught needs no minimal program): its coverage.
 fn run(name: &str, focus: Focus, engines: Engines, cases: u32, seed: u64) -> Coverage {
@@ -94,18 +96,19 @@ fn tinyrisc_campaign_on_the_all_rtl_system() {
 }
 
 /// The kernel in lockstep (the module lockstep of `--engine lockstep-module`: every block,
-/// every cycle) gives the model's image, depths and report.
+/// every cycle) and on the RTL alone (`--engine rtl`) gives the model's image, depths and
+/// report.
 #[test]
-fn kernel_in_lockstep_equals_the_model_on_a_small_ball() {
+fn kernel_in_lockstep_and_on_the_rtl_equals_the_model_on_a_small_ball() {
     let mut opts = RenderOptions::default();
     opts.front.size = Some((24, 24));
     opts.report.compare = false;
-    let render = |lockstep: bool| {
+    let render = |engine: &str| {
         let mut factory = |s: &EngineSetup| -> Result<Box<dyn KernelEngine>, KernelError> {
-            Ok(if lockstep {
-                Box::new(LockstepEngine::new(s, None, None)?)
-            } else {
-                Box::new(ModelEngine::new(s)?)
+            Ok(match engine {
+                "lockstep" => Box::new(LockstepEngine::new(s, None, None)?),
+                "rtl" => Box::new(RtlEngine::new(s)?),
+                _ => Box::new(ModelEngine::new(s)?),
             })
         };
         kernels::render::render_with(
@@ -114,13 +117,16 @@ fn kernel_in_lockstep_equals_the_model_on_a_small_ball() {
             &mut factory,
             &mut |_, _, _| true,
         )
-        .unwrap_or_else(|e| panic!("lockstep render: {e}"))
+        .unwrap_or_else(|e| panic!("{engine} render: {e}"))
     };
-    let (m, l) = (render(false), render(true));
+    let m = render("model");
     let json = |o: &kernels::RenderOutput| serde_json::to_value(&o.report.kernel).unwrap();
-    assert_eq!(json(&m), json(&l));
-    assert_eq!(m.framebuffer.color, l.framebuffer.color);
-    assert_eq!(m.depth, l.depth);
-    let k = l.report.kernel.as_ref().unwrap();
+    for engine in ["lockstep", "rtl"] {
+        let o = render(engine);
+        assert_eq!(json(&m), json(&o), "{engine}");
+        assert_eq!(m.framebuffer.color, o.framebuffer.color, "{engine}");
+        assert_eq!(m.depth, o.depth, "{engine}");
+    }
+    let k = m.report.kernel.as_ref().unwrap();
     assert!(k.cycles > 5_000, "{}", k.cycles);
 }
