@@ -36,7 +36,7 @@ MORPHO_MUTANTS=1 MORPHO_FUZZ_SECONDS=0 bash scripts/install-tools.sh >/dev/null
 # mutants_quick (fixed-seed lockstep campaigns covering every op, mux source and Z-buffer
 # case, the kernel in lockstep on a small ball, the bench frames' fast paths and the focused
 # tests of mutants_killed.rs; not in `cargo test` by default) and the model's fast-path
-# cross-checks. About 40 s when no test fails (docs/verification.md, "Mutation score").
+# cross-checks. 27–52 s when no test fails (docs/verification.md, "Mutation score").
 tests=()
 for t in mutants_quick sim_fastpath sim_idle_skip; do
     tests+=("--cargo-arg=--test=$t")
