@@ -29,6 +29,11 @@ pub enum Engine {
     /// per-cycle lockstep (faster than `Lockstep`; the TinyRISC is not cross-checked).
     #[serde(rename = "lockstep-module")]
     LockstepModule,
+    /// The kernel on the exported Verilog of the whole system, Verilated.
+    Verilator,
+    /// The model and the Verilated system run apart, compared as `Both`.
+    #[serde(rename = "both-verilator")]
+    BothVerilator,
     /// The scene crate's f64 renderer only.
     Reference,
 }

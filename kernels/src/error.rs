@@ -34,6 +34,10 @@ pub enum KernelError {
     /// `--engine lockstep`: the first divergence, its full report.
     #[error("{0}")]
     Diverged(String),
+    /// A tool an engine needs is missing or failed (e.g. the Verilator build); the CLI
+    /// exits 2 with it.
+    #[error("{0}")]
+    Tool(String),
     /// An engine outside this crate failed (the RTL).
     #[error("{0}")]
     Engine(String),

@@ -14,4 +14,5 @@ pub mod render_rtl;
 pub mod render_system;
 pub mod system_lockstep;
 pub mod threeway;
+pub mod verilator_engine;
 pub mod wavediff;

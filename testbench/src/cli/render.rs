@@ -13,6 +13,7 @@ use testbench::progress::{self, Progress};
 use testbench::render_lockstep::LockstepEngine;
 use testbench::render_rtl::{BothEngine, RtlEngine, RtlSide};
 use testbench::render_system::{SystemEngine, SystemLockstepEngine};
+use testbench::verilator_engine::VerilatorEngine;
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Engine {
@@ -36,6 +37,13 @@ pub enum Engine {
     /// As lockstep, but the RTL module alone, driven by the model's TinyRISC (faster; the
     /// TinyRISC is not cross-checked)
     LockstepModule,
+    /// The kernel on the exported Verilog of the whole system (`morpho export-verilog`),
+    /// compiled by Verilator into our C++ harness (cached in target/verilator-cache; the
+    /// first build takes minutes); the module's counters are not computed
+    Verilator,
+    /// The model and the Verilator build on the same data; fails unless image, Z-buffer,
+    /// cycles and end state (TinyRISC registers, memory, CM, FB) match, as `both`
+    BothVerilator,
     /// The scene crate's f64 reference renderer only
     Reference,
 }
@@ -272,6 +280,7 @@ fn kernel_error(e: KernelError) -> CliError {
         KernelError::Sim(e) => CliError::Internal(format!("simulation: {e}")),
         KernelError::Mismatch(m) => CliError::Internal(format!("model and RTL differ: {m}")),
         KernelError::Engine(m) => CliError::Internal(m),
+        KernelError::Tool(m) => CliError::Usage(m),
         // As `morpho run --engine lockstep`: a divergence is a finding, exit 1.
         KernelError::Diverged(m) => CliError::input(m),
         other => CliError::input(other.to_string()),
@@ -399,6 +408,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
                 vcds.first().cloned(),
                 vcds.get(1).cloned(),
             )?),
+            Engine::Verilator => Box::new(VerilatorEngine::with_readback(setup, false)?),
+            Engine::BothVerilator => Box::new(BothEngine::<VerilatorEngine>::new(setup, None, None)?),
             Engine::Model | Engine::Reference => Box::new(kernels::engine::ModelEngine::new(setup)?),
         })
     };
@@ -536,10 +547,17 @@ fn write_results(
     for w in &out.report.warnings {
         eprintln!("warning: {w}");
     }
-    if args.engine == Engine::Both || args.engine.lockstep() {
+    let both = matches!(args.engine, Engine::Both | Engine::BothVerilator);
+    if both || args.engine.lockstep() {
         // Reaching here means the engines agreed.
         let k = out.report.kernel.as_ref().map(|k| k.cycles).unwrap_or(0);
-        let msg = if args.engine == Engine::Both {
+        let msg = if args.engine == Engine::BothVerilator {
+            format!(
+                "model and the Verilated system agree: identical image, Z-buffer and cycle \
+                 count ({k} cycles); the same TinyRISC registers, memory, context memory and \
+                 frame buffer at the end of every kernel run"
+            )
+        } else if args.engine == Engine::Both {
             format!(
                 "model and RTL agree: identical image, Z-buffer and cycle count ({k} cycles); \
                  the same TinyRISC registers, memory, context memory and frame buffer at the \
@@ -615,6 +633,8 @@ fn render_options(args: &Args, shading: Shading) -> RenderOptions {
             Engine::Both => KEngine::Both,
             Engine::Lockstep => KEngine::Lockstep,
             Engine::LockstepModule => KEngine::LockstepModule,
+            Engine::Verilator => KEngine::Verilator,
+            Engine::BothVerilator => KEngine::BothVerilator,
             Engine::Reference => KEngine::Reference,
         },
         front: FrontOptions {

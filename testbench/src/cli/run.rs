@@ -24,6 +24,9 @@ pub enum Engine {
     /// As lockstep, but the RTL module alone, driven by the model's TinyRISC (faster; the
     /// TinyRISC is not cross-checked).
     LockstepModule,
+    /// The exported Verilog of the whole system, Verilated into our C++ harness (cached in
+    /// target/verilator-cache; the first build takes minutes); module counters not computed.
+    Verilator,
 }
 
 /// Run a memory image (hex or binary, as written by `morpho asm`) on an engine.
@@ -175,6 +178,18 @@ pub fn run(args: Args) -> Result<(), CliError> {
         .map_err(|e| CliError::input(format!("{path}: {e}")))?,
         Engine::Lockstep | Engine::LockstepModule => {
             run_lockstep(&args, &image, &cfg, &path, &mut keep_going)?
+        }
+        Engine::Verilator => {
+            if args.vcd.is_some() {
+                return Err(CliError::Usage(
+                    "--vcd is not available with --engine verilator".into(),
+                ));
+            }
+            testbench::verilator_engine::run_image_verilator_until(&image, &cfg, &mut keep_going)
+                .map_err(|e| match e {
+                    kernels::KernelError::Tool(m) => CliError::Usage(m),
+                    e => CliError::input(format!("{path}: {e}")),
+                })?
         }
     };
     bar.finish();

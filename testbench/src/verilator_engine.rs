@@ -1,0 +1,790 @@
+//! The kernel on the exported Verilog of the whole system (`morpho render --engine
+//! verilator|both-verilator`): [`build`] verilates `hdl::system_export`'s Verilog with a
+//! wrapper of back-door functions and our C++ harness (testbench/verilator/harness.cpp,
+//! `--cc --exe`, no timing mode), cached by a hash of every input under
+//! `target/verilator-cache/HASH`; [`VerilatorSim`] drives the harness process; and
+//! [`VerilatorEngine`] plugs it into `kernels::render_with` as the rust-hdl system engine
+//! does (`render_system::SystemEngine`): the same memory image per chunk, the same
+//! TinyRISC restart, the same read-back (memory, frame buffer, context memory, registers,
+//! Z-buffer), so `--engine both-verilator` compares it with the model by the same code.
+//!
+//! The harness serves memory with the rules of `hdl::system_harness` (combinational reads
+//! from the memory as at the start of the cycle, writes after the edge, the DMA's last)
+//! and counts the TinyRISC's counters from its ports; the module's counters are not
+//! computed (the report shows them as 0).
+
+use crate::render_rtl::{chunk_result, EndState, RtlSide, RunEnd};
+use hdl::reconfigurable_module::ReconfigurableModule;
+use hdl::system_export::export_system_verilog;
+use hdl::RtlConfig;
+use kernels::engine::{add_risc_counters, EngineOutput, EngineSetup, KernelEngine, Poll};
+use kernels::KernelError;
+use model::image::MemoryImage;
+use model::isa::Instr;
+use model::sim::{Config, Counters, Memory, ModuleStats, Outcome, RiscCounters, RunReport};
+use model::sim::{SimError, StallCounters};
+use std::io::{BufRead, BufReader, BufWriter, Read, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
+
+/// The harness's C++ source.
+pub const HARNESS_CPP: &str = include_str!("../verilator/harness.cpp");
+
+/// Verilator's options besides the fixed `--cc --exe --build` set (measured in
+/// docs/performance.md). `-fno-gate`: Debian's 5.006 miscompiles rust-hdl exports with
+/// gate optimisation (the system replay of `morpho export-verilog --check` fails).
+pub const DEFAULT_FLAGS: &[&str] = &["-fno-gate"];
+
+/// The flags builds use: `$MORPHO_VERILATOR_FLAGS` (split at spaces; for measuring
+/// options, docs/performance.md) or [`DEFAULT_FLAGS`].
+pub fn flags() -> Vec<String> {
+    match std::env::var("MORPHO_VERILATOR_FLAGS") {
+        Ok(f) => f.split_whitespace().map(String::from).collect(),
+        Err(_) => DEFAULT_FLAGS.iter().map(|s| s.to_string()).collect(),
+    }
+}
+
+/// Cycles between two polls of the poll hook (a second or so of Verilator).
+pub const VERILATOR_POLL_CYCLES: u64 = 1 << 16;
+
+/// A missing tool or a failed build: the CLI exits 2 with it.
+#[derive(Debug, thiserror::Error)]
+pub enum BuildError {
+    #[error(
+        "`verilator` is not installed or not runnable ({0}); install it with \
+         `apt-get install verilator` or scripts/install-tools.sh"
+    )]
+    Missing(String),
+    #[error("the Verilator build failed ({status}); its last lines:\n{tail}")]
+    Failed { status: String, tail: String },
+    #[error("Verilog export: {0}")]
+    Export(String),
+    #[error("Verilator build cache: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// One memory of the module, as the wrapper's `h_peek` numbers them.
+struct Ram {
+    /// Hierarchical path below the wrapper's instance `u`.
+    path: String,
+    depth: usize,
+}
+
+/// Every memory [`read_back`] restores: frame-buffer sub-banks, context-memory sets, the
+/// Z-buffer's RAMs, in this order.
+fn rams(rm: &ReconfigurableModule) -> Vec<Ram> {
+    let mut v = Vec::new();
+    let mut add = |name: &str, depths: Vec<usize>| {
+        for (k, depth) in depths.into_iter().enumerate() {
+            v.push(Ram {
+                path: format!("u.rm.{name}${k}.mem"),
+                depth,
+            });
+        }
+    };
+    add("fb.subs", rm.fb.subs.iter().map(|r| r.depth()).collect());
+    add(
+        "cm.row_sets",
+        rm.cm.row_sets.iter().map(|r| r.depth()).collect(),
+    );
+    add(
+        "cm.col_sets",
+        rm.cm.col_sets.iter().map(|r| r.depth()).collect(),
+    );
+    let z = &rm.zbuf;
+    add("zbuf.d0", z.d0.iter().map(|r| r.depth()).collect());
+    add("zbuf.d1", z.d1.iter().map(|r| r.depth()).collect());
+    add("zbuf.c0", z.c0.iter().map(|r| r.depth()).collect());
+    add("zbuf.c1", z.c1.iter().map(|r| r.depth()).collect());
+    v
+}
+
+/// Writes `words` into memory `k` of [`rams`] of the shadow module.
+fn poke_ram(rm: &mut ReconfigurableModule, mut k: usize, words: &[u32]) {
+    let w = |v: &u32| -> u64 { *v as u64 };
+    macro_rules! fill {
+        ($vec:expr) => {
+            if k < $vec.len() {
+                for (a, v) in words.iter().enumerate() {
+                    $vec[k].poke(a, w(v).into());
+                }
+                return;
+            }
+            k -= $vec.len();
+        };
+    }
+    fill!(rm.fb.subs);
+    fill!(rm.cm.row_sets);
+    fill!(rm.cm.col_sets);
+    fill!(rm.zbuf.d0);
+    fill!(rm.zbuf.d1);
+    fill!(rm.zbuf.c0);
+    fill!(rm.zbuf.c1);
+    let _ = k;
+}
+
+/// The TinyRISC's registers a restart clears (every flip-flop of `hdl::tiny_risc`).
+const RISC_FLOPS: [&str; 10] = [
+    "halted",
+    "trap",
+    "bubble",
+    "lw_valid",
+    "lw_rd",
+    "second",
+    "second_wr",
+    "second_rd",
+    "zclr_wait",
+    "pc",
+];
+
+/// The wrapper `harness_top`: the system's ports through, the bubble register out (for the
+/// taken-branch count), and the DPI back doors `h_restart` / `h_release` (a fresh TinyRISC
+/// at an entry: every register of it as at reset), `h_reg` (pc, r0..r15) and `h_peek` (memory words).
+fn wrapper_verilog(rams: &[Ram]) -> String {
+    let ins = ["imem_rdata", "dmem_rdata", "mem_rdata"];
+    let outs = [
+        ("imem_addr", 32),
+        ("imem_re", 1),
+        ("dmem_addr", 32),
+        ("dmem_re", 1),
+        ("dmem_we", 1),
+        ("dmem_wdata", 32),
+        ("dmem_store", 1),
+        ("mem_addr", 32),
+        ("mem_re", 1),
+        ("mem_we", 1),
+        ("mem_wdata", 32),
+        ("halted", 1),
+        ("trap", 1),
+        ("illegal", 1),
+        ("issued", 1),
+        ("stall_cause", 4),
+    ];
+    let width = |w: usize| match w {
+        1 => String::new(),
+        w => format!("[{}:0] ", w - 1),
+    };
+    let mut v =
+        String::from("// The Verilator harness's wrapper around `top` (written by morpho).\n");
+    v += "module harness_top(input clock";
+    for n in ins {
+        v += &format!(", input [31:0] {n}");
+    }
+    for (n, w) in outs {
+        v += &format!(", output {}{n}", width(w));
+    }
+    v += ", output bubble);\n  top u(.clock(clock)";
+    for n in ins.iter().copied().chain(outs.iter().map(|o| o.0)) {
+        v += &format!(", .{n}({n})");
+    }
+    v += ");\n  assign bubble = u.risc.bubble.q;\n";
+    // A forced register keeps the forced value after its release until its next edge
+    // (Verilator rejects a blocking write next to the flip-flop's non-blocking one).
+    let flops: Vec<String> = RISC_FLOPS
+        .iter()
+        .map(|f| f.to_string())
+        .chain((0..16).map(|k| format!("regs${k}")))
+        .collect();
+    v += "  export \"DPI-C\" function h_restart;\n  function void h_restart(input int entry);\n";
+    for f in &flops {
+        let val = if f == "pc" { "entry" } else { "0" };
+        v += &format!("    force u.risc.{f}.q = {val};\n");
+    }
+    v += "  endfunction\n";
+    v += "  export \"DPI-C\" function h_release;\n  function void h_release();\n";
+    for f in &flops {
+        v += &format!("    release u.risc.{f}.q;\n");
+    }
+    v += "  endfunction\n";
+    v += "  export \"DPI-C\" function h_reg;\n  function int h_reg(input int k);\n    case (k)\n";
+    v += "      0: h_reg = u.risc.pc.q;\n";
+    for k in 0..16 {
+        v += &format!("      {}: h_reg = u.risc.regs${k}.q;\n", k + 1);
+    }
+    v += "      default: h_reg = 0;\n    endcase\n  endfunction\n";
+    v += "  export \"DPI-C\" function h_peek;\n";
+    v += "  function int h_peek(input int ram, input int addr);\n    case (ram)\n";
+    for (k, r) in rams.iter().enumerate() {
+        v += &format!("      {k}: h_peek = {{8'h0, {}[addr]}};\n", r.path);
+    }
+    v += "      default: h_peek = 0;\n    endcase\n  endfunction\nendmodule\n";
+    v
+}
+
+/// FNV-1a over every part (lengths included), for the cache key.
+fn fnv(parts: &[&[u8]]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for p in parts {
+        for b in (p.len() as u64).to_le_bytes().iter().chain(p.iter()) {
+            h ^= *b as u64;
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+    }
+    h
+}
+
+/// `$MORPHO_VERILATOR_CACHE`, else `verilator-cache` in the cargo target directory the
+/// running binary is in, else in the system's temporary directory.
+pub fn cache_root() -> PathBuf {
+    if let Some(p) = std::env::var_os("MORPHO_VERILATOR_CACHE") {
+        return PathBuf::from(p);
+    }
+    let exe = std::env::current_exe().ok();
+    let target = exe.as_deref().and_then(|e| {
+        e.ancestors()
+            .find(|a| a.file_name().is_some_and(|n| n == "target"))
+    });
+    match target {
+        Some(t) => t.join("verilator-cache"),
+        None => std::env::temp_dir().join("morpho-verilator-cache"),
+    }
+}
+
+/// A built harness.
+#[derive(Clone, Debug)]
+pub struct VerilatorBuild {
+    pub exe: PathBuf,
+    /// Whether this call compiled it (else it came from the cache).
+    pub compiled: bool,
+    pub build_time: std::time::Duration,
+}
+
+/// The harness for `cfg` built with `flags` (Verilator options), from the cache when an
+/// identical build exists.
+pub fn build(cfg: &RtlConfig, flags: &[String]) -> Result<VerilatorBuild, BuildError> {
+    let t0 = std::time::Instant::now();
+    let version = eda::tool_version("verilator").map_err(|e| BuildError::Missing(e.to_string()))?;
+    let verilog = export_system_verilog(cfg).map_err(|e| BuildError::Export(e.to_string()))?;
+    let wrapper = wrapper_verilog(&rams(&ReconfigurableModule::new(cfg)));
+    let joined = flags.join("\n");
+    let key = fnv(&[
+        verilog.as_bytes(),
+        wrapper.as_bytes(),
+        HARNESS_CPP.as_bytes(),
+        joined.as_bytes(),
+        version.as_bytes(),
+    ]);
+    let root = cache_root();
+    let dir = root.join(format!("{key:016x}"));
+    let exe = dir.join("obj_dir").join("harness");
+    if exe.is_file() {
+        return Ok(VerilatorBuild {
+            exe,
+            compiled: false,
+            build_time: t0.elapsed(),
+        });
+    }
+    std::fs::create_dir_all(&root)?;
+    let tmp = root.join(format!("{key:016x}.tmp-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    std::fs::create_dir_all(&tmp)?;
+    std::fs::write(tmp.join("system.v"), &verilog)?;
+    std::fs::write(tmp.join("harness_top.v"), &wrapper)?;
+    std::fs::write(tmp.join("harness.cpp"), HARNESS_CPP)?;
+    std::fs::write(tmp.join("flags.txt"), &joined)?;
+    compile(&tmp, flags)?;
+    // Another process may have finished the same build first: keep either.
+    if std::fs::rename(&tmp, &dir).is_err() {
+        let _ = std::fs::remove_dir_all(&tmp);
+    }
+    Ok(VerilatorBuild {
+        exe,
+        compiled: true,
+        build_time: t0.elapsed(),
+    })
+}
+
+/// `verilator --cc --exe --build` in `dir`.
+fn compile(dir: &Path, flags: &[String]) -> Result<(), BuildError> {
+    let mut cmd = Command::new("verilator");
+    cmd.args([
+        "--cc",
+        "--exe",
+        "--build",
+        "-j",
+        "2",
+        "-Wno-fatal",
+        "-Wno-lint",
+        "-Wno-style",
+        "--top-module",
+        "harness_top",
+        "--prefix",
+        "Vharness",
+        "-o",
+        "harness",
+        "--Mdir",
+        "obj_dir",
+    ])
+    .args(flags)
+    .args(["system.v", "harness_top.v", "harness.cpp"])
+    .current_dir(dir);
+    let out = cmd
+        .output()
+        .map_err(|e| BuildError::Missing(e.to_string()))?;
+    if out.status.success() {
+        return Ok(());
+    }
+    let all =
+        String::from_utf8_lossy(&out.stderr).into_owned() + &String::from_utf8_lossy(&out.stdout);
+    let lines: Vec<&str> = all.lines().collect();
+    Err(BuildError::Failed {
+        status: out.status.to_string(),
+        tail: lines[lines.len().saturating_sub(25)..].join("\n"),
+    })
+}
+
+/// How a [`VerilatorSim::run`] ended.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SimEnd {
+    Halted(u64),
+    Limit(u64),
+    /// A program fault, worded as the model's `SimError`.
+    Fault(String),
+}
+
+/// The TinyRISC's state and counters as the harness reports them.
+#[derive(Clone, Debug, Default)]
+pub struct SimState {
+    pub cycles: u64,
+    pub halted: bool,
+    pub pc: u32,
+    pub regs: [u32; 16],
+    pub counters: RiscCounters,
+}
+
+/// The harness process.
+pub struct VerilatorSim {
+    child: Child,
+    tx: BufWriter<ChildStdin>,
+    rx: BufReader<ChildStdout>,
+    mem_words: usize,
+}
+
+fn io_err(e: std::io::Error) -> String {
+    format!("Verilator harness: {e}")
+}
+
+impl VerilatorSim {
+    /// Starts `build`'s harness with `image` in a memory of `mem_words`, the TinyRISC at
+    /// the image's entry.
+    pub fn start(
+        build: &VerilatorBuild,
+        image: &MemoryImage,
+        mem_words: usize,
+    ) -> Result<Self, String> {
+        let mut mem = Memory::new(mem_words);
+        mem.load(image).map_err(|(addr, len)| {
+            SimError::ImageOutOfRange {
+                addr,
+                len,
+                size: mem_words,
+            }
+            .to_string()
+        })?;
+        let mut child = Command::new(&build.exe)
+            .arg(image.entry.to_string())
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .spawn()
+            .map_err(|e| format!("{}: {e}", build.exe.display()))?;
+        let tx = BufWriter::new(child.stdin.take().ok_or("no stdin")?);
+        let rx = BufReader::new(child.stdout.take().ok_or("no stdout")?);
+        let mut s = VerilatorSim {
+            child,
+            tx,
+            rx,
+            mem_words,
+        };
+        s.expect("ready")?;
+        s.send(&format!("mem {mem_words}"), mem.words())?;
+        s.expect("ok")?;
+        Ok(s)
+    }
+
+    fn send(&mut self, line: &str, words: &[u32]) -> Result<(), String> {
+        writeln!(self.tx, "{line}").map_err(io_err)?;
+        let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+        self.tx.write_all(&bytes).map_err(io_err)?;
+        self.tx.flush().map_err(io_err)
+    }
+
+    fn line(&mut self) -> Result<String, String> {
+        let mut s = String::new();
+        if self.rx.read_line(&mut s).map_err(io_err)? == 0 {
+            let status = self.child.wait().map(|s| s.to_string()).unwrap_or_default();
+            return Err(format!("Verilator harness exited ({status})"));
+        }
+        Ok(s.trim_end().to_string())
+    }
+
+    fn expect(&mut self, what: &str) -> Result<(), String> {
+        match self.line()? {
+            l if l == what => Ok(()),
+            l => Err(format!("Verilator harness: expected `{what}`, got `{l}`")),
+        }
+    }
+
+    fn words(&mut self, n: usize) -> Result<Vec<u32>, String> {
+        let mut b = vec![0u8; 4 * n];
+        self.rx.read_exact(&mut b).map_err(io_err)?;
+        Ok(b.chunks_exact(4)
+            .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+            .collect())
+    }
+
+    /// Writes `data` at `base` (the caller checked it fits).
+    pub fn write(&mut self, base: u32, data: &[u32]) -> Result<(), String> {
+        self.send(&format!("write {base} {}", data.len()), data)?;
+        self.expect("ok")
+    }
+
+    /// A fresh TinyRISC at `entry`; module, memory and cycle count carry on (the counters
+    /// restart from 0).
+    pub fn restart(&mut self, entry: u32) -> Result<(), String> {
+        self.send(&format!("restart {entry}"), &[])?;
+        self.expect("ok")
+    }
+
+    /// Runs until halt or `until` cycles in total.
+    pub fn run(&mut self, until: u64) -> Result<SimEnd, String> {
+        self.send(&format!("run {until}"), &[])?;
+        let l = self.line()?;
+        let f: Vec<&str> = l.split(' ').collect();
+        let num = |i: usize| f.get(i).and_then(|s| s.parse::<u64>().ok()).unwrap_or(0);
+        match f[0] {
+            "halted" => Ok(SimEnd::Halted(num(1))),
+            "limit" => Ok(SimEnd::Limit(num(1))),
+            "fault" => Ok(SimEnd::Fault(self.fault_message(
+                f.get(1).copied().unwrap_or(""),
+                num(2),
+                num(3) as u32,
+                num(4) as u32,
+                num(5) as u32,
+            ))),
+            _ => Err(format!("Verilator harness: unexpected answer `{l}`")),
+        }
+    }
+
+    fn fault_message(&self, what: &str, cycle: u64, pc: u32, addr: u32, word: u32) -> String {
+        let what = match what {
+            "illegal" => {
+                return match Instr::decode(word) {
+                    Err(reason) => SimError::InvalidInstruction {
+                        cycle,
+                        pc,
+                        word,
+                        reason,
+                    }
+                    .to_string(),
+                    Ok(_) => format!(
+                        "cycle {cycle}, pc {pc:#x}: the Verilog trapped on the legal word \
+                         {word:#010x}"
+                    ),
+                };
+            }
+            "dma-write" => "DMA write",
+            "dma-read" => "DMA read",
+            "fetch" => "fetch",
+            "lw" => "lw",
+            _ => "sw",
+        };
+        SimError::MemoryOutOfRange {
+            cycle,
+            pc,
+            addr,
+            what,
+            size: self.mem_words,
+        }
+        .to_string()
+    }
+
+    /// Cycles, halt, pc, registers and the TinyRISC's counters since the last restart.
+    pub fn state(&mut self) -> Result<SimState, String> {
+        self.send("state", &[])?;
+        let l = self.line()?;
+        let n: Vec<u64> = l
+            .split(' ')
+            .skip(1)
+            .filter_map(|s| s.parse().ok())
+            .collect();
+        if n.len() != 2 + 17 + 5 + 16 {
+            return Err(format!("Verilator harness: bad state `{l}`"));
+        }
+        let s = &n[24..];
+        let stalls = StallCounters {
+            branch: s[1],
+            load_use: s[2],
+            two_cycle: s[3],
+            dma_busy: s[4],
+            fb_interlock: s[5],
+            array_drain: s[6],
+            zclr: s[7],
+            halt_drain: s[8],
+        };
+        Ok(SimState {
+            cycles: n[0],
+            halted: n[1] != 0,
+            pc: n[2] as u32,
+            regs: std::array::from_fn(|i| n[3 + i] as u32),
+            counters: RiscCounters {
+                instructions: n[19],
+                loads: n[20],
+                stores: n[21],
+                morpho_instructions: n[22],
+                taken_branches: n[23],
+                stalls,
+            },
+        })
+    }
+
+    /// Words `start..start + n` of memory `ram` of [`rams`].
+    fn peek(&mut self, ram: usize, n: usize) -> Result<Vec<u32>, String> {
+        self.send(&format!("peek {ram} 0 {n}"), &[])?;
+        self.words(n)
+    }
+
+    /// The whole external memory.
+    pub fn memory(&mut self) -> Result<Memory, String> {
+        self.send(&format!("dump 0 {}", self.mem_words), &[])?;
+        let words = self.words(self.mem_words)?;
+        let mut m = Memory::new(self.mem_words);
+        for (a, w) in (0u32..).zip(&words) {
+            m.set(a, *w);
+        }
+        Ok(m)
+    }
+
+    /// Starts the per-cycle port trace (one line per cycle) into `path`.
+    pub fn trace_to(&mut self, path: &Path) -> Result<(), String> {
+        self.send(&format!("trace {}", path.display()), &[])?;
+        self.expect("ok")
+    }
+}
+
+impl Drop for VerilatorSim {
+    fn drop(&mut self) {
+        let _ = writeln!(self.tx, "quit");
+        let _ = self.tx.flush();
+        let _ = self.child.wait();
+    }
+}
+
+/// Restores the shadow module's memories from the harness: the frame buffer and context
+/// memory, and the Z-buffer when `zbuffer`.
+fn read_back(
+    sim: &mut VerilatorSim,
+    rm: &mut ReconfigurableModule,
+    zbuffer: bool,
+) -> Result<(), String> {
+    let list = rams(rm);
+    let first_z = rm.fb.subs.len() + rm.cm.row_sets.len() + rm.cm.col_sets.len();
+    for (k, r) in list.iter().enumerate() {
+        if k >= first_z && !zbuffer {
+            break;
+        }
+        let words = sim.peek(k, r.depth)?;
+        poke_ram(rm, k, &words);
+    }
+    Ok(())
+}
+
+/// The kernel on the Verilated system.
+pub struct VerilatorEngine {
+    sim: VerilatorSim,
+    cfg: Config,
+    entry: u32,
+    data_base: u32,
+    started: bool,
+    /// Read the end state back after every chunk (for `both-verilator`).
+    readback: bool,
+    /// The read-back state: memory, and the module whose memories hold the harness's.
+    memory: Memory,
+    shadow: Box<ReconfigurableModule>,
+    state: SimState,
+    risc_sum: RiscCounters,
+    outcome: Outcome,
+}
+
+impl VerilatorEngine {
+    /// Builds (or takes from the cache) the harness for `setup`'s configuration and starts
+    /// it; `readback`: keep the end state of every chunk for [`RtlSide::end_state`].
+    pub fn with_readback(setup: &EngineSetup, readback: bool) -> Result<Self, KernelError> {
+        if setup.vcd.is_some() {
+            return Err(KernelError::Unsupported(
+                "--vcd is not available with the Verilator engine".into(),
+            ));
+        }
+        let rcfg = crate::drive::rtl_config(&setup.cfg).map_err(KernelError::Unsupported)?;
+        let b = build(&rcfg, &flags()).map_err(|e| KernelError::Tool(e.to_string()))?;
+        let image = &setup.kernel.image;
+        let sim =
+            VerilatorSim::start(&b, image, setup.cfg.mem_words).map_err(KernelError::Engine)?;
+        Ok(VerilatorEngine {
+            sim,
+            cfg: setup.cfg,
+            entry: image.entry,
+            data_base: setup.kernel.data_base,
+            started: false,
+            readback,
+            memory: Memory::new(1),
+            shadow: Box::new(ReconfigurableModule::new(&rcfg)),
+            state: SimState::default(),
+            risc_sum: RiscCounters::default(),
+            outcome: Outcome::CycleLimit,
+        })
+    }
+
+    /// Runs to halt or `max_cycles` in total, polling every [`VERILATOR_POLL_CYCLES`].
+    fn run_to(&mut self, max_cycles: u64, poll: &mut Poll) -> Result<RunEnd, String> {
+        loop {
+            let c = self.state.cycles;
+            let until = max_cycles.min((c / VERILATOR_POLL_CYCLES + 1) * VERILATOR_POLL_CYCLES);
+            let end = self.sim.run(until)?;
+            self.state.cycles = match &end {
+                SimEnd::Halted(c) | SimEnd::Limit(c) => *c,
+                SimEnd::Fault(m) => return Err(m.clone()),
+            };
+            match end {
+                SimEnd::Halted(_) => return Ok(RunEnd::Halted),
+                _ if self.state.cycles >= max_cycles => return Ok(RunEnd::CycleLimit),
+                _ if !poll("verilator", self.state.cycles) => return Ok(RunEnd::Interrupted),
+                _ => {}
+            }
+        }
+    }
+}
+
+impl RtlSide for VerilatorEngine {
+    fn new(setup: &EngineSetup) -> Result<Self, KernelError> {
+        Self::with_readback(setup, true)
+    }
+
+    fn run_chunk_to(
+        &mut self,
+        data: &[u32],
+        max_cycles: u64,
+        poll: &mut Poll,
+    ) -> Result<u64, KernelError> {
+        if self.started {
+            add_risc_counters(&mut self.risc_sum, &self.state.counters);
+            self.sim.restart(self.entry).map_err(KernelError::Engine)?;
+        }
+        self.started = true;
+        let fits = (self.data_base as usize)
+            .checked_add(data.len())
+            .is_some_and(|e| e <= self.cfg.mem_words);
+        if !fits {
+            return Err(KernelError::Unsupported(format!(
+                "chunk of {} words at {:#x} does not fit the memory ({} words)",
+                data.len(),
+                self.data_base,
+                self.cfg.mem_words
+            )));
+        }
+        self.sim
+            .write(self.data_base, data)
+            .map_err(KernelError::Engine)?;
+        let end = self.run_to(max_cycles, poll);
+        let st = self.sim.state().map_err(KernelError::Engine)?;
+        self.outcome = match end {
+            Ok(RunEnd::Halted) => Outcome::Halted,
+            Ok(RunEnd::Interrupted) => Outcome::Interrupted,
+            _ => Outcome::CycleLimit,
+        };
+        self.state = st;
+        if self.readback {
+            self.memory = self.sim.memory().map_err(KernelError::Engine)?;
+            read_back(&mut self.sim, &mut self.shadow, false).map_err(KernelError::Engine)?;
+        }
+        chunk_result(end, self.state.cycles)
+    }
+
+    fn end_state(&self) -> EndState<'_> {
+        EndState {
+            pc: self.state.pc,
+            regs: self.state.regs,
+            memory: &self.memory,
+            module: &self.shadow,
+        }
+    }
+}
+
+impl KernelEngine for VerilatorEngine {
+    fn run_chunk(&mut self, data: &[u32], poll: &mut Poll) -> Result<u64, KernelError> {
+        self.run_chunk_to(data, self.cfg.max_cycles, poll)
+    }
+
+    fn finish(&mut self) -> Result<EngineOutput, KernelError> {
+        read_back(&mut self.sim, &mut self.shadow, true).map_err(KernelError::Engine)?;
+        let mut risc = self.risc_sum;
+        add_risc_counters(&mut risc, &self.state.counters);
+        let cycles = self.state.cycles;
+        let run = RunReport {
+            outcome: self.outcome,
+            cycles,
+            max_cycles: self.cfg.max_cycles,
+            pc: self.state.pc,
+            regs: self.state.regs,
+            counters: Counters {
+                risc,
+                module: ModuleStats {
+                    cycles,
+                    ..Default::default()
+                },
+            },
+        };
+        let n = (self.cfg.z_width * self.cfg.z_height) as usize;
+        let (depth, colour) = (0..n).map(|a| self.shadow.zbuf.peek(a)).unzip();
+        Ok(EngineOutput {
+            run,
+            depth,
+            colour,
+            profile: Vec::new(),
+        })
+    }
+}
+
+/// `morpho run --engine verilator`: `image` on the Verilated system for at most
+/// `cfg.max_cycles` cycles, `keep_going(cycles)` polled every [`VERILATOR_POLL_CYCLES`].
+/// A missing tool or failed build is [`KernelError::Tool`], a program fault
+/// [`KernelError::Engine`] with the model's words.
+pub fn run_image_verilator_until(
+    image: &MemoryImage,
+    cfg: &Config,
+    keep_going: &mut dyn FnMut(u64) -> bool,
+) -> Result<RunReport, KernelError> {
+    let rcfg = crate::drive::rtl_config(cfg).map_err(KernelError::Unsupported)?;
+    let b = build(&rcfg, &flags()).map_err(|e| KernelError::Tool(e.to_string()))?;
+    let mut sim = VerilatorSim::start(&b, image, cfg.mem_words).map_err(KernelError::Engine)?;
+    let (mut cycles, mut outcome) = (0, Outcome::CycleLimit);
+    while cycles < cfg.max_cycles {
+        let until = cfg.max_cycles.min(cycles + VERILATOR_POLL_CYCLES);
+        match sim.run(until).map_err(KernelError::Engine)? {
+            SimEnd::Halted(_) => {
+                outcome = Outcome::Halted;
+                break;
+            }
+            SimEnd::Limit(c) => cycles = c,
+            SimEnd::Fault(m) => return Err(KernelError::Engine(m)),
+        }
+        if cycles < cfg.max_cycles && !keep_going(cycles) {
+            outcome = Outcome::Interrupted;
+            break;
+        }
+    }
+    let st = sim.state().map_err(KernelError::Engine)?;
+    Ok(RunReport {
+        outcome,
+        cycles: st.cycles,
+        max_cycles: cfg.max_cycles,
+        pc: st.pc,
+        regs: st.regs,
+        counters: Counters {
+            risc: st.counters,
+            module: ModuleStats {
+                cycles: st.cycles,
+                ..Default::default()
+            },
+        },
+    })
+}
