@@ -20,6 +20,8 @@ enum Which {
 fn ball(which: Which) -> Result<kernels::render::RenderOutput, KernelError> {
     let mut opts = RenderOptions::default();
     opts.front.size = Some((32, 32));
+    // Several kernel runs: the TinyRISC restarts between them, Z-buffer and FB carry on.
+    opts.batch.chunk_batches = 2;
     opts.report.compare = false;
     let mut factory = |s: &EngineSetup| -> Result<Box<dyn KernelEngine>, KernelError> {
         Ok(match which {
