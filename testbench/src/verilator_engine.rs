@@ -358,6 +358,8 @@ pub struct VerilatorSim {
     tx: BufWriter<ChildStdin>,
     rx: BufReader<ChildStdout>,
     mem_words: usize,
+    /// Wall time spent in [`VerilatorSim::run`] (the simulation alone).
+    pub run_time: std::time::Duration,
 }
 
 fn io_err(e: std::io::Error) -> String {
@@ -394,6 +396,7 @@ impl VerilatorSim {
             tx,
             rx,
             mem_words,
+            run_time: Default::default(),
         };
         s.expect("ready")?;
         s.send(&format!("mem {mem_words}"), mem.words())?;
@@ -447,8 +450,10 @@ impl VerilatorSim {
 
     /// Runs until halt or `until` cycles in total.
     pub fn run(&mut self, until: u64) -> Result<SimEnd, String> {
+        let t0 = std::time::Instant::now();
         self.send(&format!("run {until}"), &[])?;
         let l = self.line()?;
+        self.run_time += t0.elapsed();
         let f: Vec<&str> = l.split(' ').collect();
         let num = |i: usize| f.get(i).and_then(|s| s.parse::<u64>().ok()).unwrap_or(0);
         match f[0] {
@@ -654,6 +659,17 @@ impl VerilatorEngine {
     }
 }
 
+impl VerilatorEngine {
+    /// Wall time the harness spent simulating so far.
+    pub fn run_time(&self) -> std::time::Duration {
+        self.sim.run_time
+    }
+    /// Cycles run so far (all chunks).
+    pub fn cycles(&self) -> u64 {
+        self.state.cycles
+    }
+}
+
 impl RtlSide for VerilatorEngine {
     fn new(setup: &EngineSetup) -> Result<Self, KernelError> {
         Self::with_readback(setup, true)
@@ -715,6 +731,12 @@ impl KernelEngine for VerilatorEngine {
     }
 
     fn finish(&mut self) -> Result<EngineOutput, KernelError> {
+        let secs = self.sim.run_time.as_secs_f64();
+        eprintln!(
+            "note: Verilator harness: {} cycles simulated in {secs:.2} s ({:.0} cycles/s)",
+            self.state.cycles,
+            self.state.cycles as f64 / secs.max(1e-9)
+        );
         read_back(&mut self.sim, &mut self.shadow, true).map_err(KernelError::Engine)?;
         let mut risc = self.risc_sum;
         add_risc_counters(&mut risc, &self.state.counters);
