@@ -52,7 +52,7 @@ pub const VERILATOR_POLL_CYCLES: u64 = 1 << 16;
 pub enum BuildError {
     #[error(
         "`verilator` is not installed or not runnable ({0}); install it with \
-         `apt-get install verilator` or scripts/install-tools.sh"
+         scripts/install-tools.sh or `apt-get install verilator`"
     )]
     Missing(String),
     #[error("the Verilator build failed ({status}); its last lines:\n{tail}")]
@@ -253,7 +253,12 @@ pub struct VerilatorBuild {
 /// identical build exists.
 pub fn build(cfg: &RtlConfig, flags: &[String]) -> Result<VerilatorBuild, BuildError> {
     let t0 = std::time::Instant::now();
-    let version = eda::tool_version("verilator").map_err(|e| BuildError::Missing(e.to_string()))?;
+    let version = eda::tool_version("verilator").map_err(|e| {
+        BuildError::Missing(match e {
+            eda::EdaError::Missing { source, .. } => source.to_string(),
+            e => e.to_string(),
+        })
+    })?;
     let verilog = export_system_verilog(cfg).map_err(|e| BuildError::Export(e.to_string()))?;
     let wrapper = wrapper_verilog(&rams(&ReconfigurableModule::new(cfg)));
     let joined = flags.join("\n");

@@ -65,3 +65,26 @@ fn ball_on_the_verilated_system_equals_the_model() {
         t1.elapsed().as_secs_f64()
     );
 }
+
+#[test]
+fn a_missing_verilator_is_named_with_its_install_command_exit_2() {
+    let empty = std::env::temp_dir().join(format!("morpho-no-tools-{}", std::process::id()));
+    std::fs::create_dir_all(&empty).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_morpho"))
+        .args([
+            "render",
+            "builtin:triangle",
+            "--size",
+            "8x8",
+            "--engine",
+            "verilator",
+        ])
+        .env("PATH", &empty)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("`verilator` is not installed"), "{err}");
+    assert!(err.contains("apt-get install verilator"), "{err}");
+    let _ = std::fs::remove_dir_all(&empty);
+}
