@@ -15,4 +15,5 @@ pub mod render_system;
 pub mod studio_engines;
 pub mod system_lockstep;
 pub mod threeway;
+pub mod verilator_engine;
 pub mod wavediff;
