@@ -430,11 +430,21 @@ impl RenderReport {
 
 /// The machine's counters: fragments and Z ports, cell-cycles, contexts, DMA and stalls.
 fn machine_lines(k: &KernelStats, s: &mut String) {
-    let cc = (k.cell_cycles_executed
+    let cc = k.cell_cycles_executed
         + k.cell_cycles_predicated_off
         + k.cell_cycles_idle
-        + k.cell_cycles_sleeping)
-        .max(1) as f64;
+        + k.cell_cycles_sleeping;
+    if cc == 0 && k.cycles > 0 {
+        // An engine without the module's counters (the Verilated system): no zeros that
+        // read as measurements.
+        let _ = writeln!(
+            s,
+            "fragments, Z ports, cell-cycles and DMA words: not counted by this engine\ncontexts: {} row + {} column; program {} words; stalls: FB interlock {}, DMA {}, drain {}",
+            k.contexts_row, k.contexts_col, k.program_words, k.stalls_fb_interlock, k.stalls_dma, k.stalls_drain
+        );
+        return;
+    }
+    let cc = cc.max(1) as f64;
     let _ = writeln!(
         s,
         "fragments {} ({:.3}/cycle, {:.3}/cycle without clear); Z ports: {}/{} requests, {:.1}% utilisation, {} conflicts, {} clipped",
