@@ -63,6 +63,25 @@ impl LockstepEngine {
     }
 }
 
+/// How a kernel run under lockstep (module or system) ended, for [`KernelEngine::run`]:
+/// `Ok(Ok(cycles))` at the halt, `Ok(Err(d))` a divergence to report, `Err(e)` a stop at the
+/// cycle limit or Ctrl-C, or an engine failure (`engine_error` names the lockstep).
+pub(crate) fn run_end(
+    v: Result<Verdict, LockstepError>,
+    cycles: u64,
+    engine_error: fn(LockstepError) -> KernelError,
+) -> Result<Result<u64, Box<Divergence>>, KernelError> {
+    match v {
+        Ok(Verdict::Diverged(d)) => Ok(Err(d)),
+        Ok(Verdict::Agree(r)) => match r.outcome {
+            Outcome::Halted => Ok(Ok(cycles)),
+            Outcome::Interrupted => Err(KernelError::Interrupted(cycles)),
+            _ => Err(KernelError::CycleLimit(cycles)),
+        },
+        Err(e) => Err(engine_error(e)),
+    }
+}
+
 fn engine_error(e: LockstepError) -> KernelError {
     match e {
         LockstepError::Input(m) => KernelError::Engine(format!("lockstep: {m}")),
@@ -88,18 +107,14 @@ impl KernelEngine for LockstepEngine {
         }
         let max = self.cfg.max_cycles;
         let v = self.ls.run_until(max, &mut |c| poll("lockstep", c));
-        let cycles = self.ls.cycle();
-        let err = match v {
-            Ok(Verdict::Diverged(d)) => return Err(self.diverged(d)),
-            Ok(Verdict::Agree(r)) => match r.outcome {
-                Outcome::Halted => return Ok(cycles),
-                Outcome::Interrupted => KernelError::Interrupted(cycles),
-                _ => KernelError::CycleLimit(cycles),
-            },
-            Err(e) => engine_error(e),
-        };
-        let _ = self.ls.finish();
-        Err(err)
+        match run_end(v, self.ls.cycle(), engine_error) {
+            Ok(Ok(cycles)) => Ok(cycles),
+            Ok(Err(d)) => Err(self.diverged(d)),
+            Err(e) => {
+                let _ = self.ls.finish();
+                Err(e)
+            }
+        }
     }
 
     fn finish(&mut self) -> Result<EngineOutput, KernelError> {

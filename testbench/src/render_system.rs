@@ -5,7 +5,7 @@
 //! model's machine and the all-RTL system in [`SystemLockstep`], every cycle compared, both
 //! TinyRISCs restarted between chunks as the other engines do; its result is the model's.
 
-use crate::lockstep::{Chunks, Divergence, LockstepError, Verdict, WaveOptions};
+use crate::lockstep::{Chunks, Divergence, LockstepError, WaveOptions};
 use crate::render_rtl::{
     chunk_result, count_cycle, load_chunk, EndState, RtlSide, RunEnd, RTL_POLL_CYCLES,
 };
@@ -311,18 +311,14 @@ impl KernelEngine for SystemLockstepEngine {
         let v = self
             .ls
             .run_until(self.cfg.max_cycles, &mut |c| poll("system lockstep", c));
-        let cycles = self.ls.cycle();
-        let err = match v {
-            Ok(Verdict::Diverged(d)) => return Err(self.diverged(d)),
-            Ok(Verdict::Agree(r)) => match r.outcome {
-                Outcome::Halted => return Ok(cycles),
-                Outcome::Interrupted => KernelError::Interrupted(cycles),
-                _ => KernelError::CycleLimit(cycles),
-            },
-            Err(e) => engine_error(e),
-        };
-        let _ = self.ls.finish();
-        Err(err)
+        match crate::render_lockstep::run_end(v, self.ls.cycle(), engine_error) {
+            Ok(Ok(cycles)) => Ok(cycles),
+            Ok(Err(d)) => Err(self.diverged(d)),
+            Err(e) => {
+                let _ = self.ls.finish();
+                Err(e)
+            }
+        }
     }
 
     fn finish(&mut self) -> Result<EngineOutput, KernelError> {
