@@ -34,6 +34,11 @@ pub enum Engine {
     /// The model and the Verilated system run apart, compared as `Both`.
     #[serde(rename = "both-verilator")]
     BothVerilator,
+    /// The kernel on the exported Verilog of the whole system under Icarus (small frames).
+    Icarus,
+    /// The model and the system under Icarus run apart, compared as `Both`.
+    #[serde(rename = "both-icarus")]
+    BothIcarus,
     /// The scene crate's f64 renderer only.
     Reference,
 }

@@ -5,6 +5,7 @@ pub mod bench_engines;
 pub mod catch;
 pub mod coverage;
 pub mod drive;
+pub mod icarus_engine;
 pub mod lockstep;
 pub mod progress;
 pub mod randprog;

@@ -12,6 +12,11 @@
 //! from the memory as at the start of the cycle, writes after the edge, the DMA's last)
 //! and counts the TinyRISC's counters from its ports; the module's counters are not
 //! computed (the report shows them as 0).
+//!
+//! The process protocol ([`HarnessSim`]) and the engine ([`HarnessEngine`]) are shared with
+//! the Icarus testbench (`crate::icarus_engine`): a [`Simulator`] only builds and starts
+//! its process; bulk words go over the pipe ([`Wire::Pipe`], Verilator) or through hex
+//! files ([`Wire::Files`], Icarus' `$readmemh` / `$writememh`).
 
 use crate::render_rtl::{chunk_result, EndState, RtlSide, RunEnd};
 use hdl::reconfigurable_module::ReconfigurableModule;
@@ -64,15 +69,15 @@ pub enum BuildError {
 }
 
 /// One memory of the module, as the wrapper's `h_peek` numbers them.
-struct Ram {
+pub(crate) struct Ram {
     /// Hierarchical path below the wrapper's instance `u`.
-    path: String,
-    depth: usize,
+    pub(crate) path: String,
+    pub(crate) depth: usize,
 }
 
 /// Every memory [`read_back`] restores: frame-buffer sub-banks, context-memory sets, the
 /// Z-buffer's RAMs, in this order.
-fn rams(rm: &ReconfigurableModule) -> Vec<Ram> {
+pub(crate) fn rams(rm: &ReconfigurableModule) -> Vec<Ram> {
     let mut v = Vec::new();
     let mut add = |name: &str, depths: Vec<usize>| {
         for (k, depth) in depths.into_iter().enumerate() {
@@ -124,7 +129,7 @@ fn poke_ram(rm: &mut ReconfigurableModule, mut k: usize, words: &[u32]) {
 }
 
 /// The TinyRISC's registers a restart clears (every flip-flop of `hdl::tiny_risc`).
-const RISC_FLOPS: [&str; 10] = [
+pub(crate) const RISC_FLOPS: [&str; 10] = [
     "halted",
     "trap",
     "bubble",
@@ -140,26 +145,31 @@ const RISC_FLOPS: [&str; 10] = [
 /// The wrapper `harness_top`: the system's ports through, the bubble register out (for the
 /// taken-branch count), and the DPI back doors `h_restart` / `h_release` (a fresh TinyRISC
 /// at an entry: every register of it as at reset), `h_reg` (pc, r0..r15) and `h_peek` (memory words).
+/// The system's memory answers (inputs besides the clock).
+pub(crate) const PORT_INS: [&str; 3] = ["imem_rdata", "dmem_rdata", "mem_rdata"];
+
+/// The system's outputs and their widths.
+pub(crate) const PORT_OUTS: [(&str, usize); 16] = [
+    ("imem_addr", 32),
+    ("imem_re", 1),
+    ("dmem_addr", 32),
+    ("dmem_re", 1),
+    ("dmem_we", 1),
+    ("dmem_wdata", 32),
+    ("dmem_store", 1),
+    ("mem_addr", 32),
+    ("mem_re", 1),
+    ("mem_we", 1),
+    ("mem_wdata", 32),
+    ("halted", 1),
+    ("trap", 1),
+    ("illegal", 1),
+    ("issued", 1),
+    ("stall_cause", 4),
+];
+
 fn wrapper_verilog(rams: &[Ram]) -> String {
-    let ins = ["imem_rdata", "dmem_rdata", "mem_rdata"];
-    let outs = [
-        ("imem_addr", 32),
-        ("imem_re", 1),
-        ("dmem_addr", 32),
-        ("dmem_re", 1),
-        ("dmem_we", 1),
-        ("dmem_wdata", 32),
-        ("dmem_store", 1),
-        ("mem_addr", 32),
-        ("mem_re", 1),
-        ("mem_we", 1),
-        ("mem_wdata", 32),
-        ("halted", 1),
-        ("trap", 1),
-        ("illegal", 1),
-        ("issued", 1),
-        ("stall_cause", 4),
-    ];
+    let (ins, outs) = (PORT_INS, PORT_OUTS);
     let width = |w: usize| match w {
         1 => String::new(),
         w => format!("[{}:0] ", w - 1),
@@ -212,7 +222,7 @@ fn wrapper_verilog(rams: &[Ram]) -> String {
 }
 
 /// FNV-1a over every part (lengths included), for the cache key.
-fn fnv(parts: &[&[u8]]) -> u64 {
+pub(crate) fn fnv(parts: &[&[u8]]) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for p in parts {
         for b in (p.len() as u64).to_le_bytes().iter().chain(p.iter()) {
@@ -226,7 +236,13 @@ fn fnv(parts: &[&[u8]]) -> u64 {
 /// `$MORPHO_VERILATOR_CACHE`, else `verilator-cache` in the cargo target directory the
 /// running binary is in, else in the system's temporary directory.
 pub fn cache_root() -> PathBuf {
-    if let Some(p) = std::env::var_os("MORPHO_VERILATOR_CACHE") {
+    named_cache_root("MORPHO_VERILATOR_CACHE", "verilator-cache")
+}
+
+/// `$env`, else `dir` in the cargo target directory the running binary is in, else
+/// `morpho-dir` in the system's temporary directory.
+pub(crate) fn named_cache_root(env: &str, dir: &str) -> PathBuf {
+    if let Some(p) = std::env::var_os(env) {
         return PathBuf::from(p);
     }
     let exe = std::env::current_exe().ok();
@@ -235,8 +251,8 @@ pub fn cache_root() -> PathBuf {
             .find(|a| a.file_name().is_some_and(|n| n == "target"))
     });
     match target {
-        Some(t) => t.join("verilator-cache"),
-        None => std::env::temp_dir().join("morpho-verilator-cache"),
+        Some(t) => t.join(dir),
+        None => std::env::temp_dir().join(format!("morpho-{dir}")),
     }
 }
 
@@ -357,25 +373,54 @@ pub struct SimState {
     pub counters: RiscCounters,
 }
 
-/// The harness process.
-pub struct VerilatorSim {
+/// How bulk words (memory image, chunks, read-back) travel between the engine and the
+/// harness process.
+#[derive(Clone, Debug)]
+pub enum Wire {
+    /// Little-endian u32 on the pipes, after the command line / before the answer.
+    Pipe,
+    /// Hex files, one word a line: the engine writes `to` before a command with data
+    /// (`$readmemh`), the harness answers `ok` once it has written `from` (`$writememh`).
+    /// The directory of both is removed with the process.
+    Files { to: PathBuf, from: PathBuf },
+}
+
+/// The harness process (Verilator's C++ harness or the Icarus testbench): the command
+/// protocol of testbench/verilator/harness.cpp.
+pub struct HarnessSim {
     child: Child,
     tx: BufWriter<ChildStdin>,
     rx: BufReader<ChildStdout>,
     mem_words: usize,
-    /// Wall time spent in [`VerilatorSim::run`] (the simulation alone).
+    wire: Wire,
+    /// "Verilator" or "Icarus", for the messages.
+    name: &'static str,
+    /// Wall time spent in [`HarnessSim::run`] (the simulation alone).
     pub run_time: std::time::Duration,
 }
 
-fn io_err(e: std::io::Error) -> String {
-    format!("Verilator harness: {e}")
-}
+/// The Verilator harness process (the name the tests and tools use).
+pub type VerilatorSim = HarnessSim;
 
-impl VerilatorSim {
+impl HarnessSim {
     /// Starts `build`'s harness with `image` in a memory of `mem_words`, the TinyRISC at
     /// the image's entry.
     pub fn start(
         build: &VerilatorBuild,
+        image: &MemoryImage,
+        mem_words: usize,
+    ) -> Result<Self, String> {
+        let mut cmd = Command::new(&build.exe);
+        cmd.arg(image.entry.to_string());
+        Self::spawn(cmd, Wire::Pipe, "Verilator", image, mem_words)
+    }
+
+    /// Starts `cmd` (a harness speaking the protocol over `wire`) and loads `image` into a
+    /// memory of `mem_words`; the harness has put the TinyRISC at the image's entry.
+    pub fn spawn(
+        mut cmd: Command,
+        wire: Wire,
+        name: &'static str,
         image: &MemoryImage,
         mem_words: usize,
     ) -> Result<Self, String> {
@@ -388,19 +433,21 @@ impl VerilatorSim {
             }
             .to_string()
         })?;
-        let mut child = Command::new(&build.exe)
-            .arg(image.entry.to_string())
+        let program = cmd.get_program().to_string_lossy().into_owned();
+        let mut child = cmd
             .stdin(Stdio::piped())
             .stdout(Stdio::piped())
             .spawn()
-            .map_err(|e| format!("{}: {e}", build.exe.display()))?;
+            .map_err(|e| format!("{program}: {e}"))?;
         let tx = BufWriter::new(child.stdin.take().ok_or("no stdin")?);
         let rx = BufReader::new(child.stdout.take().ok_or("no stdout")?);
-        let mut s = VerilatorSim {
+        let mut s = HarnessSim {
             child,
             tx,
             rx,
             mem_words,
+            wire,
+            name,
             run_time: Default::default(),
         };
         s.expect("ready")?;
@@ -409,18 +456,34 @@ impl VerilatorSim {
         Ok(s)
     }
 
+    fn io_err(&self, e: std::io::Error) -> String {
+        format!("{} harness: {e}", self.name)
+    }
+
     fn send(&mut self, line: &str, words: &[u32]) -> Result<(), String> {
-        writeln!(self.tx, "{line}").map_err(io_err)?;
-        let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
-        self.tx.write_all(&bytes).map_err(io_err)?;
-        self.tx.flush().map_err(io_err)
+        match &self.wire {
+            Wire::Files { to, .. } if !words.is_empty() => {
+                let mut text = String::with_capacity(9 * words.len());
+                for w in words {
+                    text += &format!("{w:08x}\n");
+                }
+                std::fs::write(to, text).map_err(|e| self.io_err(e))?;
+            }
+            _ => {}
+        }
+        writeln!(self.tx, "{line}").map_err(|e| self.io_err(e))?;
+        if let Wire::Pipe = self.wire {
+            let bytes: Vec<u8> = words.iter().flat_map(|w| w.to_le_bytes()).collect();
+            self.tx.write_all(&bytes).map_err(|e| self.io_err(e))?;
+        }
+        self.tx.flush().map_err(|e| self.io_err(e))
     }
 
     fn line(&mut self) -> Result<String, String> {
         let mut s = String::new();
-        if self.rx.read_line(&mut s).map_err(io_err)? == 0 {
+        if self.rx.read_line(&mut s).map_err(|e| self.io_err(e))? == 0 {
             let status = self.child.wait().map(|s| s.to_string()).unwrap_or_default();
-            return Err(format!("Verilator harness exited ({status})"));
+            return Err(format!("{} harness exited ({status})", self.name));
         }
         Ok(s.trim_end().to_string())
     }
@@ -428,16 +491,38 @@ impl VerilatorSim {
     fn expect(&mut self, what: &str) -> Result<(), String> {
         match self.line()? {
             l if l == what => Ok(()),
-            l => Err(format!("Verilator harness: expected `{what}`, got `{l}`")),
+            l => Err(format!(
+                "{} harness: expected `{what}`, got `{l}`",
+                self.name
+            )),
         }
     }
 
     fn words(&mut self, n: usize) -> Result<Vec<u32>, String> {
-        let mut b = vec![0u8; 4 * n];
-        self.rx.read_exact(&mut b).map_err(io_err)?;
-        Ok(b.chunks_exact(4)
-            .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
-            .collect())
+        let from = match &self.wire {
+            Wire::Files { from, .. } => from.clone(),
+            Wire::Pipe => {
+                let mut b = vec![0u8; 4 * n];
+                self.rx.read_exact(&mut b).map_err(|e| self.io_err(e))?;
+                return Ok(b
+                    .chunks_exact(4)
+                    .map(|c| u32::from_le_bytes([c[0], c[1], c[2], c[3]]))
+                    .collect());
+            }
+        };
+        self.expect("ok")?;
+        let text = std::fs::read_to_string(&from).map_err(|e| self.io_err(e))?;
+        let words = parse_hex_words(&text)
+            .map_err(|t| format!("{} harness: `{t}` in {}", self.name, from.display()))?;
+        if words.len() != n {
+            return Err(format!(
+                "{} harness: {} words in {}, expected {n}",
+                self.name,
+                words.len(),
+                from.display()
+            ));
+        }
+        Ok(words)
     }
 
     /// Writes `data` at `base` (the caller checked it fits).
@@ -471,7 +556,7 @@ impl VerilatorSim {
                 num(4) as u32,
                 num(5) as u32,
             ))),
-            _ => Err(format!("Verilator harness: unexpected answer `{l}`")),
+            _ => Err(format!("{} harness: unexpected answer `{l}`", self.name)),
         }
     }
 
@@ -518,7 +603,7 @@ impl VerilatorSim {
             .filter_map(|s| s.parse().ok())
             .collect();
         if n.len() != 2 + 17 + 5 + 16 {
-            return Err(format!("Verilator harness: bad state `{l}`"));
+            return Err(format!("{} harness: bad state `{l}`", self.name));
         }
         let s = &n[24..];
         let stalls = StallCounters {
@@ -571,12 +656,29 @@ impl VerilatorSim {
     }
 }
 
-impl Drop for VerilatorSim {
+impl Drop for HarnessSim {
     fn drop(&mut self) {
         let _ = writeln!(self.tx, "quit");
         let _ = self.tx.flush();
         let _ = self.child.wait();
+        if let Wire::Files { to, .. } = &self.wire {
+            if let Some(dir) = to.parent() {
+                let _ = std::fs::remove_dir_all(dir);
+            }
+        }
     }
+}
+
+/// The words of a `$writememh` file (`//` comments skipped); the first bad token as error.
+fn parse_hex_words(text: &str) -> Result<Vec<u32>, String> {
+    let mut v = Vec::new();
+    for line in text.lines() {
+        let line = line.split("//").next().unwrap_or("");
+        for t in line.split_whitespace() {
+            v.push(u32::from_str_radix(t, 16).map_err(|_| t.to_string())?);
+        }
+    }
+    Ok(v)
 }
 
 /// Restores the shadow module's memories from the harness: the frame buffer and context
@@ -598,9 +700,47 @@ fn read_back(
     Ok(())
 }
 
+/// A simulator of the exported system behind [`HarnessSim`]'s protocol: builds (or takes
+/// from its cache) its harness for a configuration and starts it.
+pub trait Simulator {
+    /// Lower-case name, for the poll hook ("verilator").
+    const NAME: &'static str;
+    /// The name in messages ("Verilator").
+    const TITLE: &'static str;
+    /// Cycles between two polls of the poll hook (a second or so of simulation).
+    const POLL_CYCLES: u64;
+    /// The harness for `rcfg` running `image` in a memory of `mem_words`; a missing tool
+    /// or a failed build is [`KernelError::Tool`].
+    fn launch(
+        rcfg: &RtlConfig,
+        image: &MemoryImage,
+        mem_words: usize,
+    ) -> Result<HarnessSim, KernelError>;
+}
+
+/// Verilator's C++ harness ([`build`], [`HarnessSim::start`]).
+pub struct Verilator;
+
+impl Simulator for Verilator {
+    const NAME: &'static str = "verilator";
+    const TITLE: &'static str = "Verilator";
+    const POLL_CYCLES: u64 = VERILATOR_POLL_CYCLES;
+    fn launch(
+        rcfg: &RtlConfig,
+        image: &MemoryImage,
+        mem_words: usize,
+    ) -> Result<HarnessSim, KernelError> {
+        let b = build(rcfg, &flags()).map_err(|e| KernelError::Tool(e.to_string()))?;
+        HarnessSim::start(&b, image, mem_words).map_err(KernelError::Engine)
+    }
+}
+
 /// The kernel on the Verilated system.
-pub struct VerilatorEngine {
-    sim: VerilatorSim,
+pub type VerilatorEngine = HarnessEngine<Verilator>;
+
+/// The kernel on a simulator of the exported system.
+pub struct HarnessEngine<S: Simulator> {
+    sim: HarnessSim,
     cfg: Config,
     entry: u32,
     data_base: u32,
@@ -613,23 +753,23 @@ pub struct VerilatorEngine {
     state: SimState,
     risc_sum: RiscCounters,
     outcome: Outcome,
+    _sim: std::marker::PhantomData<S>,
 }
 
-impl VerilatorEngine {
+impl<S: Simulator> HarnessEngine<S> {
     /// Builds (or takes from the cache) the harness for `setup`'s configuration and starts
     /// it; `readback`: keep the end state of every chunk for [`RtlSide::end_state`].
     pub fn with_readback(setup: &EngineSetup, readback: bool) -> Result<Self, KernelError> {
         if setup.vcd.is_some() {
-            return Err(KernelError::Unsupported(
-                "--vcd is not available with the Verilator engine".into(),
-            ));
+            return Err(KernelError::Unsupported(format!(
+                "--vcd is not available with the {} engine",
+                S::TITLE
+            )));
         }
         let rcfg = crate::drive::rtl_config(&setup.cfg).map_err(KernelError::Unsupported)?;
-        let b = build(&rcfg, &flags()).map_err(|e| KernelError::Tool(e.to_string()))?;
         let image = &setup.kernel.image;
-        let sim =
-            VerilatorSim::start(&b, image, setup.cfg.mem_words).map_err(KernelError::Engine)?;
-        Ok(VerilatorEngine {
+        let sim = S::launch(&rcfg, image, setup.cfg.mem_words)?;
+        Ok(HarnessEngine {
             sim,
             cfg: setup.cfg,
             entry: image.entry,
@@ -641,14 +781,15 @@ impl VerilatorEngine {
             state: SimState::default(),
             risc_sum: RiscCounters::default(),
             outcome: Outcome::CycleLimit,
+            _sim: std::marker::PhantomData,
         })
     }
 
-    /// Runs to halt or `max_cycles` in total, polling every [`VERILATOR_POLL_CYCLES`].
+    /// Runs to halt or `max_cycles` in total, polling every [`Simulator::POLL_CYCLES`].
     fn run_to(&mut self, max_cycles: u64, poll: &mut Poll) -> Result<RunEnd, String> {
         loop {
             let c = self.state.cycles;
-            let until = max_cycles.min((c / VERILATOR_POLL_CYCLES + 1) * VERILATOR_POLL_CYCLES);
+            let until = max_cycles.min((c / S::POLL_CYCLES + 1) * S::POLL_CYCLES);
             let end = self.sim.run(until)?;
             self.state.cycles = match &end {
                 SimEnd::Halted(c) | SimEnd::Limit(c) => *c,
@@ -657,14 +798,14 @@ impl VerilatorEngine {
             match end {
                 SimEnd::Halted(_) => return Ok(RunEnd::Halted),
                 _ if self.state.cycles >= max_cycles => return Ok(RunEnd::CycleLimit),
-                _ if !poll("verilator", self.state.cycles) => return Ok(RunEnd::Interrupted),
+                _ if !poll(S::NAME, self.state.cycles) => return Ok(RunEnd::Interrupted),
                 _ => {}
             }
         }
     }
 }
 
-impl VerilatorEngine {
+impl<S: Simulator> HarnessEngine<S> {
     /// Wall time the harness spent simulating so far.
     pub fn run_time(&self) -> std::time::Duration {
         self.sim.run_time
@@ -675,7 +816,7 @@ impl VerilatorEngine {
     }
 }
 
-impl RtlSide for VerilatorEngine {
+impl<S: Simulator> RtlSide for HarnessEngine<S> {
     fn new(setup: &EngineSetup) -> Result<Self, KernelError> {
         Self::with_readback(setup, true)
     }
@@ -730,7 +871,7 @@ impl RtlSide for VerilatorEngine {
     }
 }
 
-impl KernelEngine for VerilatorEngine {
+impl<S: Simulator> KernelEngine for HarnessEngine<S> {
     fn run_chunk(&mut self, data: &[u32], poll: &mut Poll) -> Result<u64, KernelError> {
         self.run_chunk_to(data, self.cfg.max_cycles, poll)
     }
@@ -738,7 +879,8 @@ impl KernelEngine for VerilatorEngine {
     fn finish(&mut self) -> Result<EngineOutput, KernelError> {
         let secs = self.sim.run_time.as_secs_f64();
         eprintln!(
-            "note: Verilator harness: {} cycles simulated in {secs:.2} s ({:.0} cycles/s)",
+            "note: {} harness: {} cycles simulated in {secs:.2} s ({:.0} cycles/s)",
+            S::TITLE,
             self.state.cycles,
             self.state.cycles as f64 / secs.max(1e-9)
         );

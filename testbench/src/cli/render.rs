@@ -8,6 +8,7 @@ use kernels::render::{FrontOptions, ReportOptions};
 use kernels::{Engine as KEngine, KernelError, RenderOptions, Strategy};
 use scene::Shading;
 use std::path::{Path, PathBuf};
+use testbench::icarus_engine::IcarusEngine;
 use testbench::lockstep::WaveOptions;
 use testbench::progress::{self, Progress};
 use testbench::render_lockstep::LockstepEngine;
@@ -44,6 +45,14 @@ pub enum Engine {
     /// The model and the Verilator build on the same data; fails unless image, Z-buffer,
     /// cycles and end state (TinyRISC registers, memory, CM, FB) match, as `both`
     BothVerilator,
+    /// The kernel on the exported Verilog of the whole system under Icarus Verilog
+    /// (iverilog + vvp; compiled once, cached in target/icarus-cache): the same memory
+    /// image, chunks and read-back as verilator, a few thousand cycles/s, so small frames
+    /// only; the module's counters are not computed
+    Icarus,
+    /// The model and the system under Icarus on the same data; fails unless image,
+    /// Z-buffer, cycles and end state match, as `both`
+    BothIcarus,
     /// The scene crate's f64 reference renderer only
     Reference,
 }
@@ -415,6 +424,8 @@ pub fn run(args: Args) -> Result<(), CliError> {
             )?),
             Engine::Verilator => Box::new(VerilatorEngine::with_readback(setup, false)?),
             Engine::BothVerilator => Box::new(BothEngine::<VerilatorEngine>::new(setup, None, None)?),
+            Engine::Icarus => Box::new(IcarusEngine::with_readback(setup, false)?),
+            Engine::BothIcarus => Box::new(BothEngine::<IcarusEngine>::new(setup, None, None)?),
             Engine::Model | Engine::Reference => Box::new(kernels::engine::ModelEngine::new(setup)?),
         })
     };
@@ -552,15 +563,22 @@ fn write_results(
     for w in &out.report.warnings {
         eprintln!("warning: {w}");
     }
-    let both = matches!(args.engine, Engine::Both | Engine::BothVerilator);
+    let both = matches!(
+        args.engine,
+        Engine::Both | Engine::BothVerilator | Engine::BothIcarus
+    );
     if both || args.engine.lockstep() {
         // Reaching here means the engines agreed.
         let k = out.report.kernel.as_ref().map(|k| k.cycles).unwrap_or(0);
-        let msg = if args.engine == Engine::BothVerilator {
+        let msg = if let Some(sim) = match args.engine {
+            Engine::BothVerilator => Some("the Verilated system"),
+            Engine::BothIcarus => Some("the system under Icarus"),
+            _ => None,
+        } {
             format!(
-                "model and the Verilated system agree: identical image, Z-buffer and cycle \
-                 count ({k} cycles); the same TinyRISC registers, memory, context memory and \
-                 frame buffer at the end of every kernel run"
+                "model and {sim} agree: identical image, Z-buffer and cycle count ({k} \
+                 cycles); the same TinyRISC registers, memory, context memory and frame \
+                 buffer at the end of every kernel run"
             )
         } else if args.engine == Engine::Both {
             format!(
@@ -640,6 +658,8 @@ fn render_options(args: &Args, shading: Shading) -> RenderOptions {
             Engine::LockstepModule => KEngine::LockstepModule,
             Engine::Verilator => KEngine::Verilator,
             Engine::BothVerilator => KEngine::BothVerilator,
+            Engine::Icarus => KEngine::Icarus,
+            Engine::BothIcarus => KEngine::BothIcarus,
             Engine::Reference => KEngine::Reference,
         },
         front: FrontOptions {
