@@ -34,9 +34,9 @@ use std::process::Command;
 /// `iverilog`'s options besides `-o` and the files.
 pub const IVERILOG_FLAGS: &[&str] = &["-g2005", "-s", "icarus_tb"];
 
-/// Cycles between two polls of the poll hook (Icarus runs a few hundred to thousands of
+/// Cycles between two polls of the poll hook (a second or two: Icarus runs a few hundred
 /// cycles a second on the system).
-pub const ICARUS_POLL_CYCLES: u64 = 1 << 10;
+pub const ICARUS_POLL_CYCLES: u64 = 1 << 8;
 
 /// A missing tool or a failed compile: the CLI exits 2 with it.
 #[derive(Debug, thiserror::Error)]

@@ -47,7 +47,7 @@ pub enum Engine {
     BothVerilator,
     /// The kernel on the exported Verilog of the whole system under Icarus Verilog
     /// (iverilog + vvp; compiled once, cached in target/icarus-cache): the same memory
-    /// image, chunks and read-back as verilator, a few thousand cycles/s, so small frames
+    /// image, chunks and read-back as verilator, a few hundred cycles/s, so small frames
     /// only; the module's counters are not computed
     Icarus,
     /// The model and the system under Icarus on the same data; fails unless image,
