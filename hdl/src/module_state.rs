@@ -55,6 +55,8 @@ impl ReconfigurableModule {
                 y,
                 z: zz,
                 colour: c,
+                // No `ztie` in the RTL (RtlConfig::validate refuses it): no order key.
+                key: 0,
             })
         };
         [
@@ -94,6 +96,7 @@ impl ReconfigurableModule {
                 addr,
                 depth: r.z,
                 colour: r.colour,
+                key: r.key,
             }),
             _ => None,
         };
@@ -143,6 +146,8 @@ impl RcCell {
             fba: self.fba.q.val().to_u16(),
             fbb: self.fbb.q.val().to_u16(),
             dir: self.dir.q.val(),
+            // No `ztie` in the RTL (RtlConfig::validate refuses it).
+            key: 0,
         }
     }
 }

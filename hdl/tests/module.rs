@@ -292,12 +292,14 @@ fn zstor_from_the_array_into_the_zbuffer() {
         y: 0,
         z: 10,
         colour: 0x07_00_01,
+        key: 0,
     };
     let req1 = ZRequest {
         x: 1,
         y: 0,
         z: 11,
         colour: 0x07_01_01,
+        key: 0,
     };
     assert_eq!(r.zcycle().req, [Some(req0), Some(req1)]);
     let w = |addr, q: ZRequest| {
@@ -305,6 +307,7 @@ fn zstor_from_the_array_into_the_zbuffer() {
             addr,
             depth: q.z,
             colour: q.colour,
+            key: 0,
         })
     };
     assert_eq!(r.zcycle().writes, [w(0, req0), w(1, req1)]);

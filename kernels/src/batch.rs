@@ -43,6 +43,11 @@ pub struct Batcher {
     window: Vec<(ShapeKey, Vec<(Half, Piece)>)>,
     /// The scene's pieces so far (`kernels::specialise`).
     pub analysis: Analysis,
+    /// The machine has `ztie` (docs/architecture.md §7): each piece carries its triangle's
+    /// submission order ([`Piece::order`]), so depth ties go to the first submitted.
+    pub order_keys: bool,
+    /// Triangles added so far (the next one's submission order).
+    added: u32,
 }
 
 /// What is left when the scene is read: the open batches and the piece count.
@@ -60,12 +65,21 @@ impl Batcher {
             packer: Packer::new(opts.strategy),
             window: Vec::new(),
             analysis: Analysis::default(),
+            order_keys: false,
+            added: 0,
         }
     }
 
     /// Sets up one screen triangle and queues its pieces; a full window is packed.
     pub fn add(&mut self, st: &ScreenTriangle, sink: &mut ChunkSink) -> Result<(), KernelError> {
-        let pieces = setup_triangle(st, self.size.0, self.size.1, &self.setup)?;
+        let mut pieces = setup_triangle(st, self.size.0, self.size.1, &self.setup)?;
+        if self.order_keys {
+            let order = self.added.min(crate::piece::ORDER_MAX as u32) as u16;
+            for p in pieces.iter_mut() {
+                p.1.order = Some(order);
+            }
+        }
+        self.added = self.added.saturating_add(1);
         self.analysis.add(&pieces);
         let strategy = self.opts.strategy;
         let firsts = pieces.iter().filter(|p| p.0 == Half::First).count();

@@ -89,6 +89,10 @@ pub struct KernelParams {
     /// The cells set up the attribute planes of batches with `pack::PLANES_FLAG`
     /// (docs/kernels.md §3.3): the program gets the plane setup and its context images.
     pub cell_planes: bool,
+    /// The machine has `ztie` (docs/architecture.md §7): the record's step entry is
+    /// `order·16 + log2(step)` (`Piece::order`); the batch start decodes step from it, and
+    /// every span starts with that entry in the cells' FB bus B latch, ZSTOR's order key.
+    pub order_keys: bool,
 }
 
 impl Default for KernelParams {
@@ -103,6 +107,7 @@ impl Default for KernelParams {
             subpixel_bits: 4,
             reentrant: false,
             cell_planes: false,
+            order_keys: false,
         }
     }
 }
@@ -218,27 +223,41 @@ pub fn fixup_contexts_for(p: &KernelParams) -> [[Option<String>; 8]; 2] {
     [a, b]
 }
 
-/// Column-block contexts (SIMD: the same op in all 8 column sets), by name.
+/// Column-block contexts (SIMD: the same op in all 8 column sets), by name. With `share`
+/// a context whose text is already in the table gets that one's index (the `ztie` kernel
+/// needs the room; the default kernel's table is unchanged).
 struct ColTable {
-    names: Vec<&'static str>,
-    texts: Vec<String>,
+    /// Each name with the index of its text.
+    names: Vec<(&'static str, usize)>,
+    texts: Vec<(&'static str, String)>,
+    share: bool,
 }
 
 impl ColTable {
-    fn new() -> Self {
+    fn new(share: bool) -> Self {
         ColTable {
             names: Vec::new(),
             texts: Vec::new(),
+            share,
         }
     }
     fn add(&mut self, name: &'static str, text: impl Into<String>) {
-        self.names.push(name);
-        self.texts.push(text.into());
+        let text = text.into();
+        let found = self.texts.iter().position(|(_, t)| *t == text);
+        let k = match found {
+            Some(k) if self.share => k,
+            _ => {
+                self.texts.push((name, text));
+                self.texts.len() - 1
+            }
+        };
+        self.names.push((name, k));
     }
     fn idx(&self, name: &str) -> usize {
         self.names
             .iter()
-            .position(|n| *n == name)
+            .find(|(n, _)| *n == name)
+            .map(|(_, k)| *k)
             .unwrap_or_else(|| panic!("kernel generator: no context {name}"))
     }
 }
@@ -256,7 +275,7 @@ enum Bus {
 fn col_table(p: &KernelParams) -> ColTable {
     let f = p.frac_bits;
     let interp = p.interpolate;
-    let mut t = ColTable::new();
+    let mut t = ColTable::new(p.order_keys);
     t.add("PT1", "PTARG L1");
     t.add("PT2", "PTARG L2");
     t.add("PT3", "PTARG L3");
@@ -266,7 +285,14 @@ fn col_table(p: &KernelParams) -> ColTable {
     t.add("I_Y", "BYPSB r1 FBB nout");
     // The in-cell setup's one column context: y_pre, from the record (column-major).
     t.add("S_YP", crate::cellsetup::YPRE_TEXT);
-    t.add("I_STEP", "BYPSB r7 FBB nout");
+    if p.order_keys {
+        // step = 1 << (entry & 15) (SHLAB uses b[3:0]), from OUT = 1.
+        t.add("ONE", "BYPSB out #1");
+        t.add("I_STEP", "SHLAB r7 OUT FBB nout");
+        t.add("KEY", "ZSTOR r0 #0");
+    } else {
+        t.add("I_STEP", "BYPSB r7 FBB nout");
+    }
     for (c, name, text) in [
         (0, "I_MZ", "BYPAS r8 FBA nout"),
         (1, "I_MR", "BYPAS r9 FBA nout"),
@@ -375,7 +401,7 @@ fn contexts_text(col: &ColTable, p: &KernelParams) -> String {
         "\n// Column block: batch init and the row step (SIMD: all 8 column sets alike)."
     );
     let _ = writeln!(s, ".block col");
-    for (k, (name, text)) in col.names.iter().zip(&col.texts).enumerate() {
+    for (k, (name, text)) in col.texts.iter().enumerate() {
         let _ = writeln!(s, "// {name}");
         for line in 0..8 {
             let _ = write!(s, "set {k},{line} {text}; ");
@@ -805,6 +831,12 @@ fn program_text(col: &ColTable, p: &KernelParams, setup_base: u32) -> String {
         g.label(format!("_hostset_{s}"));
         g.label(format!("regs_{s}"));
         g.fb("I_Y", slot::KR_YPRE, Bus::B, s);
+        if p.order_keys {
+            // ztie: every cell's order key from the record's step entry (`ZSTOR r0 #0`),
+            // once per batch (the key register keeps it); then step from the same entry.
+            g.fb("KEY", slot::MR_STEP, Bus::B, s);
+            g.cb("ONE");
+        }
         g.fb("I_STEP", slot::MR_STEP, Bus::B, s);
         for (c, name, sl, bus) in [
             (0, "I_MZ", slot::MZ_HIZ, Bus::A),
@@ -1109,6 +1141,32 @@ mod tests {
             k.contexts_used
         );
         assert!(k.end < 0x1000, "kernel image ends at {:#x}", k.end);
+    }
+
+    #[test]
+    fn the_order_key_kernel_fits_and_the_default_is_unchanged() {
+        // `ztie`: KEY and ONE fit because identical column contexts are shared; the
+        // default kernel's table keeps one context per name.
+        for p in [
+            KernelParams::default(),
+            KernelParams {
+                cell_planes: true,
+                ..KernelParams::default()
+            },
+        ] {
+            let base = build(None, &p).expect("base kernel");
+            let k = build(
+                None,
+                &KernelParams {
+                    order_keys: true,
+                    ..p
+                },
+            )
+            .expect("ztie kernel assembles");
+            assert!(k.contexts_used.1 <= 64, "{:?}", k.contexts_used);
+            assert!(k.program.contains("KEY") && !base.program.contains("KEY"));
+            assert_eq!(base.contexts, build(None, &p).unwrap().contexts);
+        }
     }
 
     #[test]

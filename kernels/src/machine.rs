@@ -33,6 +33,8 @@ pub struct KernelOptions {
     pub full_kernel: bool,
     /// Allow kernel variants known to be incorrect (for measurements only).
     pub allow_experimental: bool,
+    /// Generate the kernel for a machine with `ztie` (`gen::KernelParams::order_keys`).
+    pub order_keys: bool,
 }
 
 impl Default for KernelOptions {
@@ -44,6 +46,7 @@ impl Default for KernelOptions {
             data_base: None,
             full_kernel: false,
             allow_experimental: false,
+            order_keys: false,
         }
     }
 }
@@ -93,6 +96,7 @@ pub fn build_kernel(
         subpixel_bits: bits,
         reentrant: chunked,
         cell_planes: setup.cell_planes,
+        order_keys: k.order_keys,
         ..gen::KernelParams::default()
     };
     let params = match analysis {

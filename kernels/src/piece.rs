@@ -69,7 +69,16 @@ pub struct Piece {
     /// `planes_ok` ([`Piece::with_cell_planes`]). A batch whose planes the host sends
     /// carries the host's own, more exact values.
     pub cell_planes: [[i16; CHANNELS]; 4],
+    /// On a machine with `ztie` (docs/architecture.md §7): the triangle's submission order
+    /// (saturating at [`ORDER_MAX`]). The record then carries `order·16 + log2(step)` in
+    /// step's slot, which the cells' FB bus B latch holds during the spans, so it goes with
+    /// every ZSTOR as the fragment's order key (docs/kernels.md §12).
+    pub order: Option<u16>,
 }
+
+/// The largest submission order a piece's key holds (12 bits: the key word is
+/// `order·16 + log2(step)`); later triangles share it.
+pub const ORDER_MAX: u16 = 0x0fff;
 
 /// Slots of the per-cell table in a frame-buffer set: slot k holds `(bank 0, bank 1)`
 /// entries for the 64 cells at entries `64·k + 8·col + row`. Values a context uses as its
@@ -125,9 +134,20 @@ impl Piece {
             [lo[2], hi[2]],
             [lo[3], hi[3]],
             [m[0], hi[0]],
-            [m[1], self.step],
+            [m[1], self.step_entry()],
             [m[2], m[3]],
         ]
+    }
+
+    /// Bank 1 of step's slot: `step`, or with an order key `order·16 + log2(step)`
+    /// (the kernel's batch start recovers step as `1 << (entry & 15)`).
+    pub fn step_entry(&self) -> i16 {
+        match self.order {
+            None => self.step,
+            Some(o) => {
+                ((o.min(ORDER_MAX) << 4) | (self.step as u16).trailing_zeros() as u16) as i16
+            }
+        }
     }
 
     /// A piece that covers nothing (an idle cell): it finishes at its first row step.

@@ -250,8 +250,13 @@ fn kernel_render(
         )?),
         false => None,
     };
+    // A machine with `ztie` gets the kernel and the records with order keys (§12).
+    let kernel_opts = KernelOptions {
+        order_keys: opts.run.arch.ztie,
+        ..opts.kernel
+    };
     let plan = MachinePlan {
-        kernel: &opts.kernel,
+        kernel: &kernel_opts,
         run: &opts.run,
         setup: opts.setup,
         batch: opts.batch,
@@ -261,6 +266,7 @@ fn kernel_render(
     };
     let mut runner = Runner::new(plan, factory, progress);
     let mut batcher = Batcher::new(opts.batch, opts.setup, size);
+    batcher.order_keys = opts.run.arch.ztie;
     let (mut rstats, mut ref_seconds) = (RenderStats::default(), 0.0);
     let fed = renderer.prepare_source(&mut stream, &mut rstats, |t, screen| {
         if let Some(r) = reference.as_mut() {

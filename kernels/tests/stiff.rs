@@ -3,7 +3,9 @@
 //! non-finite input rejected at load, the depth-tie winner, the host's setup only where the
 //! cells cannot do it. ~3 s (test profile).
 
-use kernels::studies::stiff::{cases, render_case, run_case, run_case_with, Case, Expect};
+use kernels::studies::stiff::{
+    cases, render_case, render_case_on, run_case, run_case_on, run_case_with, Case, Expect,
+};
 use kernels::Strategy;
 
 fn get(name: &str) -> Case {
@@ -62,6 +64,38 @@ fn every_case_matches_the_reference_without_overflow() {
                     // file:line:col context.
                     assert!(e.contains(".tri:3:"), "{}: {e}", c.name);
                 }
+            }
+        }
+    }
+}
+
+/// `ztie` (docs/architecture.md §7): depth ties go to the first submitted triangle, so the
+/// coplanar overlap, two different triangles tied over 379 pixels, is the reference's image
+/// exactly on both strategies, and every other case still passes.
+#[test]
+fn ztie_resolves_coplanar_ties_as_the_reference() {
+    let ztie = model::arch::Arch::parse("ztie").unwrap();
+    let c = get("coplanar-overlap");
+    for s in [Strategy::S1, Strategy::S2] {
+        let out = render_case_on(&c, s, false, ztie).expect("render");
+        let r = out.reference.as_ref().expect("reference");
+        assert!(
+            out.framebuffer.color == r.color,
+            "{s:?}: differs from the reference"
+        );
+        let base = render_case(&c, s).expect("base");
+        assert!(
+            base.framebuffer.color != r.color,
+            "{s:?}: the base machine differs (the tie)"
+        );
+    }
+    for c in cases() {
+        for s in [Strategy::S1, Strategy::S2] {
+            let r =
+                run_case_on(&c, s, false, ztie).unwrap_or_else(|e| panic!("{} {s:?}: {e}", c.name));
+            assert!(r.pass, "{} {s:?} on ztie: {r:?}", c.name);
+            if c.expect == Expect::TieAnyWinner {
+                assert_eq!((r.max_abs_error, r.pixels_differing), (0, 0), "{}", c.name);
             }
         }
     }

@@ -10,16 +10,20 @@ use std::fmt;
 pub enum Extension {
     /// Z-buffer fast clear: an epoch tag per entry, so `zclr` costs one cycle (§4.7).
     FastClear,
+    /// Depth ties in submission order: a 16-bit order key per Z entry, sent with each
+    /// fragment (the cell's FB bus B latch); a tie goes to the smaller key (§4.7).
+    ZTie,
 }
 
 impl Extension {
     /// Every extension, in the order names are written.
-    pub const ALL: &'static [Extension] = &[Extension::FastClear];
+    pub const ALL: &'static [Extension] = &[Extension::FastClear, Extension::ZTie];
 
     /// The name on the command line (`--arch fastclear`).
     pub fn name(self) -> &'static str {
         match self {
             Extension::FastClear => "fastclear",
+            Extension::ZTie => "ztie",
         }
     }
 
@@ -29,6 +33,10 @@ impl Extension {
             Extension::FastClear => {
                 "Z-buffer fast clear: a 4-bit epoch tag per entry, zclr in 1 cycle \
                  (a full clear every 16th)"
+            }
+            Extension::ZTie => {
+                "depth ties in submission order: a 16-bit order key per Z entry, \
+                 a tie goes to the smaller key"
             }
         }
     }
@@ -45,15 +53,22 @@ impl Extension {
 pub struct Arch {
     /// [`Extension::FastClear`].
     pub fastclear: bool,
+    /// [`Extension::ZTie`].
+    #[serde(default)]
+    pub ztie: bool,
 }
 
 impl Arch {
     /// The source's machine: no extension.
-    pub const BASE: Arch = Arch { fastclear: false };
+    pub const BASE: Arch = Arch {
+        fastclear: false,
+        ztie: false,
+    };
 
     pub fn has(&self, e: Extension) -> bool {
         match e {
             Extension::FastClear => self.fastclear,
+            Extension::ZTie => self.ztie,
         }
     }
 
@@ -61,6 +76,7 @@ impl Arch {
     pub fn with(mut self, e: Extension) -> Arch {
         match e {
             Extension::FastClear => self.fastclear = true,
+            Extension::ZTie => self.ztie = true,
         }
         self
     }
@@ -176,6 +192,9 @@ mod tests {
             .unwrap_err()
             .contains("unknown architecture `lmem`"));
         assert!(Arch::parse("fastclear+fastclear").is_err());
+        let both = Arch::parse("fastclear+ztie").unwrap();
+        assert!(both.fastclear && both.ztie);
+        assert_eq!(Arch::all_variants().len(), 4);
         assert!(Arch::parse_list("base,base").is_err());
         assert!(Arch::parse_list("").is_err());
     }

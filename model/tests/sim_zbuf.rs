@@ -54,13 +54,15 @@ fn request_ports_by_parity_and_commit_timing() {
                 x: 1,
                 y: 2,
                 z: 10,
-                colour: 0xaabbcc
+                colour: 0xaabbcc,
+                key: 0,
             }),
             Some(ZRequest {
                 x: 3,
                 y: 4,
                 z: 20,
-                colour: 0x112233
+                colour: 0x112233,
+                key: 0,
             })
         ]
     );
@@ -73,7 +75,8 @@ fn request_ports_by_parity_and_commit_timing() {
         Some(ZWrite {
             addr: 2 * 8 + 1,
             depth: 10,
-            colour: 0xaabbcc
+            colour: 0xaabbcc,
+            key: 0,
         })
     );
     assert_eq!(
@@ -81,7 +84,8 @@ fn request_ports_by_parity_and_commit_timing() {
         Some(ZWrite {
             addr: 4 * 8 + 3,
             depth: 20,
-            colour: 0x112233
+            colour: 0x112233,
+            key: 0,
         })
     );
     assert_eq!(rig.m.zbuf().depths()[17], 10);
@@ -331,4 +335,59 @@ fn fastclear_zclr_is_one_cycle_and_every_16th_is_full() {
     assert_eq!(m.module().z_state().epoch, 4);
     let (_, r) = run_cfg(&b, &cfg(model::arch::Arch::BASE));
     assert_eq!(r.cycles, 20 * 8 + 1, "the base machine is unchanged");
+}
+
+/// `ztie` (architecture.md §4.7, §7): a depth tie goes to the smaller order key, on both
+/// ports of one cycle and against a stored pixel; without the extension the first-drawn
+/// (port 0, then the stored pixel) wins, and the key registers stay 0.
+#[test]
+fn ztie_depth_ties_go_to_the_smaller_order_key() {
+    for ztie in [false, true] {
+        let arch = if ztie {
+            model::arch::Arch::parse("ztie").unwrap()
+        } else {
+            model::arch::Arch::BASE
+        };
+        let mut rig = Rig::with(ModuleConfig {
+            z_width: 8,
+            z_height: 4,
+            arch,
+            ..ModuleConfig::default()
+        });
+        // Cells 0 and 1 (row 0, positions 0 and 1: ports 0 and 1) on one pixel, one depth.
+        for (i, key, rgb) in [(0, 5, 0xff0000), (1, 3, 0x00ff00)] {
+            pixel(&mut rig, i, 2, 1, 40, rgb);
+            let s = model::sim::CellState { key, ..rig.cell(i) };
+            rig.m.poke_cell(i, &s);
+        }
+        let zc = zstor(&mut rig, RowCol::Row, 0, 0x03);
+        let a = 8 + 2;
+        let stored = |rig: &Rig| rig.m.zbuf().colours()[a];
+        if ztie {
+            assert_eq!(zc.req[1].map(|r| r.key), Some(3));
+            assert_eq!(stored(&rig), 0x00ff00, "port 1's smaller key wins the tie");
+            assert_eq!(rig.m.zbuf().keys()[a], 3);
+        } else {
+            assert_eq!(zc.req[1].map(|r| r.key), Some(0), "no key without ztie");
+            assert_eq!(stored(&rig), 0xff0000, "port 0 wins the tie");
+            assert!(rig.m.zbuf().keys().is_empty());
+        }
+        // Cell 0 again, with key 2 on ztie: smaller than the stored 3, it wins the tie.
+        let s = model::sim::CellState {
+            key: if ztie { 2 } else { 0 },
+            ..rig.cell(0)
+        };
+        rig.m.poke_cell(0, &s);
+        zstor(&mut rig, RowCol::Row, 0, 0x01);
+        assert_eq!(stored(&rig), 0xff0000);
+        // Cell 1 (key 3 on ztie) ties again and loses: the stored key is 2.
+        zstor(&mut rig, RowCol::Row, 0, 0x02);
+        assert_eq!(stored(&rig), 0xff0000);
+        // A clear leaves key 0: no tie at depth 0 is ever won.
+        if ztie {
+            rig.issue(Instr::Zclr { rs: 1 }, 0, 0);
+            rig.idle(40);
+            assert!(rig.m.zbuf().keys().iter().all(|&k| k == 0));
+        }
+    }
 }

@@ -379,6 +379,16 @@ pub fn render_case_with(
     strategy: Strategy,
     cell_planes: bool,
 ) -> Result<RenderOutput, KernelError> {
+    render_case_on(c, strategy, cell_planes, model::arch::Arch::BASE)
+}
+
+/// [`render_case_with`] on the machine variant `arch` (docs/architecture.md §7).
+pub fn render_case_on(
+    c: &Case,
+    strategy: Strategy,
+    cell_planes: bool,
+    arch: model::arch::Arch,
+) -> Result<RenderOutput, KernelError> {
     // A name unique to the process and call: tests render cases in parallel.
     static SEQ: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let seq = SEQ.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
@@ -417,6 +427,7 @@ pub fn render_case_with(
         ..RenderOptions::default()
     };
     opts.batch.strategy = strategy;
+    opts.run.arch = arch;
     opts.front.lighting = lighting;
     opts.front.shading = Shading::Gouraud;
     let out = render(&path.to_string_lossy(), &opts);
@@ -431,7 +442,19 @@ pub fn run_case(c: &Case, strategy: Strategy) -> Result<Row, KernelError> {
 
 /// [`run_case`], with the cells' attribute planes if `cell_planes`.
 pub fn run_case_with(c: &Case, strategy: Strategy, cell_planes: bool) -> Result<Row, KernelError> {
-    let out = render_case_with(c, strategy, cell_planes);
+    run_case_on(c, strategy, cell_planes, model::arch::Arch::BASE)
+}
+
+/// [`run_case_with`] on the machine variant `arch`. With `ztie` depth ties go to the first
+/// submitted triangle as in the reference, so a [`Expect::TieAnyWinner`] case must match
+/// like any other.
+pub fn run_case_on(
+    c: &Case,
+    strategy: Strategy,
+    cell_planes: bool,
+    arch: model::arch::Arch,
+) -> Result<Row, KernelError> {
+    let out = render_case_on(c, strategy, cell_planes, arch);
     let mut row = Row {
         case: c.name.into(),
         checks: c.checks.into(),
@@ -473,7 +496,7 @@ pub fn run_case_with(c: &Case, strategy: Strategy, cell_planes: bool) -> Result<
             row.batches_host = k.batches_host_setup;
             row.batches_planes = k.batches_cell_planes;
             row.pixels_differing = e.pixels_differing;
-            if c.expect == Expect::TieAnyWinner {
+            if c.expect == Expect::TieAnyWinner && !arch.ztie {
                 // Every covered pixel has a colour the reference has somewhere (one of
                 // the tied triangles' constant colours), within 1 LSB.
                 let refc = out.reference.as_ref().expect("compared");
@@ -539,10 +562,15 @@ pub fn run_all() -> Result<Vec<Row>, KernelError> {
 /// [`run_all`], with the cells' attribute planes if `cell_planes` (`morpho stiff
 /// --cell-planes`).
 pub fn run_all_with(cell_planes: bool) -> Result<Vec<Row>, KernelError> {
+    run_all_on(cell_planes, model::arch::Arch::BASE)
+}
+
+/// [`run_all_with`] on the machine variant `arch` (`morpho stiff --arch`).
+pub fn run_all_on(cell_planes: bool, arch: model::arch::Arch) -> Result<Vec<Row>, KernelError> {
     let mut rows = Vec::new();
     for c in cases() {
         for s in [Strategy::S1, Strategy::S2] {
-            rows.push(run_case_with(&c, s, cell_planes)?);
+            rows.push(run_case_on(&c, s, cell_planes, arch)?);
         }
     }
     Ok(rows)

@@ -167,7 +167,7 @@ impl Module {
             array: RcArray::new(),
             cm: ContextMemory::new(cfg.cm_depth.max(1)),
             fb: FrameBuffer::new(cfg.fb_depth.max(1)),
-            z: ZBuffer::new(cfg.z_width.max(1), cfg.z_height.max(1), cfg.arch.fastclear),
+            z: ZBuffer::new(cfg.z_width.max(1), cfg.z_height.max(1), &cfg.arch),
             dma: Dma::default(),
             now: Box::default(),
             stage: Box::default(),
@@ -180,6 +180,7 @@ impl Module {
             cycle: 0,
             stats: ModuleStats::default(),
         };
+        m.array.ztie = m.z.ztie();
         m.arm_faults();
         m
     }
@@ -199,6 +200,7 @@ impl Module {
     pub fn reset(&mut self) {
         let reference = self.array.reference();
         self.array = RcArray::new();
+        self.array.ztie = self.z.ztie();
         self.array.set_reference(reference);
         self.arm_faults();
         self.cm.reset();

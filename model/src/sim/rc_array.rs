@@ -224,6 +224,9 @@ pub struct RcArray {
     pub tag: [u8; CELLS],
     pub fba: [u16; CELLS],
     pub fbb: [u16; CELLS],
+    /// `ztie`: the order key registers (architecture.md §7), and whether the machine has them.
+    pub key: [u16; CELLS],
+    pub ztie: bool,
     /// Context registers, held per line of the broadcast that loaded them (a broadcast
     /// delivers one context per line, so this is exact); untargeted lines hold KEEPP.
     pub line_raw: [u32; 8],
@@ -264,6 +267,8 @@ impl RcArray {
             tag: [0; CELLS],
             fba: [0; CELLS],
             fbb: [0; CELLS],
+            key: [0; CELLS],
+            ztie: false,
             line_raw: [0; 8],
             line_dec: [Dec::KEEPP; 8],
             line_hit: [false; 8],
@@ -313,6 +318,7 @@ impl RcArray {
             fba: self.fba[i],
             fbb: self.fbb[i],
             dir: hit && self.dir,
+            key: self.key[i],
         }
     }
 
@@ -339,6 +345,8 @@ impl RcArray {
         self.awake[i] = s.awake as u8;
         self.awake_mask = (self.awake_mask & !(1 << i)) | ((s.awake as u64) << i);
         self.tag[i] = s.tag;
+        // Only a machine with `ztie` has the key registers.
+        self.key[i] = if self.ztie { s.key } else { 0 };
     }
 
     pub fn awake_count(&self) -> u32 {
@@ -464,6 +472,7 @@ impl RcArray {
                 links: std::array::from_fn(|k| outs[NEIGHBOURS[i][k] as usize]),
                 fba: self.fba[i],
                 fbb: self.fbb[i],
+                ztie: self.ztie,
             };
             let mut c = self.cell(i);
             if let Some(r) = rc_cell::step(&d, &mut c, &buses, p) {

@@ -188,6 +188,8 @@ pub struct Buses {
     pub links: [u16; LINKS],
     pub fba: u16,
     pub fbb: u16,
+    /// The machine has `ztie`: `ZSTOR rb #0` loads the order key from `fbb`.
+    pub ztie: bool,
 }
 
 /// The writes of one ordinary context ([`Dec::evaluate`]).
@@ -275,15 +277,17 @@ pub fn overflows16(s: u32) -> bool {
 }
 
 /// The Z request of a ZSTOR with base register `base` (architecture.md §4.7): x, y, z and
-/// the colour from the high bytes of R, G, B, `reg(k)` giving register `k` (mod 16).
+/// the colour from the high bytes of R, G, B, `reg(k)` giving register `k` (mod 16), and the
+/// cell's order key register `key` (0 without `ztie`).
 #[inline(always)]
-pub fn z_request(reg: impl Fn(usize) -> u16, base: u8) -> ZRequest {
+pub fn z_request(reg: impl Fn(usize) -> u16, base: u8, key: u16) -> ZRequest {
     let r = |k: usize| reg((base as usize + k) & 15);
     ZRequest {
         x: r(0),
         y: r(1),
         z: r(2),
         colour: ((r(3) as u32 >> 8) << 16) | ((r(4) as u32 >> 8) << 8) | (r(5) as u32 >> 8),
+        key,
     }
 }
 
@@ -347,7 +351,10 @@ pub fn step(d: &Dec, c: &mut CellState, buses: &Buses, pos: usize) -> Option<Cel
         _ if !d.holds(c.z, c.n) => r.class = Class::PredicatedOff,
         RcOp::Zstor => {
             if (d.imm >> pos) & 1 != 0 {
-                r.z = Some(z_request(|k| c.regs[k], d.rd));
+                r.z = Some(z_request(|k| c.regs[k], d.rd, c.key));
+            }
+            if d.imm & 0xff == 0 && buses.ztie {
+                c.key = buses.fbb;
             }
         }
         _ => {

@@ -107,6 +107,9 @@ pub struct CellState {
     pub fbb: u16,
     /// Direction of the broadcast that delivered `ctx`: false = row, true = column.
     pub dir: bool,
+    /// `ztie` (architecture.md §7): the order key register, loaded from FBB by `ZSTOR rb #0`
+    /// and sent with every Z request; 0 on a machine without the extension.
+    pub key: u16,
 }
 
 impl CellState {
@@ -225,6 +228,9 @@ pub struct ZRequest {
     pub y: u16,
     pub z: u16,
     pub colour: u32,
+    /// `ztie` (architecture.md §7): the requesting cell's FB bus B latch, the fragment's
+    /// submission-order key (a depth tie goes to the smaller key); 0 on a machine without it.
+    pub key: u16,
 }
 
 /// A Z-buffer write committed at the end of a cycle.
@@ -233,6 +239,8 @@ pub struct ZWrite {
     pub addr: u32,
     pub depth: u16,
     pub colour: u32,
+    /// The order key stored with the pixel (`ztie`; 0 without it).
+    pub key: u16,
 }
 
 /// What the Z-buffer does in one cycle: the requests latched for commit and the writes made.

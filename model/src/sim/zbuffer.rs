@@ -2,7 +2,9 @@
 //! ports and a clear of two entries a cycle (docs/architecture.md §4.7). Larger depth is
 //! closer; a tie keeps the stored pixel. With the `fastclear` extension (§7) a `zclr` only
 //! advances the epoch (one cycle) and every entry reads as cleared; the RTL keeps a tag per
-//! entry for that, the model keeps the values the tags stand for.
+//! entry for that, the model keeps the values the tags stand for. With the `ztie` extension
+//! each entry also keeps the 16-bit order key of its pixel, and a depth tie goes to the
+//! smaller key (the earlier-submitted triangle), whatever the order fragments arrive in.
 
 use super::state::{ZRequest, ZState, ZWrite};
 
@@ -40,6 +42,8 @@ pub struct ZBuffer {
     /// `2^EPOCH_BITS`-th, a full clear back to epoch 0).
     fast: bool,
     epoch: u8,
+    /// `ztie`: the order key per entry (0 when cleared); empty without the extension.
+    key: Vec<u16>,
     /// The colour of the last zclr (what a stale entry reads as with `fastclear`).
     clear_colour: u32,
     /// Test-only: [`crate::sim::fault::ModelFault::ZClipXInclusive`].
@@ -56,7 +60,7 @@ struct ZClear {
 }
 
 impl ZBuffer {
-    pub(super) fn new(width: u32, height: u32, fast: bool) -> Self {
+    pub(super) fn new(width: u32, height: u32, arch: &crate::arch::Arch) -> Self {
         let n = width as usize * height as usize;
         ZBuffer {
             width,
@@ -64,8 +68,9 @@ impl ZBuffer {
             depth: vec![0; n],
             colour: vec![0; n],
             clear: None,
-            fast,
+            fast: arch.fastclear,
             epoch: 0,
+            key: vec![0; if arch.ztie { n } else { 0 }],
             clear_colour: 0,
             #[cfg(feature = "fault-injection")]
             fault_x_clip: false,
@@ -74,6 +79,7 @@ impl ZBuffer {
     pub(super) fn reset(&mut self) {
         self.depth.fill(0);
         self.colour.fill(0);
+        self.key.fill(0);
         self.clear = None;
         self.epoch = 0;
         self.clear_colour = 0;
@@ -102,6 +108,14 @@ impl ZBuffer {
     pub fn depths(&self) -> &[u16] {
         &self.depth
     }
+    /// The machine has `ztie` (an order key per entry).
+    pub fn ztie(&self) -> bool {
+        !self.key.is_empty()
+    }
+    /// `ztie`: the order keys, linear address `y·W + x` (empty without the extension).
+    pub fn keys(&self) -> &[u16] {
+        &self.key
+    }
     /// Colours `0xRRGGBB`, linear address `y·W + x`.
     pub fn colours(&self) -> &[u32] {
         &self.colour
@@ -129,15 +143,22 @@ impl ZBuffer {
         }
         let a = (y as u64 * self.width as u64 + x as u64) as usize;
         let addr = a as u32;
-        // Larger depth = closer; a tie keeps the stored (first-drawn) pixel.
-        if r.z > self.depth[a] {
+        // Larger depth = closer; a tie keeps the stored (first-drawn) pixel, or with `ztie`
+        // goes to the smaller order key (a cleared entry's key is 0: never replaced on a tie).
+        let wins = r.z > self.depth[a]
+            || (!self.key.is_empty() && r.z == self.depth[a] && r.key < self.key[a]);
+        if wins {
             self.depth[a] = r.z;
             self.colour[a] = r.colour & 0xff_ffff;
+            if let Some(k) = self.key.get_mut(a) {
+                *k = r.key;
+            }
             c.writes[port] += 1;
             Some(ZWrite {
                 addr,
                 depth: r.z,
                 colour: r.colour & 0xff_ffff,
+                key: r.key,
             })
         } else {
             c.rejects[port] += 1;
@@ -184,6 +205,7 @@ impl ZBuffer {
             self.epoch += 1;
             self.depth.fill(0);
             self.colour.fill(colour);
+            self.key.fill(0);
             return true;
         }
         if self.fast {
@@ -219,6 +241,9 @@ impl ZBuffer {
             );
             self.depth[a..b].fill(0);
             self.colour[a..b].fill(zc.colour);
+            if !self.key.is_empty() {
+                self.key[a..b].fill(0);
+            }
             zc.next += k;
             if zc.next >= zc.total {
                 self.clear = None;

@@ -15,7 +15,8 @@ use kernels::KernelError;
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:
   morpho stiff
-  morpho stiff --json build/stiff.json")]
+  morpho stiff --json build/stiff.json
+  morpho stiff --arch ztie")]
 pub struct Args {
     /// Write the rows as JSON to FILE (`-`: stdout, the table then on stderr)
     #[arg(long, value_name = "FILE")]
@@ -23,14 +24,19 @@ pub struct Args {
     /// Let the cells set up the attribute planes too (docs/kernels.md §3.3)
     #[arg(long)]
     cell_planes: bool,
+    /// Machine variant: `base`, or extensions joined by `+` (`ztie`: depth ties in
+    /// submission order); docs/architecture.md §7
+    #[arg(long, value_name = "VARIANT", default_value = "base", value_parser = super::parse_arch)]
+    arch: model::arch::Arch,
 }
 
 pub fn run(args: Args) -> Result<(), CliError> {
-    let rows = kernels::studies::stiff::run_all_with(args.cell_planes).map_err(|e| match e {
-        KernelError::Asm(m) => CliError::Internal(m),
-        KernelError::Sim(e) => CliError::Internal(format!("simulation: {e}")),
-        other => CliError::input(other.to_string()),
-    })?;
+    let rows =
+        kernels::studies::stiff::run_all_on(args.cell_planes, args.arch).map_err(|e| match e {
+            KernelError::Asm(m) => CliError::Internal(m),
+            KernelError::Sim(e) => CliError::Internal(format!("simulation: {e}")),
+            other => CliError::input(other.to_string()),
+        })?;
     if let Some(p) = &args.json {
         let j =
             serde_json::to_string_pretty(&rows).map_err(|e| CliError::Internal(e.to_string()))?;

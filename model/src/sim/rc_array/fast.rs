@@ -408,6 +408,16 @@ impl RcArray {
             // Bit l of every byte, gathered into one byte (as in `bits`).
             ((act >> l) & 0x0101_0101_0101_0101).wrapping_mul(0x0102_0408_1020_4080) >> 56
         };
+        if d.imm & 0xff == 0 && self.ztie {
+            // `ZSTOR rb #0` with `ztie`: the acting cells load their order key from FBB.
+            let mut load = by_pos;
+            while load != 0 {
+                let p = load.trailing_zeros() as usize;
+                load &= load - 1;
+                let i = LINE_CELLS[dir][l][p] as usize;
+                self.key[i] = self.fbb[i];
+            }
+        }
         let mut send = by_pos & d.imm as u64 & 0xff;
         while send != 0 {
             let p = send.trailing_zeros() as usize;
@@ -751,7 +761,7 @@ impl RcArray {
     /// A ZSTOR request from cell `i` at position `p` (architecture.md §4.7): port `p mod 2`,
     /// the lowest-index cell wins.
     fn zstor(&self, i: usize, p: usize, base: u8, zarb: &mut ZArb) {
-        zarb.offer(i, p, z_request(|k| self.regs[k][i], base));
+        zarb.offer(i, p, z_request(|k| self.regs[k][i], base, self.key[i]));
     }
 }
 
