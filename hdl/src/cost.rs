@@ -67,17 +67,18 @@ pub fn hardware_cost(cfg: &RtlConfig) -> Result<HardwareCost, ConfigError> {
 /// - frame buffer: 2 sets × 2 banks × `fb_depth` × 16 bits (32 sub-banks);
 /// - Z-buffer: `R = ⌈W·H/2⌉` rows; depth 2 banks × 2 parities × 2 read copies × 16 bits,
 ///   colour 2 banks × 2 parities × 24 bits, tags (`fastclear` only) banked like the depth,
-///   `TAG_BITS` each.
+///   `TAG_BITS` each, order keys (`ztie` only) banked like the depth, 16 bits each.
 pub fn ram_bits(cfg: &RtlConfig) -> BTreeMap<&'static str, u64> {
     let rows = (cfg.zbuf_width as u64 * cfg.zbuf_height as u64).div_ceil(2);
     let tag_rows = if cfg.arch.fastclear { rows } else { 0 };
     let tag = crate::zbuffer::TAG_BITS as u64;
+    let key_rows = if cfg.arch.ztie { rows } else { 0 };
     BTreeMap::from([
         ("context_memory", 2 * 8 * 64 * 32),
         ("frame_buffer", 2 * 2 * cfg.fb_depth as u64 * 16),
         (
             "zbuffer",
-            8 * rows * 16 + 4 * rows * 24 + 8 * tag_rows * tag,
+            8 * rows * 16 + 4 * rows * 24 + 8 * tag_rows * tag + 8 * key_rows * 16,
         ),
     ])
 }
@@ -95,14 +96,21 @@ pub fn walk(cfg: &RtlConfig) -> Result<BTreeMap<String, BlockCost>, ConfigError>
 }
 
 /// A part of the design (scope path from the top) that exists only for an extension the
-/// configuration does not have: `fastclear`'s epoch, forwarded tags and tag RAMs.
+/// configuration does not have: `fastclear`'s epoch, forwarded tags and tag RAMs; `ztie`'s
+/// key registers in the cells, latched and forwarded keys and key RAMs.
 pub fn tied_off(arch: &model::arch::Arch, path: &[String]) -> bool {
     let zbuf = path.len() >= 4 && path[1] == "rm" && path[2] == "zbuf";
     let part = path.get(3).map(String::as_str).unwrap_or("");
     let fastclear_part = matches!(part, "epoch" | "fwd0_t" | "fwd1_t")
         || part.starts_with("t0$")
         || part.starts_with("t1$");
-    zbuf && fastclear_part && !arch.fastclear
+    let ztie_zbuf = matches!(part, "req0_key" | "req1_key" | "fwd0_k" | "fwd1_k")
+        || part.starts_with("k0$")
+        || part.starts_with("k1$");
+    // A cell's key register: `…/array/<cell>/key`.
+    let array = path.len() >= 3 && path[1] == "rm" && path[2] == "array";
+    let cell_key = array && path.iter().skip(3).any(|p| p == "key");
+    (zbuf && fastclear_part && !arch.fastclear) || ((zbuf && ztie_zbuf || cell_key) && !arch.ztie)
 }
 
 /// The block a scope path belongs to: `tiny_risc`, a module block, or `module` (its glue).

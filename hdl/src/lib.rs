@@ -69,10 +69,6 @@ pub enum ConfigError {
     ZBuffer(usize, usize),
     #[error("frame-buffer depth {0}: must be a power of two in 8..=2048")]
     FbDepth(usize),
-    #[error(
-        "extension `{0}`: in the model only, not built in the RTL yet (docs/architecture.md §7)"
-    )]
-    ModelOnly(&'static str),
 }
 
 impl RtlConfig {
@@ -83,9 +79,6 @@ impl RtlConfig {
         }
         if !(8..=2048).contains(&self.fb_depth) || !self.fb_depth.is_power_of_two() {
             return Err(ConfigError::FbDepth(self.fb_depth));
-        }
-        if self.arch.ztie {
-            return Err(ConfigError::ModelOnly("ztie"));
         }
         Ok(())
     }

@@ -49,14 +49,13 @@ impl ReconfigurableModule {
     /// The Z requests latched for commit in the current cycle.
     pub fn z_requests(&self) -> [Option<ZRequest>; 2] {
         let z = &self.zbuf;
-        let req = |v: bool, x: u16, y: u16, zz: u16, c: u32| {
+        let req = |v: bool, x: u16, y: u16, zz: u16, c: u32, key: u16| {
             v.then_some(ZRequest {
                 x,
                 y,
                 z: zz,
                 colour: c,
-                // No `ztie` in the RTL (RtlConfig::validate refuses it): no order key.
-                key: 0,
+                key,
             })
         };
         [
@@ -66,6 +65,7 @@ impl ReconfigurableModule {
                 z.req0_y.q.val().to_u16(),
                 z.req0_z.q.val().to_u16(),
                 z.req0_colour.q.val().to_u32(),
+                z.req0_key.q.val().to_u16(),
             ),
             req(
                 z.req1_valid.q.val(),
@@ -73,6 +73,7 @@ impl ReconfigurableModule {
                 z.req1_y.q.val().to_u16(),
                 z.req1_z.q.val().to_u16(),
                 z.req1_colour.q.val().to_u32(),
+                z.req1_key.q.val().to_u16(),
             ),
         ]
     }
@@ -146,8 +147,7 @@ impl RcCell {
             fba: self.fba.q.val().to_u16(),
             fbb: self.fbb.q.val().to_u16(),
             dir: self.dir.q.val(),
-            // No `ztie` in the RTL (RtlConfig::validate refuses it).
-            key: 0,
+            key: self.key.q.val().to_u16(),
         }
     }
 }

@@ -56,6 +56,11 @@ pub struct RcArray {
     pub z1_y: Signal<Out, Bits<16>>,
     pub z1_z: Signal<Out, Bits<16>>,
     pub z1_colour: Signal<Out, Bits<24>>,
+    /// The machine has `ztie` (every cell's `ztie` input).
+    pub ztie: Signal<In, Bit>,
+    /// `ztie`: the winners' order keys (the tree carries them above the colour bits).
+    pub z0_key: Signal<Out, Bits<16>>,
+    pub z1_key: Signal<Out, Bits<16>>,
 
     /// Cell `8 * row + col` (a Vec: 64 cells are too big for the stack).
     pub cells: Cells,
@@ -84,52 +89,52 @@ pub struct RcArray {
     z0x1: [Signal<Local, Bits<16>>; 32],
     z0y1: [Signal<Local, Bits<16>>; 32],
     z0z1: [Signal<Local, Bits<16>>; 32],
-    z0c1: [Signal<Local, Bits<24>>; 32],
+    z0c1: [Signal<Local, Bits<40>>; 32],
     z1v1: [Signal<Local, Bit>; 32],
     z1x1: [Signal<Local, Bits<16>>; 32],
     z1y1: [Signal<Local, Bits<16>>; 32],
     z1z1: [Signal<Local, Bits<16>>; 32],
-    z1c1: [Signal<Local, Bits<24>>; 32],
+    z1c1: [Signal<Local, Bits<40>>; 32],
     z0v2: [Signal<Local, Bit>; 16],
     z0x2: [Signal<Local, Bits<16>>; 16],
     z0y2: [Signal<Local, Bits<16>>; 16],
     z0z2: [Signal<Local, Bits<16>>; 16],
-    z0c2: [Signal<Local, Bits<24>>; 16],
+    z0c2: [Signal<Local, Bits<40>>; 16],
     z1v2: [Signal<Local, Bit>; 16],
     z1x2: [Signal<Local, Bits<16>>; 16],
     z1y2: [Signal<Local, Bits<16>>; 16],
     z1z2: [Signal<Local, Bits<16>>; 16],
-    z1c2: [Signal<Local, Bits<24>>; 16],
+    z1c2: [Signal<Local, Bits<40>>; 16],
     z0v3: [Signal<Local, Bit>; 8],
     z0x3: [Signal<Local, Bits<16>>; 8],
     z0y3: [Signal<Local, Bits<16>>; 8],
     z0z3: [Signal<Local, Bits<16>>; 8],
-    z0c3: [Signal<Local, Bits<24>>; 8],
+    z0c3: [Signal<Local, Bits<40>>; 8],
     z1v3: [Signal<Local, Bit>; 8],
     z1x3: [Signal<Local, Bits<16>>; 8],
     z1y3: [Signal<Local, Bits<16>>; 8],
     z1z3: [Signal<Local, Bits<16>>; 8],
-    z1c3: [Signal<Local, Bits<24>>; 8],
+    z1c3: [Signal<Local, Bits<40>>; 8],
     z0v4: [Signal<Local, Bit>; 4],
     z0x4: [Signal<Local, Bits<16>>; 4],
     z0y4: [Signal<Local, Bits<16>>; 4],
     z0z4: [Signal<Local, Bits<16>>; 4],
-    z0c4: [Signal<Local, Bits<24>>; 4],
+    z0c4: [Signal<Local, Bits<40>>; 4],
     z1v4: [Signal<Local, Bit>; 4],
     z1x4: [Signal<Local, Bits<16>>; 4],
     z1y4: [Signal<Local, Bits<16>>; 4],
     z1z4: [Signal<Local, Bits<16>>; 4],
-    z1c4: [Signal<Local, Bits<24>>; 4],
+    z1c4: [Signal<Local, Bits<40>>; 4],
     z0v5: [Signal<Local, Bit>; 2],
     z0x5: [Signal<Local, Bits<16>>; 2],
     z0y5: [Signal<Local, Bits<16>>; 2],
     z0z5: [Signal<Local, Bits<16>>; 2],
-    z0c5: [Signal<Local, Bits<24>>; 2],
+    z0c5: [Signal<Local, Bits<40>>; 2],
     z1v5: [Signal<Local, Bit>; 2],
     z1x5: [Signal<Local, Bits<16>>; 2],
     z1y5: [Signal<Local, Bits<16>>; 2],
     z1z5: [Signal<Local, Bits<16>>; 2],
-    z1c5: [Signal<Local, Bits<24>>; 2],
+    z1c5: [Signal<Local, Bits<40>>; 2],
     /// Read paths and arbitration winners before they go to the outputs.
     sel: Signal<Local, Bits<32>>,
     line: [Signal<Local, Bits<16>>; 8],
@@ -137,12 +142,12 @@ pub struct RcArray {
     w0_x: Signal<Local, Bits<16>>,
     w0_y: Signal<Local, Bits<16>>,
     w0_z: Signal<Local, Bits<16>>,
-    w0_colour: Signal<Local, Bits<24>>,
+    w0_colour: Signal<Local, Bits<40>>,
     w1: Signal<Local, Bit>,
     w1_x: Signal<Local, Bits<16>>,
     w1_y: Signal<Local, Bits<16>>,
     w1_z: Signal<Local, Bits<16>>,
-    w1_colour: Signal<Local, Bits<24>>,
+    w1_colour: Signal<Local, Bits<40>>,
     /// The FB datum index is the cell's row / column (else entry offset 0).
     by_row: Signal<Local, Bit>,
     by_col: Signal<Local, Bit>,
@@ -183,6 +188,9 @@ impl Default for RcArray {
             z1_y: Default::default(),
             z1_z: Default::default(),
             z1_colour: Default::default(),
+            ztie: Default::default(),
+            z0_key: Default::default(),
+            z1_key: Default::default(),
             cells: Cells::new((0..CELLS).map(|i| RcCell::new(i / 8, i % 8)).collect()),
             row_of: (0..CELLS)
                 .map(|i| Constant::new(((i / 8) as u64).into()))
@@ -508,6 +516,7 @@ impl RcArray {
             } else {
                 self.cells[i].fbb_in.next = 0.into();
             }
+            self.cells[i].ztie.next = self.ztie.val();
         }
 
         // ---- rcrisc / rcawk ----
@@ -577,23 +586,23 @@ impl RcArray {
             self.z0x1[j].next = self.cells[2 * j + 1].zx.val();
             self.z0y1[j].next = self.cells[2 * j + 1].zy.val();
             self.z0z1[j].next = self.cells[2 * j + 1].zz.val();
-            self.z0c1[j].next = self.cells[2 * j + 1].zcolour.val();
+            self.z0c1[j].next = self.cells[2 * j + 1].zck.val();
             if self.zr0[2 * j].val() {
                 self.z0x1[j].next = self.cells[2 * j].zx.val();
                 self.z0y1[j].next = self.cells[2 * j].zy.val();
                 self.z0z1[j].next = self.cells[2 * j].zz.val();
-                self.z0c1[j].next = self.cells[2 * j].zcolour.val();
+                self.z0c1[j].next = self.cells[2 * j].zck.val();
             }
             self.z1v1[j].next = self.zr1[2 * j].val() | self.zr1[2 * j + 1].val();
             self.z1x1[j].next = self.cells[2 * j + 1].zx.val();
             self.z1y1[j].next = self.cells[2 * j + 1].zy.val();
             self.z1z1[j].next = self.cells[2 * j + 1].zz.val();
-            self.z1c1[j].next = self.cells[2 * j + 1].zcolour.val();
+            self.z1c1[j].next = self.cells[2 * j + 1].zck.val();
             if self.zr1[2 * j].val() {
                 self.z1x1[j].next = self.cells[2 * j].zx.val();
                 self.z1y1[j].next = self.cells[2 * j].zy.val();
                 self.z1z1[j].next = self.cells[2 * j].zz.val();
-                self.z1c1[j].next = self.cells[2 * j].zcolour.val();
+                self.z1c1[j].next = self.cells[2 * j].zck.val();
             }
         }
         for j in 0..16 {
@@ -728,11 +737,13 @@ impl RcArray {
         self.z0_x.next = self.w0_x.val();
         self.z0_y.next = self.w0_y.val();
         self.z0_z.next = self.w0_z.val();
-        self.z0_colour.next = self.w0_colour.val();
+        self.z0_colour.next = bit_cast::<24, 40>(self.w0_colour.val());
+        self.z0_key.next = bit_cast::<16, 40>(self.w0_colour.val() >> 24);
         self.z1_valid.next = self.w1.val();
         self.z1_x.next = self.w1_x.val();
         self.z1_y.next = self.w1_y.val();
         self.z1_z.next = self.w1_z.val();
-        self.z1_colour.next = self.w1_colour.val();
+        self.z1_colour.next = bit_cast::<24, 40>(self.w1_colour.val());
+        self.z1_key.next = bit_cast::<16, 40>(self.w1_colour.val() >> 24);
     }
 }

@@ -51,6 +51,7 @@ pub(crate) struct CellSnapshot {
     ctx: Bits<32>,
     fba: Bits<16>,
     fbb: Bits<16>,
+    key: Bits<16>,
     tag: Bits<4>,
     flags: [bool; 4],
     /// The control flip-flops.
@@ -73,6 +74,8 @@ pub struct RcCell {
     pub fbb_in: Signal<In, Bits<16>>,
     /// Broadcast direction (0 row, 1 column; 0 when not targeted).
     pub dir_in: Signal<In, Bit>,
+    /// The machine has `ztie` (docs/architecture.md §7): `ZSTOR rb #0` loads `key` from FBB.
+    pub ztie: Signal<In, Bit>,
 
     // ---- interconnect: OUT[15:0] of other cells (geometry in RcArray) ----------------
     pub north: Signal<In, Bits<16>>,
@@ -102,6 +105,8 @@ pub struct RcCell {
     pub zy: Signal<Out, Bits<16>>,
     pub zz: Signal<Out, Bits<16>>,
     pub zcolour: Signal<Out, Bits<24>>,
+    /// `ztie`: the order key above the colour, `{key, colour}` (the array's tree carries it).
+    pub zck: Signal<Out, Bits<40>>,
 
     // ---- architectural state -----------------------------------------------------------
     pub regs: [DFF<Bits<16>>; 16],
@@ -114,6 +119,8 @@ pub struct RcCell {
     pub fba: DFF<Bits<16>>,
     pub fbb: DFF<Bits<16>>,
     pub dir: DFF<Bit>,
+    /// `ztie`: the order key register (never written without the extension).
+    pub key: DFF<Bits<16>>,
 
     // ---- the context decoded as it is latched (control flip-flops) --------------------
     /// Mux A source kind and its index (register, or quadrant position k).
@@ -225,6 +232,7 @@ pub struct RcCell {
     zq_y: Signal<Local, Bits<16>>,
     zq_z: Signal<Local, Bits<16>>,
     zq_colour: Signal<Local, Bits<24>>,
+    zq_key: Signal<Local, Bits<16>>,
 
     /// Simulation only: `logic` has run at least once.
     _evaluated: bool,
@@ -249,6 +257,7 @@ impl RcCell {
             fba_in: Default::default(),
             fbb_in: Default::default(),
             dir_in: Default::default(),
+            ztie: Default::default(),
             north: Default::default(),
             south: Default::default(),
             east: Default::default(),
@@ -272,6 +281,7 @@ impl RcCell {
             zy: Default::default(),
             zz: Default::default(),
             zcolour: Default::default(),
+            zck: Default::default(),
             regs: Default::default(),
             out_reg: Default::default(),
             flag_z: Default::default(),
@@ -282,6 +292,7 @@ impl RcCell {
             fba: Default::default(),
             fbb: Default::default(),
             dir: Default::default(),
+            key: Default::default(),
             a_src: Default::default(),
             a_idx: Default::default(),
             b_src: Default::default(),
@@ -357,6 +368,7 @@ impl RcCell {
             zq_y: Default::default(),
             zq_z: Default::default(),
             zq_colour: Default::default(),
+            zq_key: Default::default(),
             _evaluated: false,
             _shortcut: true,
             _fault_mask: 0,
@@ -496,6 +508,7 @@ impl RcCell {
             || p(&self.fba_in)
             || p(&self.fbb_in)
             || p(&self.dir_in)
+            || p(&self.ztie)
             || p(&self.row)
             || p(&self.col)
             || (neighbours
@@ -529,6 +542,7 @@ impl RcCell {
         f(&mut self.fba.clock);
         f(&mut self.fbb.clock);
         f(&mut self.dir.clock);
+        f(&mut self.key.clock);
         f(&mut self.a_src.clock);
         f(&mut self.a_idx.clock);
         f(&mut self.b_src.clock);
@@ -566,6 +580,7 @@ impl RcCell {
             ctx: self.ctx.q.val(),
             fba: self.fba.q.val(),
             fbb: self.fbb.q.val(),
+            key: self.key.q.val(),
             tag: self.tag.q.val(),
             flags: [
                 self.flag_z.q.val(),
@@ -597,6 +612,7 @@ impl RcCell {
             self.fba_in.changed,
             self.fbb_in.changed,
             self.dir_in.changed,
+            self.ztie.changed,
             self.north.changed,
             self.south.changed,
             self.east.changed,
@@ -622,6 +638,7 @@ impl RcCell {
             self.fba.q.changed,
             self.fbb.q.changed,
             self.dir.q.changed,
+            self.key.q.changed,
             self.a_src.q.changed,
             self.a_idx.q.changed,
             self.b_src.q.changed,
@@ -661,8 +678,8 @@ impl RcCell {
             self.regs[i].d.next = self.regs[i].q.val();
         }
         dff_setup!(
-            self, clock, out_reg, flag_z, flag_n, asleep, tag, ctx, fba, fbb, dir, a_src, a_idx,
-            b_src, b_idx, b_imm, bconst, cond, kind, rsel, ctl
+            self, clock, out_reg, flag_z, flag_n, asleep, tag, ctx, fba, fbb, dir, key, a_src,
+            a_idx, b_src, b_idx, b_imm, bconst, cond, kind, rsel, ctl
         );
 
         // Next cycle's context, buses and direction: latched every cycle (the array zeroes
@@ -1154,6 +1171,7 @@ impl RcCell {
         self.zq_y.next = 0.into();
         self.zq_z.next = 0.into();
         self.zq_colour.next = 0.into();
+        self.zq_key.next = self.key.q.val();
         match self.kind.q.val() {
             OpKind::Nop => {}
             OpKind::Pbran => {
@@ -1181,6 +1199,14 @@ impl RcCell {
                 self.zq_colour.next = (bit_cast::<24, 8>(self.zc_r.val()) << 16)
                     | (bit_cast::<24, 8>(self.zc_g.val()) << 8)
                     | bit_cast::<24, 8>(self.zc_b.val());
+                // ztie: a ZSTOR with no position (mask 0) loads the order key from FBB.
+                if !self.asleep.q.val()
+                    & self.holds.val()
+                    & self.ztie.val()
+                    & (bit_cast::<8, 12>(self.imm.val()) == 0)
+                {
+                    self.key.d.next = self.fbb.q.val();
+                }
             }
             OpKind::Cmp => {
                 // Compare to flags only: A - B from the adder.
@@ -1211,5 +1237,7 @@ impl RcCell {
         self.zy.next = self.zq_y.val();
         self.zz.next = self.zq_z.val();
         self.zcolour.next = self.zq_colour.val();
+        self.zck.next = (bit_cast::<40, 16>(self.zq_key.val()) << 24)
+            | bit_cast::<40, 24>(self.zq_colour.val());
     }
 }

@@ -458,6 +458,9 @@ impl ReconfigurableModule {
         self.zbuf.in1_y.next = self.array.z1_y.val();
         self.zbuf.in1_z.next = self.array.z1_z.val();
         self.zbuf.in1_colour.next = self.array.z1_colour.val();
+        self.zbuf.in0_key.next = self.array.z0_key.val();
+        self.array.ztie.next = self.zbuf.ztie_on.val();
+        self.zbuf.in1_key.next = self.array.z1_key.val();
         self.zbuf.clr_start.next = self.is_zclr.val();
         self.zbuf.clr_colour.next = bit_cast::<24, 32>(self.cmd_rs.val());
 

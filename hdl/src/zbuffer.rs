@@ -6,6 +6,8 @@
 //! With the `fastclear` extension (architecture.md §4.7, §7) each entry also has an epoch tag,
 //! banked like the depth: an entry whose tag is not the current epoch reads as cleared, and a
 //! `zclr` advances the epoch in one cycle (every 16th is the full clear, back to epoch 0).
+//! With `ztie` each entry also has a 16-bit order key, banked and forwarded like the depth:
+//! a request of equal depth wins when its key is smaller than the stored one.
 
 use crate::bits_ext::ZRow;
 use crate::ram::SyncRam;
@@ -35,6 +37,11 @@ pub struct ZBuffer {
     pub in1_y: Signal<In, Bits<16>>,
     pub in1_z: Signal<In, Bits<16>>,
     pub in1_colour: Signal<In, Bits<24>>,
+    /// `ztie`: the requests' order keys.
+    pub in0_key: Signal<In, Bits<16>>,
+    pub in1_key: Signal<In, Bits<16>>,
+    /// The machine has `ztie` (drives the cells' key loads).
+    pub ztie_on: Signal<Out, Bit>,
 
     // ---- clear (zclr) and read-back (zrdz / zrdc) ----
     pub clr_start: Signal<In, Bit>,
@@ -64,6 +71,8 @@ pub struct ZBuffer {
     pub req1_colour: DFF<Bits<24>>,
     pub req1_addr: DFF<Bits<32>>,
     req1_inside: DFF<Bit>,
+    pub req0_key: DFF<Bits<16>>,
+    pub req1_key: DFF<Bits<16>>,
 
     // ---- forwarding: the raw bank words of the last cycle's writes ----
     fwd0_en: DFF<Bit>,
@@ -92,6 +101,20 @@ pub struct ZBuffer {
     pub t0: Vec<SyncRam<Bits<TAG_BITS>, 24>>,
     pub t1: Vec<SyncRam<Bits<TAG_BITS>, 24>>,
     fast: Constant<Bit>,
+    // ---- ztie: the forwarded key words and the key banks (like the tags) ----
+    fwd0_k: DFF<Bits<16>>,
+    fwd1_k: DFF<Bits<16>>,
+    pub k0: Vec<SyncRam<Bits<16>, 24>>,
+    pub k1: Vec<SyncRam<Bits<16>, 24>>,
+    tie: Constant<Bit>,
+    p0_k0: Signal<Local, Bits<16>>,
+    p0_k1: Signal<Local, Bits<16>>,
+    p1_k0: Signal<Local, Bits<16>>,
+    p1_k1: Signal<Local, Bits<16>>,
+    skey0: Signal<Local, Bits<16>>,
+    skey1: Signal<Local, Bits<16>>,
+    new0_k: Signal<Local, Bits<16>>,
+    new1_k: Signal<Local, Bits<16>>,
     epoch_max: Constant<Bits<TAG_BITS>>,
 
     /// Depth banks: `d0[d_ram(parity, copy)]`, `d1[..]`; colour banks by parity.
@@ -170,7 +193,27 @@ impl ZBuffer {
         let ram24 = || (0..2).map(|_| SyncRam::new(rows)).collect::<Vec<_>>();
         let tag_rows = if arch.fastclear { rows } else { 1 };
         let tags = || (0..4).map(|_| SyncRam::new(tag_rows)).collect::<Vec<_>>();
+        let key_rows = if arch.ztie { rows } else { 1 };
+        let keys = || (0..4).map(|_| SyncRam::new(key_rows)).collect::<Vec<_>>();
         Self {
+            in0_key: Default::default(),
+            in1_key: Default::default(),
+            ztie_on: Default::default(),
+            req0_key: Default::default(),
+            req1_key: Default::default(),
+            fwd0_k: Default::default(),
+            fwd1_k: Default::default(),
+            k0: keys(),
+            k1: keys(),
+            tie: Constant::new(arch.ztie),
+            p0_k0: Default::default(),
+            p0_k1: Default::default(),
+            p1_k0: Default::default(),
+            p1_k1: Default::default(),
+            skey0: Default::default(),
+            skey1: Default::default(),
+            new0_k: Default::default(),
+            new1_k: Default::default(),
             epoch: Default::default(),
             fwd0_t: Default::default(),
             fwd1_t: Default::default(),
@@ -366,8 +409,13 @@ impl ZBuffer {
             rb_inside,
             epoch,
             fwd0_t,
-            fwd1_t
+            fwd1_t,
+            req0_key,
+            req1_key,
+            fwd0_k,
+            fwd1_k
         );
+        self.ztie_on.next = self.tie.val();
         for i in 0..4 {
             self.d0[i].clock.next = self.clock.val();
             self.d1[i].clock.next = self.clock.val();
@@ -377,6 +425,10 @@ impl ZBuffer {
             self.t1[i].clock.next = self.clock.val();
             self.t0[i].write_enable.next = false;
             self.t1[i].write_enable.next = false;
+            self.k0[i].clock.next = self.clock.val();
+            self.k1[i].clock.next = self.clock.val();
+            self.k0[i].write_enable.next = false;
+            self.k1[i].write_enable.next = false;
         }
         for i in 0..2 {
             self.c0[i].clock.next = self.clock.val();
@@ -421,6 +473,10 @@ impl ZBuffer {
             self.t1[2 * p].read_address.next = self.f0_row.val();
             self.t0[2 * p + 1].read_address.next = self.f1_row.val();
             self.t1[2 * p + 1].read_address.next = self.f1_row.val();
+            self.k0[2 * p].read_address.next = self.f0_row.val();
+            self.k1[2 * p].read_address.next = self.f0_row.val();
+            self.k0[2 * p + 1].read_address.next = self.f1_row.val();
+            self.k1[2 * p + 1].read_address.next = self.f1_row.val();
             self.c1[p].read_address.next = self.f0_row.val();
             self.c0[p].read_address.next = self.f1_row.val();
             if self.rb_start.val() {
@@ -446,6 +502,8 @@ impl ZBuffer {
         self.req1_colour.d.next = self.in1_colour.val();
         self.req1_addr.d.next = self.f1_addr.val();
         self.req1_inside.d.next = self.f1_inside.val();
+        self.req0_key.d.next = self.in0_key.val();
+        self.req1_key.d.next = self.in1_key.val();
         self.pending.next = self.req0_valid.q.val() | self.req1_valid.q.val();
 
         // ================= commit: compare with forwarding, write ========================
@@ -463,6 +521,14 @@ impl ZBuffer {
         self.live1.next = true;
         self.new0_t.next = 0.into();
         self.new1_t.next = 0.into();
+        self.p0_k0.next = 0.into();
+        self.p0_k1.next = 0.into();
+        self.p1_k0.next = 0.into();
+        self.p1_k1.next = 0.into();
+        self.skey0.next = 0.into();
+        self.skey1.next = 0.into();
+        self.new0_k.next = 0.into();
+        self.new1_k.next = 0.into();
         self.stored0.next = 0.into();
         self.stored1.next = 0.into();
         self.same.next = false;
@@ -483,12 +549,16 @@ impl ZBuffer {
                 self.p0_c1.next = self.c1[1].read_data.val();
                 self.p0_t0.next = self.t0[2].read_data.val();
                 self.p0_t1.next = self.t1[2].read_data.val();
+                self.p0_k0.next = self.k0[2].read_data.val();
+                self.p0_k1.next = self.k1[2].read_data.val();
             } else {
                 self.p0_d0.next = self.d0[0].read_data.val();
                 self.p0_d1.next = self.d1[0].read_data.val();
                 self.p0_c1.next = self.c1[0].read_data.val();
                 self.p0_t0.next = self.t0[0].read_data.val();
                 self.p0_t1.next = self.t1[0].read_data.val();
+                self.p0_k0.next = self.k0[0].read_data.val();
+                self.p0_k1.next = self.k1[0].read_data.val();
             }
             if self.req1_addr.q.val().get_bit(0) {
                 self.p1_d0.next = self.d0[3].read_data.val();
@@ -496,59 +566,78 @@ impl ZBuffer {
                 self.p1_c0.next = self.c0[1].read_data.val();
                 self.p1_t0.next = self.t0[3].read_data.val();
                 self.p1_t1.next = self.t1[3].read_data.val();
+                self.p1_k0.next = self.k0[3].read_data.val();
+                self.p1_k1.next = self.k1[3].read_data.val();
             } else {
                 self.p1_d0.next = self.d0[1].read_data.val();
                 self.p1_d1.next = self.d1[1].read_data.val();
                 self.p1_c0.next = self.c0[0].read_data.val();
                 self.p1_t0.next = self.t0[1].read_data.val();
                 self.p1_t1.next = self.t1[1].read_data.val();
+                self.p1_k0.next = self.k0[1].read_data.val();
+                self.p1_k1.next = self.k1[1].read_data.val();
             }
             // Forward the last cycle's writes (not yet visible to this cycle's reads).
             if self.fwd0_en.q.val() & (self.fwd0_addr.q.val() == self.req0_addr.q.val()) {
                 self.p0_d0.next = self.fwd0_d.q.val();
                 self.p0_t0.next = self.fwd0_t.q.val();
+                self.p0_k0.next = self.fwd0_k.q.val();
             }
             if self.fwd1_en.q.val() & (self.fwd1_addr.q.val() == self.req0_addr.q.val()) {
                 self.p0_d1.next = self.fwd1_d.q.val();
                 self.p0_c1.next = self.fwd1_c.q.val();
                 self.p0_t1.next = self.fwd1_t.q.val();
+                self.p0_k1.next = self.fwd1_k.q.val();
             }
             if self.fwd0_en.q.val() & (self.fwd0_addr.q.val() == self.req1_addr.q.val()) {
                 self.p1_d0.next = self.fwd0_d.q.val();
                 self.p1_c0.next = self.fwd0_c.q.val();
                 self.p1_t0.next = self.fwd0_t.q.val();
+                self.p1_k0.next = self.fwd0_k.q.val();
             }
             if self.fwd1_en.q.val() & (self.fwd1_addr.q.val() == self.req1_addr.q.val()) {
                 self.p1_d1.next = self.fwd1_d.q.val();
                 self.p1_t1.next = self.fwd1_t.q.val();
+                self.p1_k1.next = self.fwd1_k.q.val();
             }
             self.stored0.next = self.p0_d0.val() ^ self.p0_d1.val();
             self.stored1.next = self.p1_d0.val() ^ self.p1_d1.val();
+            self.skey0.next = self.p0_k0.val() ^ self.p0_k1.val();
+            self.skey1.next = self.p1_k0.val() ^ self.p1_k1.val();
             // fastclear: an entry of an older epoch holds depth 0 (the clear).
             if self.fast.val() {
                 self.live0.next = (self.p0_t0.val() ^ self.p0_t1.val()) == self.epoch.q.val();
                 self.live1.next = (self.p1_t0.val() ^ self.p1_t1.val()) == self.epoch.q.val();
                 if !self.live0.val() {
                     self.stored0.next = 0.into();
+                    self.skey0.next = 0.into();
                 }
                 if !self.live1.val() {
                     self.stored1.next = 0.into();
+                    self.skey1.next = 0.into();
                 }
             }
 
             // Port 0 first; port 1 sees port 0's result on the same pixel.
             self.we0.next = self.req0_valid.q.val()
                 & self.req0_inside.q.val()
-                & (self.req0_z.q.val() > self.stored0.val());
+                & ((self.req0_z.q.val() > self.stored0.val())
+                    | (self.tie.val()
+                        & (self.req0_z.q.val() == self.stored0.val())
+                        & (self.req0_key.q.val() < self.skey0.val())));
             self.same.next = self.req0_valid.q.val()
                 & self.req1_valid.q.val()
                 & (self.req0_addr.q.val() == self.req1_addr.q.val());
             if self.we0.val() & self.same.val() {
                 self.stored1.next = self.req0_z.q.val();
+                self.skey1.next = self.req0_key.q.val();
             }
             self.we1.next = self.req1_valid.q.val()
                 & self.req1_inside.q.val()
-                & (self.req1_z.q.val() > self.stored1.val());
+                & ((self.req1_z.q.val() > self.stored1.val())
+                    | (self.tie.val()
+                        & (self.req1_z.q.val() == self.stored1.val())
+                        & (self.req1_key.q.val() < self.skey1.val())));
             // Both on one pixel: only port 1's (final) value goes to the RAMs.
             self.phys0.next = self.we0.val() & !(self.we1.val() & self.same.val());
             self.new0_d.next = self.req0_z.q.val() ^ self.p0_d1.val();
@@ -557,6 +646,8 @@ impl ZBuffer {
             self.new1_c.next = self.req1_colour.q.val() ^ self.p1_c0.val();
             self.new0_t.next = self.epoch.q.val() ^ self.p0_t1.val();
             self.new1_t.next = self.epoch.q.val() ^ self.p1_t0.val();
+            self.new0_k.next = self.req0_key.q.val() ^ self.p0_k1.val();
+            self.new1_k.next = self.req1_key.q.val() ^ self.p1_k0.val();
         }
         self.fwd0_en.d.next = self.phys0.val();
         self.fwd0_addr.d.next = self.req0_addr.q.val();
@@ -568,6 +659,8 @@ impl ZBuffer {
         self.fwd1_c.d.next = self.new1_c.val();
         self.fwd0_t.d.next = self.new0_t.val();
         self.fwd1_t.d.next = self.new1_t.val();
+        self.fwd0_k.d.next = self.new0_k.val();
+        self.fwd1_k.d.next = self.new1_k.val();
         for p in 0..2 {
             for c in 0..2 {
                 self.d0[2 * p + c].write_address.next = self.row0.val();
@@ -578,6 +671,10 @@ impl ZBuffer {
                 self.t0[2 * p + c].write_data.next = self.new0_t.val();
                 self.t1[2 * p + c].write_address.next = self.row1.val();
                 self.t1[2 * p + c].write_data.next = self.new1_t.val();
+                self.k0[2 * p + c].write_address.next = self.row0.val();
+                self.k0[2 * p + c].write_data.next = self.new0_k.val();
+                self.k1[2 * p + c].write_address.next = self.row1.val();
+                self.k1[2 * p + c].write_data.next = self.new1_k.val();
             }
             self.c0[p].write_address.next = self.row0.val();
             self.c0[p].write_data.next = self.new0_c.val();
@@ -591,12 +688,16 @@ impl ZBuffer {
                 self.c0[1].write_enable.next = true;
                 self.t0[2].write_enable.next = self.fast.val();
                 self.t0[3].write_enable.next = self.fast.val();
+                self.k0[2].write_enable.next = self.tie.val();
+                self.k0[3].write_enable.next = self.tie.val();
             } else {
                 self.d0[0].write_enable.next = true;
                 self.d0[1].write_enable.next = true;
                 self.c0[0].write_enable.next = true;
                 self.t0[0].write_enable.next = self.fast.val();
                 self.t0[1].write_enable.next = self.fast.val();
+                self.k0[0].write_enable.next = self.tie.val();
+                self.k0[1].write_enable.next = self.tie.val();
             }
         }
         if self.we1.val() {
@@ -606,12 +707,16 @@ impl ZBuffer {
                 self.c1[1].write_enable.next = true;
                 self.t1[2].write_enable.next = self.fast.val();
                 self.t1[3].write_enable.next = self.fast.val();
+                self.k1[2].write_enable.next = self.tie.val();
+                self.k1[3].write_enable.next = self.tie.val();
             } else {
                 self.d1[0].write_enable.next = true;
                 self.d1[1].write_enable.next = true;
                 self.c1[0].write_enable.next = true;
                 self.t1[0].write_enable.next = self.fast.val();
                 self.t1[1].write_enable.next = self.fast.val();
+                self.k1[0].write_enable.next = self.tie.val();
+                self.k1[1].write_enable.next = self.tie.val();
             }
         }
 
@@ -643,6 +748,12 @@ impl ZBuffer {
                 self.t1[i].write_address.next = self.clr_row.q.val();
                 self.t0[i].write_data.next = 0.into();
                 self.t1[i].write_data.next = 0.into();
+                self.k0[i].write_enable.next = self.tie.val();
+                self.k1[i].write_enable.next = self.tie.val();
+                self.k0[i].write_address.next = self.clr_row.q.val();
+                self.k1[i].write_address.next = self.clr_row.q.val();
+                self.k0[i].write_data.next = 0.into();
+                self.k1[i].write_data.next = 0.into();
             }
             for i in 0..2 {
                 self.c0[i].write_enable.next = true;

@@ -1,6 +1,7 @@
 //! hdl::cost: the RAM-bit formula matches the RAMs the built design declares, the flip-flop
 //! count does not depend on the memory sizes, and `fastclear` costs what architecture.md §7
-//! says (its tags, 12 flip-flops), the base machine nothing of it.
+//! says (its tags, 12 flip-flops), `ztie` its keys (1 088 flip-flops: a key register per
+//! cell, two latched and two forwarded keys), the base machine nothing of either.
 
 use hdl::cost::{hardware_cost, ram_bits, walk};
 use hdl::RtlConfig;
@@ -19,7 +20,13 @@ fn cfg(w: usize, h: usize, fb: usize, arch: Arch) -> RtlConfig {
 #[test]
 fn ram_formula_and_flip_flops_match_the_built_design() {
     let fast = Arch::parse("fastclear").unwrap();
-    for arch in [Arch::BASE, fast] {
+    let tie = Arch::parse("ztie").unwrap();
+    for arch in [
+        Arch::BASE,
+        fast,
+        tie,
+        Arch::parse("fastclear+ztie").unwrap(),
+    ] {
         let mut ffs = None;
         for (w, h, fb) in [(1, 1, 8), (5, 3, 16), (16, 8, 64)] {
             let c = cfg(w, h, fb, arch);
@@ -57,6 +64,17 @@ fn ram_formula_and_flip_flops_match_the_built_design() {
         f.ram_bits - b.ram_bits,
         8 * (64 * 64 / 2) * 4,
         "tags banked like depth"
+    );
+    let t = hardware_cost(&cfg(64, 64, 1024, tie)).unwrap();
+    assert_eq!(
+        t.flip_flops - b.flip_flops,
+        64 * 16 + 4 * 16,
+        "cell keys, latched, forwarded"
+    );
+    assert_eq!(
+        t.ram_bits - b.ram_bits,
+        8 * (64 * 64 / 2) * 16,
+        "keys banked like depth"
     );
     assert!(b.flip_flops > 10_000, "the whole system: {b:?}");
     assert!(b
