@@ -104,8 +104,8 @@ pub struct RcCell {
     pub zx: Signal<Out, Bits<16>>,
     pub zy: Signal<Out, Bits<16>>,
     pub zz: Signal<Out, Bits<16>>,
-    pub zcolour: Signal<Out, Bits<24>>,
-    /// `ztie`: the order key above the colour, `{key, colour}` (the array's tree carries it).
+    /// The request's colour, and above it the order key (`ztie`; 0 without it):
+    /// `{key, colour}`, as the array's arbitration tree carries them.
     pub zck: Signal<Out, Bits<40>>,
 
     // ---- architectural state -----------------------------------------------------------
@@ -280,7 +280,6 @@ impl RcCell {
             zx: Default::default(),
             zy: Default::default(),
             zz: Default::default(),
-            zcolour: Default::default(),
             zck: Default::default(),
             regs: Default::default(),
             out_reg: Default::default(),
@@ -1236,7 +1235,6 @@ impl RcCell {
         self.zx.next = self.zq_x.val();
         self.zy.next = self.zq_y.val();
         self.zz.next = self.zq_z.val();
-        self.zcolour.next = self.zq_colour.val();
         self.zck.next = (bit_cast::<40, 16>(self.zq_key.val()) << 24)
             | bit_cast::<40, 24>(self.zq_colour.val());
     }

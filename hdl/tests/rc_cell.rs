@@ -70,7 +70,7 @@ impl Bench {
             x: c.zx.val().to_u16(),
             y: c.zy.val().to_u16(),
             z: c.zz.val().to_u16(),
-            colour: c.zcolour.val().to_u32(),
+            colour: (c.zck.val().to_u64() & 0xff_ffff) as u32,
         });
         self.c.clock.next = true.into();
         assert!(simulate(&mut *self.c, 100));

@@ -153,7 +153,7 @@ fn explore_reports_each_variant_with_its_cost_and_front() {
         "--size",
         "32x32",
         "--arch",
-        "base,fastclear",
+        "base,fastclear,ztie",
         "--json",
         s(&json),
         "--svg",
@@ -167,8 +167,9 @@ fn explore_reports_each_variant_with_its_cost_and_front() {
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
     let rows = j["rows"].as_array().unwrap();
-    assert_eq!(rows.len(), 2);
-    let (b, f) = (&rows[0], &rows[1]);
+    assert_eq!(rows.len(), 3);
+    let (b, f, t) = (&rows[0], &rows[1], &rows[2]);
+    assert_eq!(t["arch"].as_str(), Some("ztie"));
     assert_eq!(
         (b["arch"].as_str(), f["arch"].as_str()),
         (Some("base"), Some("fastclear"))
@@ -182,6 +183,18 @@ fn explore_reports_each_variant_with_its_cost_and_front() {
         n(&f["cost"], "ram_bits") - n(&b["cost"], "ram_bits"),
         (8 * 512 * 4) as f64
     );
+    // ztie: its keys (banked like depth, 16 bits) and 1 088 flip-flops; no tie in the
+    // ball, so no faster than base (the batch starts' key load costs a few cycles).
+    assert_eq!(
+        n(&t["cost"], "ram_bits") - n(&b["cost"], "ram_bits"),
+        (8 * 512 * 16) as f64
+    );
+    assert_eq!(
+        n(&t["cost"], "flip_flops") - n(&b["cost"], "flip_flops"),
+        1088.0
+    );
+    assert!(n(t, "cycles") >= n(b, "cycles"));
+    assert!(!t["pareto"].as_bool().unwrap());
     // Cheaper or faster: both on the front.
     assert!(b["pareto"].as_bool().unwrap() && f["pareto"].as_bool().unwrap());
     for r in rows {
