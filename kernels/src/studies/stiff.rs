@@ -48,7 +48,8 @@ pub enum Expect {
     /// triangles at once, so which tied fragment reaches the Z-buffer first depends on
     /// span positions, not on scene order. Same coverage and no overflow; every pixel has
     /// the colour of one of the tied triangles (some pixels the other one than the
-    /// reference's first-drawn winner). Documented edge case (docs/kernels.md §12).
+    /// reference's first-drawn winner). Documented edge case (docs/kernels.md §12). On a
+    /// machine with `ztie` ties follow submission order: the case must match exactly.
     TieAnyWinner,
     /// The scene is rejected at load with an error naming a non-finite value.
     LoadError,

@@ -78,7 +78,7 @@ pub struct Args {
     #[arg(long)]
     no_eval_shortcuts: bool,
 
-    /// Machine variant: base (the source's machine) or extensions joined by + (fastclear);
+    /// Machine variant: base (the source's machine) or extensions joined by + (fastclear, ztie);
     /// docs/architecture.md §7
     #[arg(long, value_name = "VARIANT", default_value = "base", value_parser = super::parse_arch)]
     arch: model::arch::Arch,
