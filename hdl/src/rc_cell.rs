@@ -6,7 +6,7 @@
 //! output port is written once per evaluation (hdl/README.md, "Verilog export").
 //! The flip-flop holds `asleep` (reset value 0), since the reset state is awake.
 
-use crate::bits_ext::{Sl1, Sl2, Sl4, Sl8, Sr1, Sr2, Sr4, Sr8};
+use crate::bits_ext::{Hi16, Sl1, Sl2, Sl4, Sl8, Sr1, Sr2, Sr4, Sr8};
 use crate::decode::{ASrc, BSrc, CondCode, ContextDecoder, ContextFields, RcOpCode};
 use rust_hdl::prelude::*;
 
@@ -43,6 +43,85 @@ pub enum RSel {
     Div,
 }
 
+/// A field of the packed selection word [`RcCell::sel`]: `get_value_F` / `set_value_F`
+/// are a shift-and-mask in simulation and a part-select (`sel[lsb +: w]`) in Verilog, like
+/// the part-selects of `bits_ext`; `w` is the field type's width (an enum's is that of its
+/// declaration index).
+macro_rules! packed_field {
+    ($tr:ident: $get:ident, $set:ident, $width:ident, $offset:ident -> $ty:ty, at $lsb:literal,
+     from |$x:ident| $from:expr, to |$v:ident| $to:expr) => {
+        trait $tr {
+            fn $get(&self) -> $ty;
+            fn $set(&mut self, v: $ty);
+            fn $width(&self) -> usize;
+            fn $offset(&self) -> u32;
+        }
+        impl $tr for Bits<32> {
+            #[inline(always)]
+            fn $get(&self) -> $ty {
+                let $x = (self.index() as u64 >> $lsb) & ((1u64 << <$ty as Synth>::BITS) - 1);
+                $from
+            }
+            #[inline(always)]
+            fn $set(&mut self, $v: $ty) {
+                let mask: u64 = ((1u64 << <$ty as Synth>::BITS) - 1) << $lsb;
+                *self = ((self.index() as u64 & !mask) | (($to) << $lsb)).into();
+            }
+            fn $width(&self) -> usize {
+                <$ty as Synth>::BITS
+            }
+            fn $offset(&self) -> u32 {
+                $lsb
+            }
+        }
+    };
+}
+
+/// An enum from its declaration index (`None` past the last variant: never written).
+fn variant<T: Copy>(all: &[T], code: u64) -> Option<T> {
+    all.get(code as usize).copied()
+}
+
+use ASrc as A;
+use BSrc as B;
+use CondCode as C;
+packed_field!(SelASrc: get_value_a_src, set_value_a_src, get_my_width_a_src, get_my_offset_a_src
+    -> ASrc, at 0,
+    from |x| variant(&[A::Reg, A::North, A::South, A::East, A::West, A::QRow, A::QCol, A::XRow,
+        A::XCol, A::FbA, A::Out], x).unwrap_or(A::Reg),
+    to |v| v as u64);
+packed_field!(SelAIdx: get_value_a_idx, set_value_a_idx, get_my_width_a_idx, get_my_offset_a_idx
+    -> Bits<4>, at 4, from |x| x.into(), to |v| v.index() as u64);
+packed_field!(SelBSrc: get_value_b_src, set_value_b_src, get_my_width_b_src, get_my_offset_b_src
+    -> BSrc, at 8,
+    from |x| variant(&[B::Reg, B::North, B::South, B::East, B::West, B::FbA, B::FbB, B::Out,
+        B::Reserved], x).unwrap_or(B::Reserved),
+    to |v| v as u64);
+packed_field!(SelBIdx: get_value_b_idx, set_value_b_idx, get_my_width_b_idx, get_my_offset_b_idx
+    -> Bits<4>, at 12, from |x| x.into(), to |v| v.index() as u64);
+packed_field!(SelBImm: get_value_b_imm, set_value_b_imm, get_my_width_b_imm, get_my_offset_b_imm
+    -> bool, at 16, from |x| x != 0, to |v| v as u64);
+packed_field!(SelCond: get_value_cc, set_value_cc, get_my_width_cc, get_my_offset_cc
+    -> CondCode, at 17,
+    from |x| variant(&[C::Al, C::Eq, C::Ne, C::Lt, C::Ge, C::Gt, C::Le, C::Nv], x)
+        .unwrap_or(C::Nv),
+    to |v| v as u64);
+packed_field!(SelKind: get_value_kind, set_value_kind, get_my_width_kind, get_my_offset_kind
+    -> OpKind, at 20,
+    from |x| {
+        use OpKind::*;
+        variant(&[Nop, Alu, Cmp, Pbran, Ptarg, Zstor], x).unwrap_or(Nop)
+    },
+    to |v| v as u64);
+packed_field!(SelRSel: get_value_rsel, set_value_rsel, get_my_width_rsel, get_my_offset_rsel
+    -> RSel, at 23,
+    from |x| {
+        use RSel::*;
+        variant(&[Add, Rsb, Abs, Pick, And, Or, Xor, Not, Shl, Shr, Sra, Mul, Div], x)
+            .unwrap_or(Add)
+    },
+    to |v| v as u64);
+
 /// The values of a cell's flip-flops ([`RcCell::state`]).
 #[derive(Clone, Copy, Default, PartialEq)]
 pub(crate) struct CellSnapshot {
@@ -54,11 +133,8 @@ pub(crate) struct CellSnapshot {
     tag: Bits<4>,
     flags: [bool; 4],
     /// The control flip-flops.
-    src: (ASrc, BSrc, CondCode, OpKind, RSel),
-    idx: [Bits<4>; 2],
-    b_imm: bool,
-    bconst: Bits<16>,
-    ctl: Bits<16>,
+    sel: Bits<32>,
+    ctl: Bits<32>,
 }
 
 #[derive(LogicBlock)]
@@ -116,24 +192,19 @@ pub struct RcCell {
     pub dir: DFF<Bit>,
 
     // ---- the context decoded as it is latched (control flip-flops) --------------------
-    /// Mux A source kind and its index (register, or quadrant position k).
-    a_src: DFF<ASrc>,
-    a_idx: DFF<Bits<4>>,
-    /// Mux B source kind and register index; B is the constant (I = 1).
-    b_src: DFF<BSrc>,
-    b_idx: DFF<Bits<4>>,
-    b_imm: DFF<Bit>,
-    /// The sign-extended 12-bit constant.
-    bconst: DFF<Bits<16>>,
-    cond: DFF<CondCode>,
-    /// What the op does to the state, and which result R is.
-    kind: DFF<OpKind>,
-    rsel: DFF<RSel>,
+    // Two words rather than a flip-flop per field: rust-hdl updates every block in every
+    // settle pass, so each block costs simulation time (Verilog: the same bits).
+    /// Selections (fields by `packed_field!` below): [3:0] mux A source kind, [7:4] its
+    /// index (register, or quadrant position k), [11:8] mux B source kind, [15:12] its
+    /// register index, [16] B is the constant (I = 1), [19:17] condition, [22:20] what the
+    /// op does, [26:23] which result R is. Enums as their declaration index.
+    sel: DFF<Bits<32>>,
     /// Datapath controls, bit by bit: 0 Y = B (else 0), 1 invert Y, 2 carry-in, 3 X = OUT[31:15]
     /// and Y = zext(B) (DIVST), 4 reverse subtractor from B (else from 0), 5 pick A, 6 pick
     /// A when A < B (toggles bit 5), 7 MAC (OUT into the product sum), 8 WR, 9 WO, 10 output
-    /// shift on (I = 0, amount != 0), 11 shift left, 15..12 shift amount.
-    ctl: DFF<Bits<16>>,
+    /// shift on (I = 0, amount != 0), 11 shift left, 15..12 shift amount; 31..16 the
+    /// sign-extended 12-bit constant.
+    ctl: DFF<Bits<32>>,
 
     // ---- structure ----------------------------------------------------------------------
     /// This cell's row and column (its position in a column / row broadcast line), tied
@@ -145,8 +216,28 @@ pub struct RcCell {
 
     // ---- combinational locals -----------------------------------------------------------
     /// `ctl`'s next value: its write-back and shifter part, and its per-op part.
-    ctl_d: Signal<Local, Bits<16>>,
-    ctl_op: Signal<Local, Bits<16>>,
+    ctl_d: Signal<Local, Bits<32>>,
+    ctl_op: Signal<Local, Bits<32>>,
+    /// `sel`'s next value and its fields (decoded from the incoming context).
+    sel_d: Signal<Local, Bits<32>>,
+    d_a_src: Signal<Local, ASrc>,
+    d_a_idx: Signal<Local, Bits<4>>,
+    d_b_src: Signal<Local, BSrc>,
+    d_b_idx: Signal<Local, Bits<4>>,
+    d_b_imm: Signal<Local, Bit>,
+    d_kind: Signal<Local, OpKind>,
+    d_rsel: Signal<Local, RSel>,
+    d_bconst: Signal<Local, Bits<16>>,
+    /// The latched selections (fields of `sel`) and the constant (`ctl` [31:16]).
+    a_src: Signal<Local, ASrc>,
+    a_idx: Signal<Local, Bits<4>>,
+    b_src: Signal<Local, BSrc>,
+    b_idx: Signal<Local, Bits<4>>,
+    b_imm: Signal<Local, Bit>,
+    bconst: Signal<Local, Bits<16>>,
+    cond: Signal<Local, CondCode>,
+    kind: Signal<Local, OpKind>,
+    rsel: Signal<Local, RSel>,
     /// The latched context's `rd` and `imm12`.
     rd: Signal<Local, Bits<4>>,
     imm: Signal<Local, Bits<12>>,
@@ -282,6 +373,22 @@ impl RcCell {
             fba: Default::default(),
             fbb: Default::default(),
             dir: Default::default(),
+            sel: Default::default(),
+            ctl: Default::default(),
+            row: Default::default(),
+            col: Default::default(),
+            dec: Default::default(),
+            ctl_d: Default::default(),
+            ctl_op: Default::default(),
+            sel_d: Default::default(),
+            d_a_src: Default::default(),
+            d_a_idx: Default::default(),
+            d_b_src: Default::default(),
+            d_b_idx: Default::default(),
+            d_b_imm: Default::default(),
+            d_kind: Default::default(),
+            d_rsel: Default::default(),
+            d_bconst: Default::default(),
             a_src: Default::default(),
             a_idx: Default::default(),
             b_src: Default::default(),
@@ -291,12 +398,6 @@ impl RcCell {
             cond: Default::default(),
             kind: Default::default(),
             rsel: Default::default(),
-            ctl: Default::default(),
-            row: Default::default(),
-            col: Default::default(),
-            dec: Default::default(),
-            ctl_d: Default::default(),
-            ctl_op: Default::default(),
             rd: Default::default(),
             imm: Default::default(),
             ra: Default::default(),
@@ -470,7 +571,7 @@ impl RcCell {
             self.flag_n.d.next = self.s.val().get_bit(15);
         }
         if f.has(Fault::WakeTagThreeBits)
-            && (self.kind.q.val() == OpKind::Ptarg)
+            && (self.kind.val() == OpKind::Ptarg)
             && self.asleep.q.val()
             && (self.tag.q.val().get_bits::<3>(0) == self.imm.val().get_bits::<3>(0))
         {
@@ -529,15 +630,7 @@ impl RcCell {
         f(&mut self.fba.clock);
         f(&mut self.fbb.clock);
         f(&mut self.dir.clock);
-        f(&mut self.a_src.clock);
-        f(&mut self.a_idx.clock);
-        f(&mut self.b_src.clock);
-        f(&mut self.b_idx.clock);
-        f(&mut self.b_imm.clock);
-        f(&mut self.bconst.clock);
-        f(&mut self.cond.clock);
-        f(&mut self.kind.clock);
-        f(&mut self.rsel.clock);
+        f(&mut self.sel.clock);
         f(&mut self.ctl.clock);
     }
 
@@ -573,16 +666,7 @@ impl RcCell {
                 self.asleep.q.val(),
                 self.dir.q.val(),
             ],
-            src: (
-                self.a_src.q.val(),
-                self.b_src.q.val(),
-                self.cond.q.val(),
-                self.kind.q.val(),
-                self.rsel.q.val(),
-            ),
-            idx: [self.a_idx.q.val(), self.b_idx.q.val()],
-            b_imm: self.b_imm.q.val(),
-            bconst: self.bconst.q.val(),
+            sel: self.sel.q.val(),
             ctl: self.ctl.q.val(),
         }
     }
@@ -622,15 +706,7 @@ impl RcCell {
             self.fba.q.changed,
             self.fbb.q.changed,
             self.dir.q.changed,
-            self.a_src.q.changed,
-            self.a_idx.q.changed,
-            self.b_src.q.changed,
-            self.b_idx.q.changed,
-            self.b_imm.q.changed,
-            self.bconst.q.changed,
-            self.cond.q.changed,
-            self.kind.q.changed,
-            self.rsel.q.changed,
+            self.sel.q.changed,
             self.ctl.q.changed,
         ];
         let d = &self.dec;
@@ -660,10 +736,7 @@ impl RcCell {
             self.regs[i].clock.next = self.clock.val();
             self.regs[i].d.next = self.regs[i].q.val();
         }
-        dff_setup!(
-            self, clock, out_reg, flag_z, flag_n, asleep, tag, ctx, fba, fbb, dir, a_src, a_idx,
-            b_src, b_idx, b_imm, bconst, cond, kind, rsel, ctl
-        );
+        dff_setup!(self, clock, out_reg, flag_z, flag_n, asleep, tag, ctx, fba, fbb, dir, sel, ctl);
 
         // Next cycle's context, buses and direction: latched every cycle (the array zeroes
         // them for cells that are not targeted).
@@ -677,20 +750,19 @@ impl RcCell {
 
         // ==== decode: the incoming context, into the control flip-flops ====
         self.dec.word.next = self.ctx_in.val();
-        self.a_src.d.next = self.dec.a_src.val();
-        self.a_idx.d.next = self.dec.a_reg.val() | bit_cast::<4, 2>(self.dec.a_k.val());
-        self.b_src.d.next = self.dec.b_src.val();
-        self.b_idx.d.next = self.dec.b_reg.val();
-        self.b_imm.d.next = self.dec.imm_sel.val();
-        self.bconst.d.next = bit_cast::<16, 12>(self.dec.imm12.val());
+        self.d_a_src.next = self.dec.a_src.val();
+        self.d_a_idx.next = self.dec.a_reg.val() | bit_cast::<4, 2>(self.dec.a_k.val());
+        self.d_b_src.next = self.dec.b_src.val();
+        self.d_b_idx.next = self.dec.b_reg.val();
+        self.d_b_imm.next = self.dec.imm_sel.val();
+        self.d_kind.next = OpKind::Alu;
+        self.d_rsel.next = RSel::Add;
+        // ctl: see `RcCell::ctl`. The constant, write-back and output-shifter bits first.
+        self.d_bconst.next = bit_cast::<16, 12>(self.dec.imm12.val());
         if self.dec.imm12.val().get_bit(11) {
-            self.bconst.d.next = bit_cast::<16, 12>(self.dec.imm12.val()) | 0xf000;
+            self.d_bconst.next = bit_cast::<16, 12>(self.dec.imm12.val()) | 0xf000;
         }
-        self.cond.d.next = self.dec.cond.val();
-        self.kind.d.next = OpKind::Alu;
-        self.rsel.d.next = RSel::Add;
-        // ctl: see `RcCell::ctl`. Write-back and output-shifter bits first.
-        self.ctl_d.next = 0.into();
+        self.ctl_d.next = bit_cast::<32, 16>(self.d_bconst.val()) << 16;
         if self.dec.wr.val() {
             self.ctl_d.next = self.ctl_d.val() | 0x100;
         }
@@ -703,75 +775,94 @@ impl RcCell {
         if self.dec.shift_left.val() {
             self.ctl_d.next = self.ctl_d.val() | 0x800;
         }
-        self.ctl_d.next = self.ctl_d.val() | (bit_cast::<16, 4>(self.dec.shift_amount.val()) << 12);
+        self.ctl_d.next = self.ctl_d.val() | (bit_cast::<32, 4>(self.dec.shift_amount.val()) << 12);
         // Per op: the result mux, and the adder's operands (X = A or the DIVST remainder;
         // Y = 0 or B, maybe inverted; carry-in), the reverse subtractor's B, the pick.
         self.ctl_op.next = 0.into();
         match self.dec.op.val() {
-            RcOpCode::Keepp => self.kind.d.next = OpKind::Nop,
-            RcOpCode::Invalid => self.kind.d.next = OpKind::Nop,
-            RcOpCode::Pbran => self.kind.d.next = OpKind::Pbran,
-            RcOpCode::Ptarg => self.kind.d.next = OpKind::Ptarg,
+            RcOpCode::Keepp => self.d_kind.next = OpKind::Nop,
+            RcOpCode::Invalid => self.d_kind.next = OpKind::Nop,
+            RcOpCode::Pbran => self.d_kind.next = OpKind::Pbran,
+            RcOpCode::Ptarg => self.d_kind.next = OpKind::Ptarg,
             RcOpCode::Zstor => {
                 // x and y are read through the operand muxes: r[rd], r[rd + 1].
-                self.kind.d.next = OpKind::Zstor;
-                self.a_src.d.next = ASrc::Reg;
-                self.a_idx.d.next = self.dec.rd.val();
-                self.b_src.d.next = BSrc::Reg;
-                self.b_idx.d.next = self.dec.rd.val() + 1;
-                self.b_imm.d.next = false;
+                self.d_kind.next = OpKind::Zstor;
+                self.d_a_src.next = ASrc::Reg;
+                self.d_a_idx.next = self.dec.rd.val();
+                self.d_b_src.next = BSrc::Reg;
+                self.d_b_idx.next = self.dec.rd.val() + 1;
+                self.d_b_imm.next = false;
             }
             RcOpCode::Cmpab => {
-                self.kind.d.next = OpKind::Cmp;
+                self.d_kind.next = OpKind::Cmp;
                 self.ctl_op.next = 0x07.into();
             }
             RcOpCode::Bypas => {
-                self.rsel.d.next = RSel::Pick;
+                self.d_rsel.next = RSel::Pick;
                 self.ctl_op.next = 0x20.into();
             }
-            RcOpCode::Bypsb => self.rsel.d.next = RSel::Pick,
+            RcOpCode::Bypsb => self.d_rsel.next = RSel::Pick,
             RcOpCode::Incmt => self.ctl_op.next = 0x04.into(),
             RcOpCode::Decmt => self.ctl_op.next = 0x02.into(),
             RcOpCode::Addab => self.ctl_op.next = 0x01.into(),
             RcOpCode::Subab => self.ctl_op.next = 0x07.into(),
             RcOpCode::Subba => {
-                self.rsel.d.next = RSel::Rsb;
+                self.d_rsel.next = RSel::Rsb;
                 self.ctl_op.next = 0x10.into();
             }
-            RcOpCode::Negaa => self.rsel.d.next = RSel::Rsb,
-            RcOpCode::Absaa => self.rsel.d.next = RSel::Abs,
+            RcOpCode::Negaa => self.d_rsel.next = RSel::Rsb,
+            RcOpCode::Absaa => self.d_rsel.next = RSel::Abs,
             RcOpCode::Absdf => {
-                self.rsel.d.next = RSel::Abs;
+                self.d_rsel.next = RSel::Abs;
                 self.ctl_op.next = 0x17.into();
             }
             RcOpCode::Minab => {
-                self.rsel.d.next = RSel::Pick;
+                self.d_rsel.next = RSel::Pick;
                 self.ctl_op.next = 0x47.into();
             }
             RcOpCode::Maxab => {
-                self.rsel.d.next = RSel::Pick;
+                self.d_rsel.next = RSel::Pick;
                 self.ctl_op.next = 0x67.into();
             }
-            RcOpCode::Andab => self.rsel.d.next = RSel::And,
-            RcOpCode::Orrab => self.rsel.d.next = RSel::Or,
-            RcOpCode::Xorab => self.rsel.d.next = RSel::Xor,
-            RcOpCode::Notaa => self.rsel.d.next = RSel::Not,
-            RcOpCode::Shlab => self.rsel.d.next = RSel::Shl,
-            RcOpCode::Shrab => self.rsel.d.next = RSel::Shr,
-            RcOpCode::Sraab => self.rsel.d.next = RSel::Sra,
-            RcOpCode::Mulab => self.rsel.d.next = RSel::Mul,
+            RcOpCode::Andab => self.d_rsel.next = RSel::And,
+            RcOpCode::Orrab => self.d_rsel.next = RSel::Or,
+            RcOpCode::Xorab => self.d_rsel.next = RSel::Xor,
+            RcOpCode::Notaa => self.d_rsel.next = RSel::Not,
+            RcOpCode::Shlab => self.d_rsel.next = RSel::Shl,
+            RcOpCode::Shrab => self.d_rsel.next = RSel::Shr,
+            RcOpCode::Sraab => self.d_rsel.next = RSel::Sra,
+            RcOpCode::Mulab => self.d_rsel.next = RSel::Mul,
             RcOpCode::Macab => {
-                self.rsel.d.next = RSel::Mul;
+                self.d_rsel.next = RSel::Mul;
                 self.ctl_op.next = 0x80.into();
             }
             RcOpCode::Divst => {
-                self.rsel.d.next = RSel::Div;
+                self.d_rsel.next = RSel::Div;
                 self.ctl_op.next = 0x0f.into();
             }
         }
         self.ctl.d.next = self.ctl_d.val() | self.ctl_op.val();
+        self.sel_d.next = 0.into();
+        self.sel_d.next.set_value_a_src(self.d_a_src.val());
+        self.sel_d.next.set_value_a_idx(self.d_a_idx.val());
+        self.sel_d.next.set_value_b_src(self.d_b_src.val());
+        self.sel_d.next.set_value_b_idx(self.d_b_idx.val());
+        self.sel_d.next.set_value_b_imm(self.d_b_imm.val());
+        self.sel_d.next.set_value_cc(self.dec.cond.val());
+        self.sel_d.next.set_value_kind(self.d_kind.val());
+        self.sel_d.next.set_value_rsel(self.d_rsel.val());
+        self.sel.d.next = self.sel_d.val();
 
         // ==== execute: the latched context on the state at the start of the cycle ====
+        self.a_src.next = self.sel.q.val().get_value_a_src();
+        self.a_idx.next = self.sel.q.val().get_value_a_idx();
+        self.b_src.next = self.sel.q.val().get_value_b_src();
+        self.b_idx.next = self.sel.q.val().get_value_b_idx();
+        self.b_imm.next = self.sel.q.val().get_value_b_imm();
+        self.cond.next = self.sel.q.val().get_value_cc();
+        self.kind.next = self.sel.q.val().get_value_kind();
+        self.rsel.next = self.sel.q.val().get_value_rsel();
+        self.bconst.next = self.ctl.q.val().get_value_hi16();
         self.rd.next = self.ctx.q.val().get_value_rd();
         self.imm.next = self.ctx.q.val().get_value_imm12();
         // Register-file read ports: operands A and B (ZSTOR's x, y), ZSTOR's z and colour.
@@ -779,7 +870,7 @@ impl RcCell {
         self.zr3.next = self.rd.val() + 3;
         self.zr4.next = self.rd.val() + 4;
         self.zr5.next = self.rd.val() + 5;
-        match self.a_idx.q.val().index() {
+        match self.a_idx.val().index() {
             0 => self.ra.next = self.regs[0].q.val(),
             1 => self.ra.next = self.regs[1].q.val(),
             2 => self.ra.next = self.regs[2].q.val(),
@@ -797,7 +888,7 @@ impl RcCell {
             14 => self.ra.next = self.regs[14].q.val(),
             _ => self.ra.next = self.regs[15].q.val(),
         }
-        match self.b_idx.q.val().index() {
+        match self.b_idx.val().index() {
             0 => self.rb.next = self.regs[0].q.val(),
             1 => self.rb.next = self.regs[1].q.val(),
             2 => self.rb.next = self.regs[2].q.val(),
@@ -887,13 +978,13 @@ impl RcCell {
             14 => self.zc_b.next = bit_cast::<8, 16>(self.regs[14].q.val() >> 8),
             _ => self.zc_b.next = bit_cast::<8, 16>(self.regs[15].q.val() >> 8),
         }
-        match self.a_idx.q.val().index() {
+        match self.a_idx.val().index() {
             0 => self.qa.next = self.qr0.val(),
             1 => self.qa.next = self.qr1.val(),
             2 => self.qa.next = self.qr2.val(),
             _ => self.qa.next = self.qr3.val(),
         }
-        match self.a_idx.q.val().index() {
+        match self.a_idx.val().index() {
             0 => self.qb.next = self.qc0.val(),
             1 => self.qb.next = self.qc1.val(),
             2 => self.qb.next = self.qc2.val(),
@@ -902,7 +993,7 @@ impl RcCell {
 
         // ---- operand A (the default covers the enum's unused codes: no latch) ----
         self.a.next = self.ra.val();
-        match self.a_src.q.val() {
+        match self.a_src.val() {
             ASrc::Reg => self.a.next = self.ra.val(),
             ASrc::North => self.a.next = self.north.val(),
             ASrc::South => self.a.next = self.south.val(),
@@ -918,7 +1009,7 @@ impl RcCell {
 
         // ---- operand B: mux B, or the sign-extended constant (I = 1) ----
         self.b.next = 0.into();
-        match self.b_src.q.val() {
+        match self.b_src.val() {
             BSrc::Reg => self.b.next = self.rb.val(),
             BSrc::North => self.b.next = self.north.val(),
             BSrc::South => self.b.next = self.south.val(),
@@ -929,8 +1020,8 @@ impl RcCell {
             BSrc::Out => self.b.next = bit_cast::<16, 32>(self.out_reg.q.val()),
             BSrc::Reserved => self.b.next = 0.into(),
         }
-        if self.b_imm.q.val() {
-            self.b.next = self.bconst.q.val();
+        if self.b_imm.val() {
+            self.b.next = self.bconst.val();
         }
         // 18-bit sign extensions (every adder result fits 18 signed bits).
         self.sa18.next = bit_cast::<18, 16>(self.a.val());
@@ -995,7 +1086,7 @@ impl RcCell {
             + self.corr_k.val();
 
         // ---- ALU: R. 16-bit results, then sign-extended 18-bit ones, then the wide ones.
-        self.sr_neg.next = (self.rsel.q.val() == RSel::Sra) & self.a.val().get_bit(15);
+        self.sr_neg.next = (self.rsel.val() == RSel::Sra) & self.a.val().get_bit(15);
         self.sr_in.next = self.a.val();
         if self.sr_neg.val() {
             self.sr_in.next = !self.a.val();
@@ -1007,7 +1098,7 @@ impl RcCell {
         self.pick_a.next =
             self.ctl.q.val().get_bit(5) ^ (self.ctl.q.val().get_bit(6) & self.lt.val());
         self.l16.next = 0.into();
-        match self.rsel.q.val() {
+        match self.rsel.val() {
             RSel::Pick => {
                 self.l16.next = self.b.val();
                 if self.pick_a.val() {
@@ -1023,14 +1114,14 @@ impl RcCell {
             _ => {}
         }
         self.alu18.next = self.sum.val();
-        if (self.rsel.q.val() == RSel::Rsb) | ((self.rsel.q.val() == RSel::Abs) & self.lt.val()) {
+        if (self.rsel.val() == RSel::Rsb) | ((self.rsel.val() == RSel::Abs) & self.lt.val()) {
             self.alu18.next = self.rsb.val();
         }
         self.n18.next = bit_cast::<18, 16>(self.l16.val());
-        if self.l16.val().get_bit(15) & (self.rsel.q.val() != RSel::Shr) {
+        if self.l16.val().get_bit(15) & (self.rsel.val() != RSel::Shr) {
             self.n18.next = self.n18.val() | 0x30000;
         }
-        match self.rsel.q.val() {
+        match self.rsel.val() {
             RSel::Add => self.n18.next = self.alu18.val(),
             RSel::Rsb => self.n18.next = self.alu18.val(),
             RSel::Abs => self.n18.next = self.alu18.val(),
@@ -1059,7 +1150,7 @@ impl RcCell {
         if self.a.val().get_bit(15) {
             self.sa.next = !bit_cast::<32, 16>(self.a_inv.val());
         }
-        match self.rsel.q.val() {
+        match self.rsel.val() {
             RSel::Shl => self.r.next = self.sa.val() << bit_cast::<4, 16>(self.b.val()),
             RSel::Mul => self.r.next = self.mul.val(),
             RSel::Div => self.r.next = self.div_r.val(),
@@ -1070,7 +1161,7 @@ impl RcCell {
         // Four stages (1, 2, 4, 8) built from part-selects, which simulate fast (see
         // bits_ext); the arithmetic right shift inverts a negative R around a logical one.
         self.sh_left.next = self.ctl.q.val().get_bit(11);
-        self.sh_amt.next = bit_cast::<4, 16>(self.ctl.q.val() >> 12);
+        self.sh_amt.next = bit_cast::<4, 32>(self.ctl.q.val() >> 12);
         self.s.next = self.r.val();
         self.sh.next = self.r.val();
         self.sh_t.next = 0.into();
@@ -1131,7 +1222,7 @@ impl RcCell {
 
         // ---- predicate on the flags at the start of the cycle ----
         self.holds.next = true;
-        match self.cond.q.val() {
+        match self.cond.val() {
             CondCode::Al => self.holds.next = true,
             CondCode::Eq => self.holds.next = self.flag_z.q.val(),
             CondCode::Ne => self.holds.next = !self.flag_z.q.val(),
@@ -1154,7 +1245,7 @@ impl RcCell {
         self.zq_y.next = 0.into();
         self.zq_z.next = 0.into();
         self.zq_colour.next = 0.into();
-        match self.kind.q.val() {
+        match self.kind.val() {
             OpKind::Nop => {}
             OpKind::Pbran => {
                 if !self.asleep.q.val() & self.holds.val() {
