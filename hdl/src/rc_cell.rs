@@ -6,7 +6,7 @@
 //! output port is written once per evaluation (hdl/README.md, "Verilog export").
 //! The flip-flop holds `asleep` (reset value 0), since the reset state is awake.
 
-use crate::bits_ext::{Hi16, Sl1, Sl2, Sl4, Sl8, Sr1, Sr2, Sr4, Sr8};
+use crate::bits_ext::{Hi16, Sr1, Sr2, Sr4, Sr8};
 use crate::decode::{ASrc, BSrc, CondCode, ContextDecoder, ContextFields, RcOpCode};
 use rust_hdl::prelude::*;
 
@@ -201,8 +201,8 @@ pub struct RcCell {
     sel: DFF<Bits<32>>,
     /// Datapath controls, bit by bit: 0 Y = B (else 0), 1 invert Y, 2 carry-in, 3 X = OUT[31:15]
     /// and Y = zext(B) (DIVST), 4 reverse subtractor from B (else from 0), 5 pick A, 6 pick
-    /// A when A < B (toggles bit 5), 7 MAC (OUT into the product sum), 8 WR, 9 WO, 10 output
-    /// shift on (I = 0, amount != 0), 11 shift left, 15..12 shift amount; 31..16 the
+    /// A when A < B (toggles bit 5), 7 MAC (OUT into the product sum), 8 WR, 9 WO, 11 shift
+    /// left, 15..12 output shift amount (0: none, also when I = 1); 31..16 the
     /// sign-extended 12-bit constant.
     ctl: DFF<Bits<32>>,
 
@@ -264,7 +264,8 @@ pub struct RcCell {
     ry: Signal<Local, Bits<18>>,
     rsb: Signal<Local, Bits<18>>,
     lt: Signal<Local, Bit>,
-    /// Multiplier: B[11:0], the unsigned product, sign corrections, MAC's OUT, the result.
+    /// Multiplier: A[14:0], B[10:0], their product, the Baugh-Wooley rows, MAC's OUT, the result.
+    ua: Signal<Local, Bits<16>>,
     ub: Signal<Local, Bits<16>>,
     prod: Signal<Local, Bits<32>>,
     corr_a: Signal<Local, Bits<32>>,
@@ -419,6 +420,7 @@ impl RcCell {
             ry: Default::default(),
             rsb: Default::default(),
             lt: Default::default(),
+            ua: Default::default(),
             ub: Default::default(),
             prod: Default::default(),
             corr_a: Default::default(),
@@ -769,13 +771,14 @@ impl RcCell {
         if self.dec.wo.val() {
             self.ctl_d.next = self.ctl_d.val() | 0x200;
         }
+        // The output shift: none (amount 0) with a constant B, whose bits overlap the fields.
         if !self.dec.imm_sel.val() & (self.dec.shift_amount.val() != 0) {
-            self.ctl_d.next = self.ctl_d.val() | 0x400;
+            if self.dec.shift_left.val() {
+                self.ctl_d.next = self.ctl_d.val() | 0x800;
+            }
+            self.ctl_d.next =
+                self.ctl_d.val() | (bit_cast::<32, 4>(self.dec.shift_amount.val()) << 12);
         }
-        if self.dec.shift_left.val() {
-            self.ctl_d.next = self.ctl_d.val() | 0x800;
-        }
-        self.ctl_d.next = self.ctl_d.val() | (bit_cast::<32, 4>(self.dec.shift_amount.val()) << 12);
         // Per op: the result mux, and the adder's operands (X = A or the DIVST remainder;
         // Y = 0 or B, maybe inverted; carry-in), the reverse subtractor's B, the pick.
         self.ctl_op.next = 0.into();
@@ -1061,29 +1064,36 @@ impl RcCell {
         // sa < sb when the adder subtracts (MIN, MAX, ABSD); ABS adds 0, so it is a < 0.
         self.lt.next = self.sum.val().get_bit(17);
 
-        // ---- 16 x 12 signed multiply on the unsigned one (operands as bit patterns):
-        // sa * sb12 = ua * ub - a15 * ub << 16 - b11 * ua << 12 + a15 * b11 << 28, with
-        // MAC's OUT in the same sum (one adder tree).
-        self.ub.next = bit_cast::<16, 12>(bit_cast::<12, 16>(self.b.val()));
-        self.prod.next = self.a.val() * self.ub.val();
-        self.corr_a.next = 0.into();
+        // ---- 16 x 12 signed multiply, Baugh-Wooley on the unsigned 15 x 11 one (operands as
+        // bit patterns): with ua = A[14:0], ub = B[10:0],
+        // sa * sb12 = ua * ub + a15 b11 << 26 + !(a15 ub) << 15 + !(b11 ua) << 11 - K, the
+        // complements on 11 and 15 bits and K = 0x07ff7800 (their all-ones sum), with MAC's
+        // OUT in the same sum: one adder tree of narrow non-negative rows, no negations.
+        self.ua.next = self.a.val() & 0x7fff;
+        self.ub.next = self.b.val() & 0x7ff;
+        self.prod.next = self.ua.val() * self.ub.val();
+        self.corr_a.next = 0x3ff_8000.into();
         if self.a.val().get_bit(15) {
-            self.corr_a.next = bit_cast::<32, 16>(self.ub.val()) << 16;
+            self.corr_a.next = bit_cast::<32, 16>(self.ub.val() ^ 0x7ff) << 15;
         }
-        self.corr_b.next = 0.into();
+        self.corr_b.next = 0x3ff_f800.into();
         if self.b.val().get_bit(11) {
-            self.corr_b.next = bit_cast::<32, 16>(self.a.val()) << 12;
+            self.corr_b.next = bit_cast::<32, 16>(self.ua.val() ^ 0x7fff) << 11;
         }
         self.corr_k.next = 0.into();
         if self.a.val().get_bit(15) & self.b.val().get_bit(11) {
-            self.corr_k.next = 0x1000_0000.into();
+            self.corr_k.next = 0x400_0000.into();
         }
         self.acc.next = 0.into();
         if self.ctl.q.val().get_bit(7) {
             self.acc.next = self.out_reg.q.val();
         }
-        self.mul.next = self.acc.val() + self.prod.val() - self.corr_a.val() - self.corr_b.val()
-            + self.corr_k.val();
+        self.mul.next = self.acc.val()
+            + self.prod.val()
+            + self.corr_a.val()
+            + self.corr_b.val()
+            + self.corr_k.val()
+            - 0x07ff_7800;
 
         // ---- ALU: R. 16-bit results, then sign-extended 18-bit ones, then the wide ones.
         self.sr_neg.next = (self.rsel.val() == RSel::Sra) & self.a.val().get_bit(15);
@@ -1157,67 +1167,52 @@ impl RcCell {
             _ => {}
         }
 
-        // ---- output shifter: none with a constant B; else << n or >>> n ----
-        // Four stages (1, 2, 4, 8) built from part-selects, which simulate fast (see
-        // bits_ext); the arithmetic right shift inverts a negative R around a logical one.
+        // ---- output shifter: S = R << n or R >>> n (n = 0: none) ----
+        // A left shift is a right shift of R bit-reversed (the reversals are wiring, and one
+        // shifter serves both directions); the arithmetic right shift inverts a negative R
+        // around a logical one. Four stages (1, 2, 4, 8) built from part-selects, which
+        // simulate fast (see bits_ext); the reversals only run for a left shift.
         self.sh_left.next = self.ctl.q.val().get_bit(11);
         self.sh_amt.next = bit_cast::<4, 32>(self.ctl.q.val() >> 12);
-        self.s.next = self.r.val();
-        self.sh.next = self.r.val();
-        self.sh_t.next = 0.into();
         self.sh_neg.next = !self.sh_left.val() & self.r.val().get_bit(31);
-        if self.ctl.q.val().get_bit(10) {
-            if self.sh_neg.val() {
-                self.sh.next = !self.r.val();
+        self.sh.next = self.r.val();
+        if self.sh_neg.val() {
+            self.sh.next = !self.r.val();
+        }
+        self.sh_t.next = 0.into();
+        if self.sh_left.val() {
+            for i in 0..32 {
+                self.sh_t.next = self
+                    .sh_t
+                    .val()
+                    .replace_bit(i, self.sh.val().get_bit(31 - i));
             }
-            if self.sh_amt.val().get_bit(0) {
-                if self.sh_left.val() {
-                    self.sh_t.next = 0.into();
-                    self.sh_t
-                        .next
-                        .set_value_sl1(bit_cast::<31, 32>(self.sh.val()));
-                    self.sh.next = self.sh_t.val();
-                } else {
-                    self.sh.next = bit_cast::<32, 31>(self.sh.val().get_value_sr1());
-                }
+            self.sh.next = self.sh_t.val();
+        }
+        if self.sh_amt.val().get_bit(0) {
+            self.sh.next = bit_cast::<32, 31>(self.sh.val().get_value_sr1());
+        }
+        if self.sh_amt.val().get_bit(1) {
+            self.sh.next = bit_cast::<32, 30>(self.sh.val().get_value_sr2());
+        }
+        if self.sh_amt.val().get_bit(2) {
+            self.sh.next = bit_cast::<32, 28>(self.sh.val().get_value_sr4());
+        }
+        if self.sh_amt.val().get_bit(3) {
+            self.sh.next = bit_cast::<32, 24>(self.sh.val().get_value_sr8());
+        }
+        if self.sh_left.val() {
+            for i in 0..32 {
+                self.sh_t.next = self
+                    .sh_t
+                    .val()
+                    .replace_bit(i, self.sh.val().get_bit(31 - i));
             }
-            if self.sh_amt.val().get_bit(1) {
-                if self.sh_left.val() {
-                    self.sh_t.next = 0.into();
-                    self.sh_t
-                        .next
-                        .set_value_sl2(bit_cast::<30, 32>(self.sh.val()));
-                    self.sh.next = self.sh_t.val();
-                } else {
-                    self.sh.next = bit_cast::<32, 30>(self.sh.val().get_value_sr2());
-                }
-            }
-            if self.sh_amt.val().get_bit(2) {
-                if self.sh_left.val() {
-                    self.sh_t.next = 0.into();
-                    self.sh_t
-                        .next
-                        .set_value_sl4(bit_cast::<28, 32>(self.sh.val()));
-                    self.sh.next = self.sh_t.val();
-                } else {
-                    self.sh.next = bit_cast::<32, 28>(self.sh.val().get_value_sr4());
-                }
-            }
-            if self.sh_amt.val().get_bit(3) {
-                if self.sh_left.val() {
-                    self.sh_t.next = 0.into();
-                    self.sh_t
-                        .next
-                        .set_value_sl8(bit_cast::<24, 32>(self.sh.val()));
-                    self.sh.next = self.sh_t.val();
-                } else {
-                    self.sh.next = bit_cast::<32, 24>(self.sh.val().get_value_sr8());
-                }
-            }
-            self.s.next = self.sh.val();
-            if self.sh_neg.val() {
-                self.s.next = !self.sh.val();
-            }
+            self.sh.next = self.sh_t.val();
+        }
+        self.s.next = self.sh.val();
+        if self.sh_neg.val() {
+            self.s.next = !self.sh.val();
         }
 
         // ---- predicate on the flags at the start of the cycle ----
