@@ -43,10 +43,10 @@ pub enum RSel {
     Div,
 }
 
-/// A field of the packed selection word [`RcCell::sel`]: `get_value_F` / `set_value_F`
-/// are a shift-and-mask in simulation and a part-select (`sel[lsb +: w]`) in Verilog, like
-/// the part-selects of `bits_ext`; `w` is the field type's width (an enum's is that of its
-/// declaration index).
+/// A field of the packed selection word [`RcCell::sel`] (27 bits, those of the flip-flops it
+/// replaces): `get_value_F` / `set_value_F` are a shift-and-mask in simulation and a
+/// part-select (`sel[lsb +: w]`) in Verilog, like the part-selects of `bits_ext`; `w` is the
+/// field type's width (an enum's is that of its declaration index).
 macro_rules! packed_field {
     ($tr:ident: $get:ident, $set:ident, $width:ident, $offset:ident -> $ty:ty, at $lsb:literal,
      from |$x:ident| $from:expr, to |$v:ident| $to:expr) => {
@@ -56,7 +56,7 @@ macro_rules! packed_field {
             fn $width(&self) -> usize;
             fn $offset(&self) -> u32;
         }
-        impl $tr for Bits<32> {
+        impl $tr for Bits<27> {
             #[inline(always)]
             fn $get(&self) -> $ty {
                 let $x = (self.index() as u64 >> $lsb) & ((1u64 << <$ty as Synth>::BITS) - 1);
@@ -133,7 +133,7 @@ pub(crate) struct CellSnapshot {
     tag: Bits<4>,
     flags: [bool; 4],
     /// The control flip-flops.
-    sel: Bits<32>,
+    sel: Bits<27>,
     ctl: Bits<32>,
 }
 
@@ -198,7 +198,7 @@ pub struct RcCell {
     /// index (register, or quadrant position k), [11:8] mux B source kind, [15:12] its
     /// register index, [16] B is the constant (I = 1), [19:17] condition, [22:20] what the
     /// op does, [26:23] which result R is. Enums as their declaration index.
-    sel: DFF<Bits<32>>,
+    sel: DFF<Bits<27>>,
     /// Datapath controls, bit by bit: 0 Y = B (else 0), 1 invert Y, 2 carry-in, 3 X = OUT[31:15]
     /// and Y = zext(B) (DIVST), 4 reverse subtractor from B (else from 0), 5 pick A, 6 pick
     /// A when A < B (toggles bit 5), 7 MAC (OUT into the product sum), 8 WR, 9 WO, 11 shift
@@ -219,7 +219,7 @@ pub struct RcCell {
     ctl_d: Signal<Local, Bits<32>>,
     ctl_op: Signal<Local, Bits<32>>,
     /// `sel`'s next value and its fields (decoded from the incoming context).
-    sel_d: Signal<Local, Bits<32>>,
+    sel_d: Signal<Local, Bits<27>>,
     d_a_src: Signal<Local, ASrc>,
     d_a_idx: Signal<Local, Bits<4>>,
     d_b_src: Signal<Local, BSrc>,

@@ -9,7 +9,7 @@ use std::process::Command;
 
 /// SB_LUT4 budget of one cell under Debian's Yosys 0.23 (docs/synthesis.md has the figures;
 /// the cell before the lean rewrite took 4 065; the lean cell 3 061 while its Verilog
-/// zero-extended negative results, 3 103 with the sign extension fixed; 2 832 with the
+/// zero-extended negative results, 3 103 with the sign extension fixed; 2 817 with the
 /// output shifter and the multiplier reworked). The margin covers ABC's few-LUT noise
 /// when unrelated parts of the cell's text change; the goal is 2 000.
 const MAX_SB_LUT4: usize = 2_850;
