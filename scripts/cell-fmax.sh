@@ -4,7 +4,7 @@
 # synthesises the wrapper with Yosys `synth_ice40`, places and routes it with nextpnr-ice40
 # (--hx8k --package ct256) and prints the cell's LUT/carry/FF counts, the fmax and the
 # critical path. Tools: scripts/install-tools.sh. Not run in CI (a few minutes).
-# Usage: scripts/cell-fmax.sh [OUT_DIR]   (default target/cell-fmax)
+# Usage: [SEED=n] scripts/cell-fmax.sh [OUT_DIR]   (default target/cell-fmax; nextpnr seed 1)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 out=${1:-target/cell-fmax}
@@ -16,7 +16,7 @@ ulimit -v 8000000
 cargo run --quiet -p hdl --example rc_cell_fpga -- "$out/rc_cell.v"
 yosys -q -l "$out/yosys.log" -p "read_verilog $out/rc_cell.v; synth_ice40 -top rc_cell_wrap -json $out/wrap.json; \
     tee -o $out/stat.txt stat"
-nextpnr-ice40 --hx8k --package ct256 --json "$out/wrap.json" --freq 35 --timing-allow-fail --seed 1 \
+nextpnr-ice40 --hx8k --package ct256 --json "$out/wrap.json" --freq 35 --timing-allow-fail --seed "${SEED:-1}" \
     --log "$out/nextpnr.log" >/dev/null 2>&1 || { tail -20 "$out/nextpnr.log" >&2; exit 1; }
 echo "yosys: $(yosys -V)"
 echo "nextpnr-ice40: $(nextpnr-ice40 --version 2>&1 | head -n1)"
