@@ -565,31 +565,42 @@ impl Timing {
 pub const ICE40_DEVICE: (&str, &str) = ("hx8k", "ct256");
 
 /// Places and routes the JSON netlist `json` on an iCE40 HX8K (ct256), unconstrained pins.
-pub fn run_nextpnr_ice40(json: &Path, dir: &Path, limits: Limits) -> Result<Timing> {
+/// With `promote_globals` false nextpnr puts no logic-driven net on a global buffer
+/// (`--no-promote-globals`): on the DMA, three promoted reset / clock-enable nets made
+/// nextpnr 0.4's router retry the same arcs until the time limit, and without promotion it
+/// routes in seconds (docs/synthesis.md).
+pub fn run_nextpnr_ice40(
+    json: &Path,
+    dir: &Path,
+    limits: Limits,
+    promote_globals: bool,
+) -> Result<Timing> {
     let dir = std::fs::canonicalize(dir)?;
-    let log = dir.join("nextpnr.log");
+    let log = dir.join(if promote_globals {
+        "nextpnr.log"
+    } else {
+        "nextpnr-no-promote.log"
+    });
     let json_s = std::fs::canonicalize(json)?.display().to_string();
     let start = Instant::now();
     let device = format!("--{}", ICE40_DEVICE.0);
-    let out = run_limited(
-        "nextpnr-ice40",
-        &[
-            &device,
-            "--package",
-            ICE40_DEVICE.1,
-            "--json",
-            &json_s,
-            "--pcf-allow-unconstrained",
-            "--timing-allow-fail",
-            "--freq",
-            "100",
-            "--seed",
-            "1",
-        ],
-        &dir,
-        &log,
-        limits,
-    )?;
+    let mut args = vec![
+        device.as_str(),
+        "--package",
+        ICE40_DEVICE.1,
+        "--json",
+        &json_s,
+        "--pcf-allow-unconstrained",
+        "--timing-allow-fail",
+        "--freq",
+        "100",
+        "--seed",
+        "1",
+    ];
+    if !promote_globals {
+        args.push("--no-promote-globals");
+    }
+    let out = run_limited("nextpnr-ice40", &args, &dir, &log, limits)?;
     let mut t = parse_nextpnr_log(&out);
     t.device = format!(
         "iCE40 {} ({})",

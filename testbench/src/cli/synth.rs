@@ -255,6 +255,35 @@ fn tool_error(e: eda::EdaError) -> CliError {
     }
 }
 
+/// Places and routes with nextpnr's global promotion, and when that fails (nextpnr 0.4's
+/// router can retry the same arcs until the limit: the DMA did), once more without it. The
+/// first run's time limit grows with the block (a quarter second a logic cell, 3 to 20
+/// minutes), so a small block that hangs costs minutes, not the full limit.
+fn place_and_route(
+    json: &std::path::Path,
+    dir: &std::path::Path,
+    cells: usize,
+    notes: &mut Vec<String>,
+) -> Result<Timing, CliError> {
+    let full = Limits::default();
+    let first = Limits {
+        time: std::time::Duration::from_secs((cells as u64 / 4).clamp(180, 1200)).min(full.time),
+        ..full
+    };
+    match syn::run_nextpnr_ice40(json, dir, first, true) {
+        Ok(t) => Ok(t),
+        Err(e) => {
+            let why = e.to_string();
+            let why = why.lines().next().unwrap_or("").to_string();
+            let t = syn::run_nextpnr_ice40(json, dir, full, false).map_err(tool_error)?;
+            notes.push(format!(
+                "routed without global promotion (--no-promote-globals): with it, {why}"
+            ));
+            Ok(t)
+        }
+    }
+}
+
 /// Synthesises one block (inside the IO wrapper and placed and routed when `pnr`).
 fn synth_row(
     block: Block,
@@ -291,9 +320,12 @@ fn synth_row(
             ));
         } else {
             let json = job.json.as_ref().expect("wrapped run writes JSON");
-            timing = Some(
-                syn::run_nextpnr_ice40(json, &job.dir, Limits::default()).map_err(tool_error)?,
-            );
+            timing = Some(place_and_route(
+                json,
+                &job.dir,
+                total.luts + total.ffs / 2,
+                &mut notes,
+            )?);
         }
     }
     Ok(Row {
