@@ -210,16 +210,40 @@ impl Dma {
             self, clock, remaining, kind, set, bank, block, addr, high, cur_set, cur_ctx, entry,
             hold
         );
-        self.idle.next = self.remaining.q.val() == 0;
-        self.busy.next = !self.idle.val();
-        self.is_fb.next = !self.idle.val() & (self.kind.q.val() != self.k_ldctx.val());
+        // The status and the memory port's address and strobes depend on the registers
+        // alone, and each is written apart from the start logic (no shared temporaries),
+        // so Verilator schedules them in blocks of their own: the TinyRISC reads them and
+        // drives the command the start logic reads, and one block for all would be a
+        // loop to Verilator (UNOPTFLAT) though no signal closes one.
+        self.busy.next = self.remaining.q.val() != 0;
+        self.is_fb.next = (self.remaining.q.val() != 0) & (self.kind.q.val() != self.k_ldctx.val());
         self.set_out.next = self.set.q.val();
-
-        // Defaults: no access.
         self.o_mem_addr.next = 0.into();
         self.o_mem_re.next = false;
         self.o_mem_we.next = false;
+        if self.remaining.q.val() != 0 {
+            if (self.kind.q.val() == self.k_ldctx.val()) | (self.kind.q.val() == self.k_ldfb.val())
+            {
+                self.o_mem_addr.next = self.addr.q.val();
+                self.o_mem_re.next = true;
+            }
+            if (self.kind.q.val() == self.k_stfb.val()) & !self.remaining.q.val().get_bit(0) {
+                self.o_mem_addr.next = self.addr.q.val();
+                self.o_mem_we.next = true;
+            }
+        }
+        // The written word (from the frame buffer's read port) in a statement of its own.
         self.o_mem_wdata.next = 0.into();
+        if (self.remaining.q.val() != 0)
+            & (self.kind.q.val() == self.k_stfb.val())
+            & !self.remaining.q.val().get_bit(0)
+        {
+            self.o_mem_wdata.next = (bit_cast::<32, 16>(self.fb_rdata.val()) << 16)
+                | bit_cast::<32, 16>(self.hold.q.val());
+        }
+
+        self.idle.next = self.remaining.q.val() == 0;
+        // Defaults: no access.
         self.o_cm_we.next = false;
         self.o_cm_block.next = self.block.q.val();
         self.o_cm_set.next = self.cur_set.q.val();
@@ -277,8 +301,6 @@ impl Dma {
                 self.set.d.next = false;
             }
             if self.kind.q.val() == self.k_ldctx.val() {
-                self.o_mem_addr.next = self.addr.q.val();
-                self.o_mem_re.next = true;
                 self.o_cm_we.next = true;
                 self.addr.d.next = self.addr.q.val() + 1;
                 self.cur_set.d.next = self.cur_set.q.val() + 1;
@@ -287,8 +309,6 @@ impl Dma {
                 }
             }
             if self.kind.q.val() == self.k_ldfb.val() {
-                self.o_mem_addr.next = self.addr.q.val();
-                self.o_mem_re.next = true;
                 self.o_fb_write.next = true;
                 if self.high.q.val() {
                     self.o_fb_wdata.next = self.mem_rdata.val().get_value_hi16();
@@ -308,10 +328,6 @@ impl Dma {
                     self.hold.d.next = self.fb_rdata.val();
                 } else {
                     // Even remaining: entry 2m+1 arrives, write the word.
-                    self.o_mem_addr.next = self.addr.q.val();
-                    self.o_mem_we.next = true;
-                    self.o_mem_wdata.next = (bit_cast::<32, 16>(self.fb_rdata.val()) << 16)
-                        | bit_cast::<32, 16>(self.hold.q.val());
                     self.addr.d.next = self.addr.q.val() + 1;
                 }
             }

@@ -56,16 +56,13 @@ pub fn export_system_verilog(cfg: &RtlConfig) -> Result<String, ExportError> {
     Ok(header(cfg) + &body)
 }
 
-/// The module's waivers plus `UNOPTFLAT`: the TinyRISC's command depends on the module's
-/// registered status, and rust-hdl writes both in `always @(*)` blocks that also read the
-/// command, so Verilator sees a loop between whole blocks that no signal closes (Yosys'
-/// `check -assert`, which fails on real combinational loops, passes; Icarus settles). The
-/// warning is about Verilator's static scheduling speed only.
-pub const SYSTEM_LINT_WAIVERS: &str = "`verilator_config\n\
-lint_off -rule WIDTH -file \"*\"\n\
-lint_off -rule DECLFILENAME -file \"*\"\n\
-lint_off -rule UNUSEDPARAM -file \"*\"\n\
-lint_off -rule UNOPTFLAT -file \"*\"\n";
+/// The module's waivers; no `UNOPTFLAT`: the TinyRISC's command depends on the module's
+/// registered status and the module's `rd_data` on the command, and the blocks that read
+/// them are written so that Verilator sees no loop between blocks (the DMA's status and
+/// port in statements of their own, the TinyRISC's `rd_data` write in `RdWrite`); the
+/// lint fails if one comes back (it would cost Verilator's speed, and Verilator 5.006
+/// scheduled such a loop wrongly, docs/performance.md).
+pub const SYSTEM_LINT_WAIVERS: &str = crate::export::LINT_WAIVERS;
 
 /// Writes the system's Verilog for `cfg` to `path` and runs Yosys, Verilator lint and
 /// Icarus on it.

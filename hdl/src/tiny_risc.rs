@@ -113,6 +113,8 @@ pub struct TinyRisc {
     pub second_rd: DFF<Bits<4>>,
     /// A zclr issued: the TinyRISC waits while the module says `zclr_busy`.
     pub zclr_wait: DFF<Bit>,
+    /// The write of `rd_data` into the register file, in a block of its own.
+    pub rdw: RdWrite,
 
     // ---- locals ----
     ra_idx: Signal<Local, Bits<4>>,
@@ -151,6 +153,9 @@ pub struct TinyRisc {
     wr_en: Signal<Local, Bit>,
     wr_idx: Signal<Local, Bits<4>>,
     wr_val: Signal<Local, Bits<32>>,
+    /// rcrisc / rcawk issue, or a zrdz / zrdc's second cycle: `rd_data` into `rd_idx`.
+    rd_en: Signal<Local, Bit>,
+    rd_idx: Signal<Local, Bits<4>>,
     c_valid: Signal<Local, Bit>,
     c_instr: Signal<Local, Bits<32>>,
     c_rs: Signal<Local, Bits<32>>,
@@ -185,8 +190,9 @@ impl TinyRisc {
         );
         for i in 0..16 {
             self.regs[i].clock.next = self.clock.val();
-            self.regs[i].d.next = self.regs[i].q.val();
+            self.rdw.d_in[i].next = self.regs[i].q.val();
         }
+        self.rdw.rd_data.next = self.rd_data.val();
         self.dec.word.next = self.imem_rdata.val();
 
         // ---- register operands: which registers the instruction reads ----
@@ -399,6 +405,8 @@ impl TinyRisc {
         self.wr_en.next = false;
         self.wr_idx.next = self.dec.rt.val();
         self.wr_val.next = self.alu_out.val();
+        self.rd_en.next = false;
+        self.rd_idx.next = self.dec.m_reg.val();
         self.c_valid.next = false;
         self.c_rs.next = 0.into();
         self.c_rt.next = 0.into();
@@ -420,16 +428,8 @@ impl TinyRisc {
                 MopCode::Wfb => self.c_rt.next = self.b_val.val(),
                 MopCode::Zrdz => self.c_rt.next = self.b_val.val(),
                 MopCode::Zrdc => self.c_rt.next = self.b_val.val(),
-                MopCode::Rcrisc => {
-                    self.wr_en.next = self.go.val();
-                    self.wr_idx.next = self.dec.m_reg.val();
-                    self.wr_val.next = self.rd_data.val();
-                }
-                MopCode::Rcawk => {
-                    self.wr_en.next = self.go.val();
-                    self.wr_idx.next = self.dec.m_reg.val();
-                    self.wr_val.next = self.rd_data.val();
-                }
+                MopCode::Rcrisc => self.rd_en.next = self.go.val(),
+                MopCode::Rcawk => self.rd_en.next = self.go.val(),
                 _ => {}
             }
         } else {
@@ -488,9 +488,9 @@ impl TinyRisc {
         }
         if self.second.q.val() {
             self.second.d.next = false;
-            self.wr_en.next = self.second_wr.q.val();
-            self.wr_idx.next = self.second_rd.q.val();
-            self.wr_val.next = self.rd_data.val();
+            self.wr_en.next = false;
+            self.rd_en.next = self.second_wr.q.val();
+            self.rd_idx.next = self.second_rd.q.val();
         }
         if self.looks.val() & !self.dec.legal.val() {
             self.halted.d.next = true;
@@ -528,8 +528,13 @@ impl TinyRisc {
         }
         for i in 1..16 {
             if self.wr_en.val() & (self.wr_idx.val().index() == i) {
-                self.regs[i].d.next = self.wr_val.val();
+                self.rdw.d_in[i].next = self.wr_val.val();
             }
+        }
+        self.rdw.en.next = self.rd_en.val();
+        self.rdw.idx.next = self.rd_idx.val();
+        for i in 0..16 {
+            self.regs[i].d.next = self.rdw.d_out[i].val();
         }
 
         // ---- outputs, each assigned once ----
@@ -579,6 +584,37 @@ impl TinyRisc {
         if self._faults.has(Fault::R0Written) && self.wr_en.val() && (self.wr_idx.val() == 0) {
             // The register file's write loop from 0 instead of 1.
             self.regs[0].d.next = self.wr_val.val();
+        }
+        if self._faults.has(Fault::R0Written) && self.rd_en.val() && (self.rd_idx.val() == 0) {
+            self.regs[0].d.next = self.rd_data.val();
+        }
+    }
+}
+
+/// The register file's write of the module's `rd_data` (rcrisc, rcawk, a zrdz / zrdc's
+/// second cycle): `d_out` is `d_in` with register `idx` (not r0) replaced by `rd_data`
+/// when `en`. A block of its own so that no statement of the TinyRISC's block reads
+/// `rd_data`, which the module computes from the command the TinyRISC drives: in one
+/// block, Verilator would see a loop (UNOPTFLAT) that no signal closes.
+#[derive(LogicBlock, Default)]
+pub struct RdWrite {
+    pub rd_data: Signal<In, Bits<32>>,
+    pub en: Signal<In, Bit>,
+    pub idx: Signal<In, Bits<4>>,
+    pub d_in: [Signal<In, Bits<32>>; 16],
+    pub d_out: [Signal<Out, Bits<32>>; 16],
+}
+
+impl Logic for RdWrite {
+    #[hdl_gen]
+    fn update(&mut self) {
+        for i in 0..16 {
+            self.d_out[i].next = self.d_in[i].val();
+        }
+        for i in 1..16 {
+            if self.en.val() & (self.idx.val().index() == i) {
+                self.d_out[i].next = self.rd_data.val();
+            }
         }
     }
 }

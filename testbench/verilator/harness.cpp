@@ -30,17 +30,6 @@
 #include <string>
 #include <vector>
 
-// Verilator 5.006 shares one "previous value" between the trigger computations of its
-// `ico` and `act` regions for the variables where it cuts the block-level loop between the
-// TinyRISC's and the module's `always @(*)` blocks (UNOPTFLAT): a command decoded in `ico`
-// then never re-runs the module's blocks in `act`, so rcawk's `rd_data` is a cycle stale
-// and a DMA op does not start its transfer. Each clock-low evaluation therefore ends with
-// one pass of the whole `act` region (every trigger set; it holds only the combinational
-// logic of those cut loops, the edges are in `nba`) and the settle region (every other
-// combinational block, to a fixed point). Both functions are generated for every model.
-void Vharness___024root___eval_settle(Vharness___024root* vlSelf);
-void Vharness___024root___eval_act(Vharness___024root* vlSelf);
-
 namespace {
 
 struct Counters {
@@ -67,15 +56,9 @@ struct Harness {
     bool is_branch(uint32_t w) const { return !(w >> 31) && op(w) >= 15 && op(w) <= 18; }
     bool is_dma_op(uint32_t w) const { return (w >> 31) && ((w >> 26) & 31) <= 2; }
 
-    // Clock low: the inputs' consequences, settled.
-    void eval_low() {
-        top->eval();
-        Vharness___024root___eval_settle(top->rootp);
-        auto& t = top->rootp->__VactTriggered;
-        for (size_t k = 0; k < sizeof t; k++) t.at(k) = true;
-        Vharness___024root___eval_act(top->rootp);
-        Vharness___024root___eval_settle(top->rootp);
-    }
+    // Clock low: the inputs' consequences. The exported system has no combinational loop
+    // between its blocks (no UNOPTFLAT), so one eval settles it.
+    void eval_low() { top->eval(); }
 
     void restart(uint32_t entry) {
         top->clock = 0;

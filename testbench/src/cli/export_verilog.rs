@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 /// --check then runs Yosys (`read_verilog -noautowire; hierarchy -check -top top; proc;
 /// check -assert; synth`; fails on latches, undriven or implicit nets; prints cells per
 /// block), `verilator --lint-only -Wall` (only WIDTH and DECLFILENAME, which rust-hdl's
-/// output always triggers, are waived; UNOPTFLAT too for the system) and an `iverilog
+/// output always triggers, are waived) and an `iverilog
 /// -g2005` compile; for the system, the sample kernel run on rust-hdl is then replayed
 /// into the Verilog under Icarus and Verilator, every port compared every cycle. The tools
 /// are the Debian packages yosys, verilator and iverilog (scripts/install-tools.sh
