@@ -27,6 +27,7 @@ pub mod reconfigurable_module;
 pub mod system_export;
 pub mod system_harness;
 pub mod tiny_risc;
+pub mod verilog_clocks;
 pub mod verilog_dedup;
 pub mod zbuffer;
 

@@ -52,7 +52,9 @@ fn header(cfg: &RtlConfig) -> String {
 pub fn export_system_verilog(cfg: &RtlConfig) -> Result<String, ExportError> {
     let uut = build_system(cfg)?;
     check_all(&*uut).map_err(|e| ExportError::Check(format!("{e:?}")))?;
-    let body = verilog_dedup::dedup_modules(&generate_verilog_unchecked(&*uut));
+    let body = verilog_dedup::dedup_modules(&crate::verilog_clocks::direct_clocks(
+        &generate_verilog_unchecked(&*uut),
+    ));
     Ok(header(cfg) + &body)
 }
 
