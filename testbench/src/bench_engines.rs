@@ -7,6 +7,9 @@
 //! run: per cycle the command-bus beat and the memory read data the module gets (the RTL
 //! gets no TinyRISC of its own). Every hardware engine's per-cycle status outputs and memory
 //! reads are checked against the model's on the way, so the figures are for the same work.
+//! `verilator-frame` runs the whole frame on the exported system (TinyRISC included)
+//! through the render engine's C++ harness (`crate::verilator_engine`), its cycle count and
+//! final memory checked against the model's; its build is timed apart.
 
 use crate::drive::{self, Beat};
 use crate::threeway;
@@ -72,6 +75,11 @@ pub enum EngineKind {
     Verilator,
     /// The exported Verilog under Icarus (iverilog + vvp)
     Icarus,
+    /// The exported system's Verilog on the whole frame, Verilated into the render
+    /// harness (`render --engine verilator`; its build timed apart)
+    #[value(name = "verilator-frame")]
+    #[serde(rename = "verilator-frame")]
+    VerilatorFrame,
 }
 
 impl EngineKind {
@@ -82,6 +90,7 @@ impl EngineKind {
             EngineKind::RtlSystem => "rtl-system",
             EngineKind::Verilator => "verilator",
             EngineKind::Icarus => "icarus",
+            EngineKind::VerilatorFrame => "verilator-frame",
         }
     }
 }
@@ -167,6 +176,10 @@ pub struct EngineResult {
     pub compile_seconds: Option<f64>,
     /// Simulator start-up (a run of 0 cycles), included in `seconds`.
     pub startup_seconds: Option<f64>,
+    /// verilator-frame: the harness came from the build cache (`compile_seconds` is then
+    /// the export and cache lookup).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub build_cached: Option<bool>,
     /// Runs timed (model: the best is reported).
     pub runs: u32,
 }
@@ -190,6 +203,8 @@ pub struct FrameResult {
     /// model ÷ the all-RTL system, and the RTL module ÷ the all-RTL system.
     pub model_over_rtl_system: Option<f64>,
     pub rtl_over_rtl_system: Option<f64>,
+    /// model ÷ the exported system on the whole frame (verilator-frame).
+    pub model_over_verilator_frame: Option<f64>,
     /// The reference renderer (scene crate, f64) on the same frame.
     pub reference_mpixels_per_second: f64,
     pub reference_fragments: u64,
@@ -500,6 +515,51 @@ impl VerilogSim {
     }
 }
 
+/// The render engine's Verilator harness for `frame`'s configuration (from the cache when
+/// built before).
+fn build_harness(frame: &Frame) -> Result<crate::verilator_engine::VerilatorBuild, String> {
+    use crate::verilator_engine::{build, flags};
+    build(&drive::rtl_config(&frame.cfg)?, &flags()).map_err(|e| format!("verilator-frame: {e}"))
+}
+
+/// The whole frame on the harness: cycles and the harness's simulation seconds (the
+/// pipe's commands and the final memory dump not included). The run must halt after
+/// `model_cycles` cycles with the model's final memory (the frame's stores included).
+pub fn time_verilator_frame(
+    frame: &Frame,
+    harness: &crate::verilator_engine::VerilatorBuild,
+    model_cycles: u64,
+) -> Result<(u64, f64), String> {
+    use crate::verilator_engine::{SimEnd, VerilatorSim};
+    let err = |e: String| format!("verilator-frame: {e}");
+    let mut sim = VerilatorSim::start(harness, &frame.image, frame.cfg.mem_words).map_err(err)?;
+    match sim.run(frame.cfg.max_cycles).map_err(err)? {
+        SimEnd::Halted(c) if c == model_cycles => {}
+        SimEnd::Halted(c) => {
+            return Err(err(format!(
+                "halted after {c} cycles, the model after {model_cycles}"
+            )))
+        }
+        SimEnd::Limit(c) => return Err(err(format!("no halt within {c} cycles"))),
+        SimEnd::Fault(m) => return Err(err(m)),
+    }
+    let secs = sim.run_time.as_secs_f64();
+    let got = sim.memory().map_err(err)?;
+    let mut m = model::sim::Machine::with_image(&frame.cfg, &frame.image)
+        .map_err(|e| format!("model: {e}"))?;
+    m.run(frame.cfg.max_cycles)
+        .map_err(|e| format!("model: {e}"))?;
+    let want = m.memory().words();
+    if let Some(a) = (0..want.len()).find(|&a| got.words()[a] != want[a]) {
+        return Err(err(format!(
+            "memory word {a:#x} is {:#010x}, the model's {:#010x}",
+            got.words()[a],
+            want[a]
+        )));
+    }
+    Ok((model_cycles, secs))
+}
+
 // ---------------------------------------------------------------- the whole bench -------
 
 /// The reference renderer on the frame's scene, repeated for at least `min_seconds`:
@@ -572,6 +632,13 @@ pub fn run_bench(o: &BenchOptions) -> Result<BenchReport, String> {
             }
         }
     }
+    let harness = match frames.first() {
+        Some(f) if has(EngineKind::VerilatorFrame) => {
+            progress.set_message("building the Verilator harness".to_string());
+            Some(build_harness(f)?)
+        }
+        _ => None,
+    };
     let mut results = Vec::new();
     for (f, stim) in frames.iter().zip(&stims) {
         let name = f.kind.name();
@@ -588,6 +655,7 @@ pub fn run_bench(o: &BenchOptions) -> Result<BenchReport, String> {
             model_ratio: model_cps / (cycles as f64 / seconds.max(1e-12)),
             compile_seconds: None,
             startup_seconds: None,
+            build_cached: None,
             runs,
         };
         if has(EngineKind::Model) {
@@ -613,6 +681,14 @@ pub fn run_bench(o: &BenchOptions) -> Result<BenchReport, String> {
             r.startup_seconds = Some(startup);
             engines.push(r);
         }
+        if let Some(h) = &harness {
+            progress.set_message(format!("{name}: verilator-frame"));
+            let (c, s) = time_verilator_frame(f, h, frame_cycles)?;
+            let mut r = row(EngineKind::VerilatorFrame, "frame", c, s, 1);
+            r.compile_seconds = Some(h.build_time.as_secs_f64());
+            r.build_cached = Some(!h.compiled);
+            engines.push(r);
+        }
         progress.set_message(format!("{name}: reference"));
         let (mpix, frags) = time_reference(f.kind, o.min_model_seconds / 4.0)?;
         let ratio = |e| {
@@ -635,6 +711,7 @@ pub fn run_bench(o: &BenchOptions) -> Result<BenchReport, String> {
             rtl_over_rtl_system: ratio(EngineKind::RtlSystem)
                 .zip(ratio(EngineKind::Rtl))
                 .map(|(sys, rtl)| sys / rtl),
+            model_over_verilator_frame: ratio(EngineKind::VerilatorFrame),
             engines,
             reference_mpixels_per_second: mpix,
             reference_fragments: frags,
@@ -734,13 +811,13 @@ impl BenchReport {
             );
             let _ = writeln!(
                 s,
-                "{:<10} {:<7} {:>9} {:>10} {:>12} {:>12} {:>10}",
+                "{:<15} {:<7} {:>9} {:>10} {:>12} {:>12} {:>10}",
                 "engine", "span", "cycles", "wall s", "cycles/s", "model/this", "compile s"
             );
             for e in &f.engines {
                 let _ = writeln!(
                     s,
-                    "{:<10} {:<7} {:>9} {:>10.4} {:>12} {:>11.1}x {:>10}",
+                    "{:<15} {:<7} {:>9} {:>10.4} {:>12} {:>11.1}x {:>10}",
                     e.engine.name(),
                     e.span,
                     e.cycles,
@@ -748,7 +825,10 @@ impl BenchReport {
                     si(e.cycles_per_second),
                     e.model_ratio,
                     e.compile_seconds
-                        .map_or(String::new(), |c| format!("{c:.1}"))
+                        .map_or(String::new(), |c| match e.build_cached {
+                            Some(true) => format!("{c:.1} (cached)"),
+                            _ => format!("{c:.1}"),
+                        })
                 );
             }
             if let Some(r) = f.model_over_verilator {
@@ -756,6 +836,12 @@ impl BenchReport {
                     s,
                     "model/Verilator = {r:.1}x (target >= {TARGET_VS_VERILATOR}x: {})",
                     mark(Some(r >= TARGET_VS_VERILATOR))
+                );
+            }
+            if let Some(r) = f.model_over_verilator_frame {
+                let _ = writeln!(
+                    s,
+                    "model/Verilator on the whole frame (exported system, render harness) = {r:.1}x"
                 );
             }
             if let Some(r) = f.model_over_rtl {

@@ -25,10 +25,14 @@ pub enum Target {
 /// against the model every cycle. Prints per frame: cycles, wall time, cycles/s, the model's
 /// speed-up over each engine, the targets (model >= 20x Verilator, >= 500x RTL, >= 20 M
 /// cycles/s), and the reference renderer's Mpixel/s. Verilator's C++ build is timed apart.
+/// `--engines ...,verilator-frame` adds the whole frame on the exported system (TinyRISC
+/// included) through `render --engine verilator`'s harness, checked against the model's
+/// cycles and final memory (its build, cached, is reported apart).
 #[derive(clap::Args, Debug)]
 #[command(after_help = "Examples:
   cargo run --release -p testbench --bin morpho -- bench
   cargo run --release -p testbench --bin morpho -- bench --engines model,rtl --cycles 20000 --json
+  cargo run --release -p testbench --bin morpho -- bench --engines model,rtl-system,verilator-frame --frames ball
   cargo run --release -p testbench --bin morpho -- bench model --cycles 5000000
   cargo run --release -p testbench --bin morpho -- bench fill --size 2300x2300")]
 pub struct Args {
