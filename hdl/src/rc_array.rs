@@ -56,8 +56,6 @@ pub struct RcArray {
     pub z1_y: Signal<Out, Bits<16>>,
     pub z1_z: Signal<Out, Bits<16>>,
     pub z1_colour: Signal<Out, Bits<24>>,
-    /// The machine has `ztie` (every cell's `ztie` input).
-    pub ztie: Signal<In, Bit>,
     /// `ztie`: the winners' order keys (the tree carries them above the colour bits).
     pub z0_key: Signal<Out, Bits<16>>,
     pub z1_key: Signal<Out, Bits<16>>,
@@ -159,6 +157,17 @@ pub struct RcArray {
     _shortcut: bool,
 }
 
+impl RcArray {
+    /// The array of a machine with or without the `ztie` extension (a constant of each cell).
+    pub fn with_ztie(ztie: bool) -> Self {
+        let mut a = Self::default();
+        for i in 0..CELLS {
+            a.cells[i].set_ztie(ztie);
+        }
+        a
+    }
+}
+
 impl Default for RcArray {
     fn default() -> Self {
         Self {
@@ -188,7 +197,6 @@ impl Default for RcArray {
             z1_y: Default::default(),
             z1_z: Default::default(),
             z1_colour: Default::default(),
-            ztie: Default::default(),
             z0_key: Default::default(),
             z1_key: Default::default(),
             cells: Cells::new((0..CELLS).map(|i| RcCell::new(i / 8, i % 8)).collect()),
@@ -516,7 +524,6 @@ impl RcArray {
             } else {
                 self.cells[i].fbb_in.next = 0.into();
             }
-            self.cells[i].ztie.next = self.ztie.val();
         }
 
         // ---- rcrisc / rcawk ----

@@ -150,8 +150,6 @@ pub struct RcCell {
     pub fbb_in: Signal<In, Bits<16>>,
     /// Broadcast direction (0 row, 1 column; 0 when not targeted).
     pub dir_in: Signal<In, Bit>,
-    /// The machine has `ztie` (docs/architecture.md §7): `ZSTOR rb #0` loads `key` from FBB.
-    pub ztie: Signal<In, Bit>,
 
     // ---- interconnect: OUT[15:0] of other cells (geometry in RcArray) ----------------
     pub north: Signal<In, Bits<16>>,
@@ -197,6 +195,10 @@ pub struct RcCell {
     pub dir: DFF<Bit>,
     /// `ztie`: the order key register (never written without the extension).
     pub key: DFF<Bits<16>>,
+    /// The machine has `ztie` (docs/architecture.md §7): `ZSTOR rb #0` loads `key` from FBB.
+    /// A constant of the cell, not an input, so that a cell synthesised on its own (as the
+    /// array's 64 instances are) drops the key logic on a machine without the extension.
+    ztie: Constant<Bit>,
 
     // ---- the context decoded as it is latched (control flip-flops) --------------------
     // Two words rather than a flip-flop per field: rust-hdl updates every block in every
@@ -340,6 +342,11 @@ pub struct RcCell {
 }
 
 impl RcCell {
+    /// Gives the cell the `ztie` extension (before the design is connected).
+    pub fn set_ztie(&mut self, on: bool) {
+        self.ztie = Constant::new(on);
+    }
+
     /// A cell; (`row`, `col`) only set the initial values of the position inputs (the array
     /// drives them), so a cell tested alone knows where it is.
     pub fn new(row: usize, col: usize) -> Self {
@@ -349,7 +356,7 @@ impl RcCell {
             fba_in: Default::default(),
             fbb_in: Default::default(),
             dir_in: Default::default(),
-            ztie: Default::default(),
+            ztie: Constant::new(false),
             north: Default::default(),
             south: Default::default(),
             east: Default::default(),
@@ -610,7 +617,6 @@ impl RcCell {
             || p(&self.fba_in)
             || p(&self.fbb_in)
             || p(&self.dir_in)
-            || p(&self.ztie)
             || p(&self.row)
             || p(&self.col)
             || (neighbours
@@ -697,7 +703,6 @@ impl RcCell {
             self.fba_in.changed,
             self.fbb_in.changed,
             self.dir_in.changed,
-            self.ztie.changed,
             self.north.changed,
             self.south.changed,
             self.east.changed,

@@ -128,7 +128,7 @@ impl ReconfigurableModule {
             cm: Default::default(),
             fb: FrameBuffer::new(cfg.fb_depth),
             dma: Dma::new(cfg.fb_depth),
-            array: Default::default(),
+            array: RcArray::with_ztie(cfg.arch.ztie),
             zbuf: ZBuffer::with_arch(cfg.zbuf_width, cfg.zbuf_height, &cfg.arch),
             exec: Default::default(),
             fbp_valid: Default::default(),
@@ -459,7 +459,6 @@ impl ReconfigurableModule {
         self.zbuf.in1_z.next = self.array.z1_z.val();
         self.zbuf.in1_colour.next = self.array.z1_colour.val();
         self.zbuf.in0_key.next = self.array.z0_key.val();
-        self.array.ztie.next = self.zbuf.ztie_on.val();
         self.zbuf.in1_key.next = self.array.z1_key.val();
         self.zbuf.clr_start.next = self.is_zclr.val();
         self.zbuf.clr_colour.next = bit_cast::<24, 32>(self.cmd_rs.val());

@@ -40,8 +40,6 @@ pub struct ZBuffer {
     /// `ztie`: the requests' order keys.
     pub in0_key: Signal<In, Bits<16>>,
     pub in1_key: Signal<In, Bits<16>>,
-    /// The machine has `ztie` (drives the cells' key loads).
-    pub ztie_on: Signal<Out, Bit>,
 
     // ---- clear (zclr) and read-back (zrdz / zrdc) ----
     pub clr_start: Signal<In, Bit>,
@@ -198,7 +196,6 @@ impl ZBuffer {
         Self {
             in0_key: Default::default(),
             in1_key: Default::default(),
-            ztie_on: Default::default(),
             req0_key: Default::default(),
             req1_key: Default::default(),
             fwd0_k: Default::default(),
@@ -415,7 +412,6 @@ impl ZBuffer {
             fwd0_k,
             fwd1_k
         );
-        self.ztie_on.next = self.tie.val();
         for i in 0..4 {
             self.d0[i].clock.next = self.clock.val();
             self.d1[i].clock.next = self.clock.val();
