@@ -190,7 +190,7 @@ impl TinyRisc {
         );
         for i in 0..16 {
             self.regs[i].clock.next = self.clock.val();
-            self.rdw.d_in[i].next = self.regs[i].q.val();
+            self.rdw.q[i].next = self.regs[i].q.val();
         }
         self.rdw.rd_data.next = self.rd_data.val();
         self.dec.word.next = self.imem_rdata.val();
@@ -526,13 +526,11 @@ impl TinyRisc {
                 self.second_rd.d.next = self.dec.m_reg.val();
             }
         }
-        for i in 1..16 {
-            if self.wr_en.val() & (self.wr_idx.val().index() == i) {
-                self.rdw.d_in[i].next = self.wr_val.val();
-            }
-        }
-        self.rdw.en.next = self.rd_en.val();
-        self.rdw.idx.next = self.rd_idx.val();
+        self.rdw.wr_en.next = self.wr_en.val();
+        self.rdw.wr_idx.next = self.wr_idx.val();
+        self.rdw.wr_val.next = self.wr_val.val();
+        self.rdw.rd_en.next = self.rd_en.val();
+        self.rdw.rd_idx.next = self.rd_idx.val();
         for i in 0..16 {
             self.regs[i].d.next = self.rdw.d_out[i].val();
         }
@@ -591,29 +589,45 @@ impl TinyRisc {
     }
 }
 
-/// The register file's write of the module's `rd_data` (rcrisc, rcawk, a zrdz / zrdc's
-/// second cycle): `d_out` is `d_in` with register `idx` (not r0) replaced by `rd_data`
-/// when `en`. A block of its own so that no statement of the TinyRISC's block reads
-/// `rd_data`, which the module computes from the command the TinyRISC drives: in one
-/// block, Verilator would see a loop (UNOPTFLAT) that no signal closes.
+/// The register file's write port: `d_out` is the registers `q` with one of them (not r0)
+/// replaced, by the module's `rd_data` at `rd_idx` when `rd_en` (rcrisc, rcawk, a zrdz /
+/// zrdc's second cycle), else by `wr_val` at `wr_idx` when `wr_en` (the two never come in
+/// one cycle). A block of its own so that no statement of the TinyRISC's block reads
+/// `rd_data`, which the module computes from the command the TinyRISC drives: in one block,
+/// Verilator would see a loop (UNOPTFLAT) that no signal closes. One value choice, then one
+/// compare-and-write per register, as a single write port costs.
 #[derive(LogicBlock, Default)]
 pub struct RdWrite {
     pub rd_data: Signal<In, Bits<32>>,
-    pub en: Signal<In, Bit>,
-    pub idx: Signal<In, Bits<4>>,
-    pub d_in: [Signal<In, Bits<32>>; 16],
+    pub rd_en: Signal<In, Bit>,
+    pub rd_idx: Signal<In, Bits<4>>,
+    pub wr_en: Signal<In, Bit>,
+    pub wr_idx: Signal<In, Bits<4>>,
+    pub wr_val: Signal<In, Bits<32>>,
+    pub q: [Signal<In, Bits<32>>; 16],
     pub d_out: [Signal<Out, Bits<32>>; 16],
+    en: Signal<Local, Bit>,
+    idx: Signal<Local, Bits<4>>,
+    val: Signal<Local, Bits<32>>,
 }
 
 impl Logic for RdWrite {
     #[hdl_gen]
     fn update(&mut self) {
+        self.en.next = self.wr_en.val();
+        self.idx.next = self.wr_idx.val();
+        self.val.next = self.wr_val.val();
+        if self.rd_en.val() {
+            self.en.next = true;
+            self.idx.next = self.rd_idx.val();
+            self.val.next = self.rd_data.val();
+        }
         for i in 0..16 {
-            self.d_out[i].next = self.d_in[i].val();
+            self.d_out[i].next = self.q[i].val();
         }
         for i in 1..16 {
             if self.en.val() & (self.idx.val().index() == i) {
-                self.d_out[i].next = self.rd_data.val();
+                self.d_out[i].next = self.val.val();
             }
         }
     }
