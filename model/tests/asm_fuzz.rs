@@ -187,3 +187,23 @@ proptest! {
         prop_assert_eq!(got, want);
     }
 }
+
+/// A large `.space` (found by the fuzzer: 8 Mi words listed a line each took longer than its
+/// time limit) lists as one `.space N` line and still re-assembles to the same words.
+#[test]
+fn a_large_space_lists_as_one_line() {
+    let prog = "  .space 0x7fffff\n halt\n";
+    let k = build_kernel(
+        Some(Source::new("f.s", prog)),
+        None,
+        &KernelOptions::default(),
+    )
+    .expect("assembles");
+    let text = listing(&k.image, &k.regions());
+    assert!(text.lines().count() < 10, "{text}");
+    assert!(text.contains(".space 8388607"), "{text}");
+    exercise(prog, "");
+    // Short runs of zeros stay word by word, and a label inside a run splits it.
+    exercise("  .space 3\n halt\n", "");
+    exercise("  .space 40\nx: .space 40\n beq $0, $0, x\n halt\n", "");
+}

@@ -6,7 +6,7 @@
 use super::context::{context_line, ContextLayout, SETS};
 use crate::image::MemoryImage;
 use crate::isa::{Instr, RowCol};
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
 
 /// A range of words holding a context block image (context-major, `base + 8*ctx + set`).
@@ -119,19 +119,37 @@ fn with_label(i: &Instr, label: &str) -> String {
     }
 }
 
+/// Zero words in a row that the listing writes as one `.space N`.
+const ZERO_RUN_MIN: usize = 16;
+
+/// How many of `words` from the first are zero, stopping before a word for which `stop(j)`.
+fn zero_run(words: &[u32], stop: impl Fn(usize) -> bool) -> usize {
+    words
+        .iter()
+        .enumerate()
+        .take_while(|&(j, &w)| w == 0 && !stop(j))
+        .count()
+}
+
 /// A listing of the whole image: `.entry`, one `.org` per segment, labels `L_xxxx` on
 /// branch/jump targets inside the image, `// ADDR: WORD` comments. Words inside `contexts`
-/// regions are listed as `.word` with the decoded context (`set k,s TEXT;`).
+/// regions are listed as `.word` with the decoded context (`set k,s TEXT;`); a run of 16 or
+/// more zero words outside them as `.space N`.
 pub fn listing(image: &MemoryImage, contexts: &[CtxRegion]) -> String {
     let region_of = |a: u32| contexts.iter().find(|r| r.contains(a));
-    let present: BTreeSet<u32> = image.words().map(|(a, _)| a).collect();
+    let present = |t: u32| {
+        image
+            .segments
+            .iter()
+            .any(|s| t >= s.addr && ((t - s.addr) as usize) < s.words.len())
+    };
     let mut labels: BTreeMap<u32, String> = BTreeMap::new();
     for (a, w) in image.words() {
         if region_of(a).is_some() {
             continue;
         }
         if let Ok(i) = Instr::decode(w) {
-            if let Some(t) = target(&i, a).filter(|t| present.contains(t)) {
+            if let Some(t) = target(&i, a).filter(|&t| present(t)) {
                 labels.insert(t, label_name(t));
             }
         }
@@ -147,7 +165,7 @@ pub fn listing(image: &MemoryImage, contexts: &[CtxRegion]) -> String {
             .filter(|s| !s.words.is_empty())
             .count()
     );
-    if present.contains(&image.entry) {
+    if present(image.entry) {
         labels
             .entry(image.entry)
             .or_insert_with(|| label_name(image.entry));
@@ -156,9 +174,30 @@ pub fn listing(image: &MemoryImage, contexts: &[CtxRegion]) -> String {
     let mut in_region: Option<CtxRegion> = None;
     for seg in image.segments.iter().filter(|s| !s.words.is_empty()) {
         let _ = writeln!(s, "        .org {:#x}", seg.addr);
+        let mut skip_to = 0;
         for (k, w) in seg.words.iter().enumerate() {
+            if k < skip_to {
+                continue;
+            }
             let a = seg.addr.wrapping_add(k as u32);
             let region = region_of(a).copied();
+            // A long run of zero words outside the context regions (a `.space`) is one
+            // `.space N` line: the listing of a large reservation stays short.
+            let run = zero_run(&seg.words[k..], |j| {
+                let b = a.wrapping_add(j as u32);
+                j > 0 && labels.contains_key(&b) || region_of(b).is_some()
+            });
+            if run >= ZERO_RUN_MIN {
+                if let Some(l) = labels.get(&a) {
+                    let _ = writeln!(s, "{l}:");
+                }
+                let end = a as u64 + run as u64;
+                let text = format!(".space {run}");
+                let _ = writeln!(s, "        {text:<32} // {a:#06x}..{end:#06x}: zero");
+                skip_to = k + run;
+                in_region = None;
+                continue;
+            }
             if region != in_region {
                 if let Some(r) = region {
                     let b = if r.block == RowCol::Row {
