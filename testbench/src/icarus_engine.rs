@@ -20,8 +20,8 @@
 //! inputs change (the same netlist: Yosys sees the same design either way).
 
 use crate::verilator_engine::{
-    fnv, named_cache_root, rams, HarnessEngine, HarnessSim, Ram, Simulator, Wire, PORT_INS,
-    PORT_OUTS, RISC_FLOPS,
+    cached_build, fnv, named_cache_root, rams, HarnessEngine, HarnessSim, Ram, Simulator, Wire,
+    PORT_INS, PORT_OUTS, RISC_FLOPS,
 };
 use hdl::reconfigurable_module::ReconfigurableModule;
 use hdl::system_export::export_system_verilog;
@@ -95,30 +95,14 @@ pub fn build(cfg: &RtlConfig, mem_words: usize) -> Result<IcarusBuild, BuildErro
         flags.as_bytes(),
         versions.as_bytes(),
     ]);
-    let root = cache_root();
-    let dir = root.join(format!("{key:016x}"));
-    let vvp = dir.join("sim.vvp");
-    if vvp.is_file() {
-        return Ok(IcarusBuild {
-            vvp,
-            compiled: false,
-            build_time: t0.elapsed(),
-        });
-    }
-    std::fs::create_dir_all(&root)?;
-    let tmp = root.join(format!("{key:016x}.tmp-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    std::fs::create_dir_all(&tmp)?;
-    std::fs::write(tmp.join("system.v"), &verilog)?;
-    std::fs::write(tmp.join("icarus_tb.v"), &tb)?;
-    compile(&tmp)?;
-    // Another process may have finished the same build first: keep either.
-    if std::fs::rename(&tmp, &dir).is_err() {
-        let _ = std::fs::remove_dir_all(&tmp);
-    }
+    let (vvp, compiled) = cached_build(&cache_root(), key, Path::new("sim.vvp"), |tmp| {
+        std::fs::write(tmp.join("system.v"), &verilog)?;
+        std::fs::write(tmp.join("icarus_tb.v"), &tb)?;
+        compile(tmp)
+    })?;
     Ok(IcarusBuild {
         vvp,
-        compiled: true,
+        compiled,
         build_time: t0.elapsed(),
     })
 }

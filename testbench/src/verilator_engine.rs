@@ -285,34 +285,45 @@ pub fn build(cfg: &RtlConfig, flags: &[String]) -> Result<VerilatorBuild, BuildE
         joined.as_bytes(),
         version.as_bytes(),
     ]);
-    let root = cache_root();
+    let artifact = Path::new("obj_dir").join("harness");
+    let (exe, compiled) = cached_build(&cache_root(), key, &artifact, |tmp| {
+        std::fs::write(tmp.join("system.v"), &verilog)?;
+        std::fs::write(tmp.join("harness_top.v"), &wrapper)?;
+        std::fs::write(tmp.join("harness.cpp"), HARNESS_CPP)?;
+        std::fs::write(tmp.join("flags.txt"), &joined)?;
+        compile(tmp, flags)
+    })?;
+    Ok(VerilatorBuild {
+        exe,
+        compiled,
+        build_time: t0.elapsed(),
+    })
+}
+
+/// A build cached in `root/KEY`: the path of its file `artifact` (relative to the build's
+/// directory) and whether this call built it. Without one, `populate` writes the sources
+/// into a fresh temporary directory and runs the tool there, and the directory is renamed
+/// into place (another process may have finished the same build first: either is kept).
+pub(crate) fn cached_build<E: From<std::io::Error>>(
+    root: &Path,
+    key: u64,
+    artifact: &Path,
+    populate: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(PathBuf, bool), E> {
     let dir = root.join(format!("{key:016x}"));
-    let exe = dir.join("obj_dir").join("harness");
-    if exe.is_file() {
-        return Ok(VerilatorBuild {
-            exe,
-            compiled: false,
-            build_time: t0.elapsed(),
-        });
+    let out = dir.join(artifact);
+    if out.is_file() {
+        return Ok((out, false));
     }
-    std::fs::create_dir_all(&root)?;
+    std::fs::create_dir_all(root)?;
     let tmp = root.join(format!("{key:016x}.tmp-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     std::fs::create_dir_all(&tmp)?;
-    std::fs::write(tmp.join("system.v"), &verilog)?;
-    std::fs::write(tmp.join("harness_top.v"), &wrapper)?;
-    std::fs::write(tmp.join("harness.cpp"), HARNESS_CPP)?;
-    std::fs::write(tmp.join("flags.txt"), &joined)?;
-    compile(&tmp, flags)?;
-    // Another process may have finished the same build first: keep either.
+    populate(&tmp)?;
     if std::fs::rename(&tmp, &dir).is_err() {
         let _ = std::fs::remove_dir_all(&tmp);
     }
-    Ok(VerilatorBuild {
-        exe,
-        compiled: true,
-        build_time: t0.elapsed(),
-    })
+    Ok((out, true))
 }
 
 /// `verilator --cc --exe --build` in `dir`.
